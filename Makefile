@@ -1,0 +1,42 @@
+# soid_geo developer entry points.  `make demo` and `make test` are the two
+# commands a newcomer needs; both create .venv through `make install`.
+PYTHON ?= python3
+VENV   := .venv
+PY     := $(VENV)/bin/python
+PIP    := $(VENV)/bin/pip
+STAMP  := $(VENV)/.installed
+# Debian's Python, the one QGIS uses: QGIS tests run with it and nothing else.
+QGIS_PYTHON ?= /usr/bin/python3
+
+.PHONY: install demo test test-core test-qgis lint plugin bench clean
+
+install: $(STAMP)
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(PIP) install -q --upgrade pip
+	$(PIP) install -q -e ".[test]"
+	touch $(STAMP)
+
+demo: install
+	$(PY) -m soid_geo.demo --output demo_output
+
+lint: install
+	$(VENV)/bin/ruff check soid_geo tests benchmarks qgis_plugin
+
+test: install lint test-core test-qgis
+
+test-core: install
+	$(PY) -m pytest -q tests --ignore=tests/qgis
+
+plugin:
+	$(PYTHON) qgis_plugin/build.py
+
+test-qgis: plugin
+	QGIS_PYTHON=$(QGIS_PYTHON) sh tests/qgis/run.sh
+
+bench: install
+	$(PY) benchmarks/run.py $(BENCH_ARGS)
+
+clean:
+	rm -rf $(VENV) dist build demo_output .pytest_cache

@@ -1,0 +1,120 @@
+"""Choice of a conformal metric projection for lon/lat data.
+
+A pure function of the coordinates returning a PROJ string, so that the geo
+layer (pyproj) and the QGIS plugin (``QgsCoordinateReferenceSystem``) build
+the very same projection.  The oblique stereographic projection maps circles
+on the sphere to circles in the plane, so the planar Delaunay triangulation
+of the projected points is the spherical one, and it is conformal, so the
+ratios of local distances that define mu are kept.
+"""
+
+import numpy as np
+
+from ..errors import ExtentError, InvalidPointsError
+
+__all__ = ["conformal_proj_string", "spherical_centre", "max_angular_distance"]
+
+
+def _unit_vectors(lon, lat):
+    lon = np.radians(np.asarray(lon, dtype=float))
+    lat = np.radians(np.asarray(lat, dtype=float))
+    clat = np.cos(lat)
+    return np.column_stack([clat * np.cos(lon), clat * np.sin(lon), np.sin(lat)])
+
+
+def spherical_centre(lon, lat):
+    """Centre of lon/lat points by spherical mean (normalised mean of unit vectors).
+
+    Works across the antimeridian and near the poles, where the arithmetic mean
+    of longitudes does not.
+
+    Parameters
+    ----------
+    lon, lat : array_like
+        Longitudes and latitudes in degrees.
+
+    Returns
+    -------
+    (float, float)
+        Longitude in [-180, 180) and latitude of the centre, in degrees.
+
+    Examples
+    --------
+    >>> spherical_centre([179.0, -179.0], [10.0, 10.0])
+    (180.0, 10.0...)
+    """
+    v = _unit_vectors(lon, lat)
+    if len(v) == 0:
+        raise InvalidPointsError("no points given: cannot find a centre of an empty layer")
+    m = v.mean(axis=0)
+    norm = np.linalg.norm(m)
+    if norm < 1e-9:
+        raise ExtentError(
+            "the points are spread evenly over the whole globe: no centre exists; "
+            "split the layer into regional groups (e.g. with by=)"
+        )
+    m /= norm
+    clon = float(np.degrees(np.arctan2(m[1], m[0])))
+    clat = float(np.degrees(np.arcsin(np.clip(m[2], -1.0, 1.0))))
+    if clon >= 180.0:  # pragma: no cover - arctan2 gives (-180, 180]
+        clon -= 360.0
+    return clon, clat
+
+
+def max_angular_distance(lon, lat, centre):
+    """Largest great-circle angle (degrees) from ``centre`` to any point."""
+    v = _unit_vectors(lon, lat)
+    c = _unit_vectors([centre[0]], [centre[1]])[0]
+    return float(np.degrees(np.arccos(np.clip(v @ c, -1.0, 1.0)).max()))
+
+
+def conformal_proj_string(lon, lat, *, max_angle=90.0):
+    """PROJ string of an oblique stereographic projection centred on the data.
+
+    Parameters
+    ----------
+    lon, lat : array_like
+        Longitudes and latitudes in degrees (WGS 84 or any geographic CRS on
+        the same datum).
+    max_angle : float, default 90
+        Largest great-circle distance (degrees) allowed between the centre and
+        a point.  Beyond a hemisphere the stereographic scale grows without
+        bound and the data must be split.
+
+    Returns
+    -------
+    str
+        For example ``"+proj=sterea +lat_0=60.17 +lon_0=24.94 +k=1 +x_0=0
+        +y_0=0 +datum=WGS84 +units=m +no_defs"``.
+
+    Raises
+    ------
+    ExtentError
+        When the points spread over more than ``max_angle`` from their centre.
+
+    Examples
+    --------
+    >>> conformal_proj_string([24.9, 25.0], [60.1, 60.2])[:31]
+    '+proj=sterea +lat_0=60.15000...'
+    """
+    lon = np.asarray(lon, dtype=float)
+    lat = np.asarray(lat, dtype=float)
+    if not (np.all(np.isfinite(lon)) and np.all(np.isfinite(lat))):
+        raise InvalidPointsError("longitudes and latitudes must be finite numbers")
+    if np.any(np.abs(lat) > 90.0):
+        raise InvalidPointsError(
+            "latitudes beyond +-90 degrees: are the coordinates lon/lat? "
+            "If they are projected, give the layer its real CRS"
+        )
+    centre = spherical_centre(lon, lat)
+    spread = max_angular_distance(lon, lat, centre)
+    if spread > max_angle:
+        raise ExtentError(
+            f"the points spread {spread:.1f} degrees from their centre, more than a "
+            f"hemisphere ({max_angle:g}): no single conformal projection fits; split the "
+            "layer into regional groups (e.g. with by=) or pass a metric crs="
+        )
+    return (
+        f"+proj=sterea +lat_0={centre[1]:.10f} +lon_0={centre[0]:.10f} +k=1 "
+        "+x_0=0 +y_0=0 +datum=WGS84 +units=m +no_defs"
+    )
