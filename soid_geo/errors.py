@@ -13,9 +13,9 @@ Examples
 >>> from soid_geo.errors import InvalidPointsError
 >>> try:
 ...     Diagram(np.zeros((2, 2)))
-... except InvalidPointsError as err:
+... except InvalidPointsError as err:  # too few points is a kind of bad points
 ...     print(type(err).__name__)
-InvalidPointsError
+DegenerateInputError
 """
 
 __all__ = [

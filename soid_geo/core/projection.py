@@ -40,8 +40,9 @@ def spherical_centre(lon, lat):
 
     Examples
     --------
-    >>> spherical_centre([179.0, -179.0], [10.0, 10.0])
-    (180.0, 10.0...)
+    >>> lon, lat = spherical_centre([179.0, -179.0], [10.0, 10.0])
+    >>> round(lon, 6), round(lat, 2)
+    (-180.0, 10.0)
     """
     v = _unit_vectors(lon, lat)
     if len(v) == 0:
@@ -56,8 +57,7 @@ def spherical_centre(lon, lat):
     m /= norm
     clon = float(np.degrees(np.arctan2(m[1], m[0])))
     clat = float(np.degrees(np.arcsin(np.clip(m[2], -1.0, 1.0))))
-    if clon >= 180.0:  # pragma: no cover - arctan2 gives (-180, 180]
-        clon -= 360.0
+    clon = (clon + 180.0) % 360.0 - 180.0
     return clon, clat
 
 
@@ -94,8 +94,8 @@ def conformal_proj_string(lon, lat, *, max_angle=90.0):
 
     Examples
     --------
-    >>> conformal_proj_string([24.9, 25.0], [60.1, 60.2])[:31]
-    '+proj=sterea +lat_0=60.15000...'
+    >>> conformal_proj_string([24.9, 25.0], [60.1, 60.2]).split()[:2]
+    ['+proj=sterea', '+lat_0=60.1500094182']
     """
     lon = np.asarray(lon, dtype=float)
     lat = np.asarray(lat, dtype=float)

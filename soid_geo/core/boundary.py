@@ -1,0 +1,174 @@
+"""Boundary rings and parts of the kept faces, without any union.
+
+With faces counter-clockwise, a half-edge of a kept face whose twin is not
+kept is a boundary half-edge with the region on its left; chaining them
+gives shells counter-clockwise and holes clockwise.  At a non-manifold
+vertex each incoming boundary half-edge is paired with the outgoing one of
+the same fan (found by turning through kept twins), which splits the vertex
+per fan as the paper asks.  A ring that still visits a vertex twice (a C
+whose tips touch) is cut there into simple loops by swapping two successors:
+counter-clockwise loops are shells, clockwise loops holes, so the output is
+OGC-valid.  Parts are the faces connected through shared kept edges.
+
+All steps are vectorised over half-edges; the only loops run over turning
+steps around a vertex, pointer-jumping rounds (log of the ring length) and
+cutting rounds (one per repeated vertex on the worst ring).
+"""
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+
+__all__ = ["extract_boundary", "Boundary"]
+
+
+class Boundary:
+    """Rings and parts of the kept faces of a :class:`SoidComplex` (local indices).
+
+    Attributes
+    ----------
+    ring_vertices : list of int arrays
+        Vertices of each ring in order (open: first not repeated).
+    ring_area : (k,) float
+        Signed area of each ring (positive: shell, negative: hole).
+    ring_part : (k,) int
+        Part index of each ring.
+    part_shell : (p,) int
+        Ring index of each part's shell.
+    face_part : (m,) int
+        Part of each face, -1 for faces not kept.
+    boundary_he : (b,) int
+        Boundary half-edges.
+    """
+
+    def __init__(self, ring_vertices, ring_area, ring_part, part_shell, face_part, boundary_he):
+        self.ring_vertices = ring_vertices
+        self.ring_area = ring_area
+        self.ring_part = ring_part
+        self.part_shell = part_shell
+        self.face_part = face_part
+        self.boundary_he = boundary_he
+
+    @property
+    def n_parts(self):
+        """Number of parts (polygons)."""
+        return len(self.part_shell)
+
+    @property
+    def n_holes(self):
+        """Number of hole rings."""
+        return int(np.count_nonzero(self.ring_area < 0))
+
+
+def _cycles(succ):
+    """Label the cycles of a permutation and rank each element within its cycle.
+
+    Cycle labels from a sparse connected-components pass; ranks by pointer
+    jumping (Wyllie), log2(longest cycle) vectorised rounds, counting from the
+    smallest element of each cycle.
+    """
+    b = len(succ)
+    graph = coo_matrix((np.ones(b, dtype=np.int8), (np.arange(b), succ)), shape=(b, b))
+    n_cyc, label = connected_components(graph, directed=True, connection="weak")
+    root = np.full(n_cyc, b, dtype=np.int64)
+    np.minimum.at(root, label, np.arange(b))
+    is_root = np.zeros(b, dtype=bool)
+    is_root[root] = True
+    pred = np.empty(b, dtype=np.int64)
+    pred[succ] = np.arange(b)
+    ptr = np.where(is_root, np.arange(b), pred)
+    rank = (~is_root).astype(np.int64)
+    while not is_root[ptr].all():
+        rank = rank + np.where(is_root[ptr], 0, rank[ptr])
+        ptr = ptr[ptr]
+    return n_cyc, label, rank
+
+
+def _signed_areas(xy, org, dst, label, n):
+    cross = xy[org, 0] * xy[dst, 1] - xy[dst, 0] * xy[org, 1]
+    return 0.5 * np.bincount(label, weights=cross, minlength=n)
+
+
+def extract_boundary(cx, keep):
+    """Rings, parts and per-face part ids of the faces where ``keep`` is True.
+
+    Parameters
+    ----------
+    cx : SoidComplex
+        The complex.
+    keep : (m,) bool array
+        Kept faces.
+
+    Returns
+    -------
+    Boundary
+    """
+    twin = cx.twin
+    he_keep = np.repeat(keep, 3)
+    tw_keep = np.zeros_like(he_keep)
+    has = twin >= 0
+    tw_keep[has] = he_keep[twin[has]]
+    bnd = he_keep & ~tw_keep
+    B = np.flatnonzero(bnd)
+    if len(B) == 0:
+        empty = np.zeros(0, dtype=np.int64)
+        return Boundary([], np.zeros(0), empty, empty, np.full(cx.m, -1), empty)
+
+    # Successor of each boundary half-edge: turn around its end vertex
+    # through kept faces until the next boundary half-edge (same fan).
+    succ_he = cx.next_he(B)
+    active = np.flatnonzero(~bnd[succ_he])
+    while len(active):
+        succ_he[active] = cx.next_he(twin[succ_he[active]])
+        active = active[~bnd[succ_he[active]]]
+    pos = np.full(3 * cx.m, -1, dtype=np.int64)
+    pos[B] = np.arange(len(B))
+    succ = pos[succ_he]
+    org = cx.he_org[B]
+
+    # Cut rings that visit a vertex twice, one repeated vertex per ring and
+    # round, by swapping the successors of the two incoming half-edges.
+    while True:
+        n_cyc, label, rank = _cycles(succ)
+        key = label.astype(np.int64) * cx.n + org
+        order = np.argsort(key, kind="stable")
+        ks = key[order]
+        dup = np.flatnonzero(ks[1:] == ks[:-1])
+        if len(dup) == 0:
+            break
+        # First duplicate pair per ring.
+        _, first = np.unique(label[order[dup]], return_index=True)
+        i = order[dup[first]]
+        j = order[dup[first] + 1]
+        pred = np.empty_like(succ)
+        pred[succ] = np.arange(len(succ))
+        pi, pj = pred[i], pred[j]
+        succ[pi], succ[pj] = j, i
+
+    area = _signed_areas(cx.xy, org, cx.he_dst[B], label, n_cyc)
+    seq = np.lexsort((rank, label))
+    counts = np.bincount(label, minlength=n_cyc)
+    ring_vertices = np.split(org[seq], np.cumsum(counts)[:-1])
+
+    # Parts: kept faces joined across shared kept edges.
+    kf = np.flatnonzero(keep)
+    h = np.flatnonzero(he_keep & tw_keep)
+    a, b = h // 3, twin[h] // 3
+    fid = np.full(cx.m, -1, dtype=np.int64)
+    fid[kf] = np.arange(len(kf))
+    graph = coo_matrix((np.ones(len(h), dtype=np.int8), (fid[a], fid[b])), shape=(len(kf),) * 2)
+    n_comp, comp = connected_components(graph, directed=False)
+    ring_comp = comp[fid[B[seq[np.cumsum(counts) - counts]] // 3]]
+
+    shells = np.flatnonzero(area > 0)
+    shell_comp = ring_comp[shells]
+    if len(np.unique(shell_comp)) != len(shells):  # pragma: no cover - planar theory says no
+        raise RuntimeError("internal error: a part has two outer rings; please report")
+    # Order parts by decreasing shell area (largest first), ties by ring id.
+    part_order = shells[np.lexsort((shells, -area[shells]))]
+    comp_part = np.full(n_comp, -1, dtype=np.int64)
+    comp_part[ring_comp[part_order]] = np.arange(len(part_order))
+    ring_part = comp_part[ring_comp]
+    face_part = np.full(cx.m, -1, dtype=np.int64)
+    face_part[kf] = comp_part[comp]
+    return Boundary(ring_vertices, area, ring_part, part_order, face_part, B)

@@ -1,0 +1,185 @@
+"""The sphere-of-influence diagram of distinct points, as arrays.
+
+:class:`SoidComplex` holds the Delaunay triangulation with its half-edge
+adjacency, the nearest-neighbour radii and the edge and face thresholds.
+Everything here is computed once; a query at a new mu is a threshold test on
+these arrays.  Indices are local to the complex (the distinct, centred points
+it was built on); :mod:`soid_geo.core.diagram` maps them to input indices.
+
+Half-edge ``h = 3 f + k`` runs from ``tri[f, k]`` to ``tri[f, (k + 1) % 3]``
+with face ``f`` on its left (faces are counter-clockwise).
+"""
+
+import numpy as np
+
+from .triangulation import triangulate
+
+__all__ = ["SoidComplex", "group_median"]
+
+_NEXT = np.array([1, 2, 0])
+_PREV = np.array([2, 0, 1])
+
+
+def index_dtype(n):
+    """Smallest signed integer dtype able to index ``n`` items (saves memory at 1M+ points)."""
+    return np.int32 if n < 2**31 - 1 else np.int64
+
+
+def group_median(groups, values, n_groups):
+    """Upper median of ``values`` per integer group id, NaN for empty groups.
+
+    Examples
+    --------
+    >>> group_median(np.array([0, 0, 0, 1]), np.array([3.0, 1.0, 2.0, 5.0]), 3)
+    array([ 2.,  5., nan])
+    """
+    order = np.lexsort((values, groups))
+    counts = np.bincount(groups, minlength=n_groups)
+    starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    out = np.full(n_groups, np.nan)
+    has = counts > 0
+    out[has] = values[order[starts[has] + counts[has] // 2]]
+    return out
+
+
+class SoidComplex:
+    """Delaunay triangulation plus SOID thresholds of distinct, centred points.
+
+    Parameters
+    ----------
+    xy : (n, 2) float64 array
+        Distinct points, centred on the origin for precision.
+    backend : str
+        Triangulation backend, see :func:`soid_geo.core.triangulation.triangulate`.
+    """
+
+    def __init__(self, xy, backend="auto"):
+        self.xy = xy
+        n = len(xy)
+        self.n = n
+        tri, nb, self.backend = triangulate(xy, backend)
+        idt = index_dtype(max(n, 3 * len(tri) + 1))
+        self.tri = tri.astype(idt)
+        self.nb = nb.astype(idt)  # face across half-edge (f, k)
+        m = len(tri)
+        self.m = m
+        # Half-edge endpoints.
+        self.he_org = self.tri.ravel()
+        self.he_dst = self.tri[:, _NEXT].ravel()
+        self.twin = self._twins()
+        d = xy[self.he_dst] - xy[self.he_org]
+        length = np.hypot(d[:, 0], d[:, 1])
+        # A point's nearest neighbour is a Delaunay neighbour, so r comes
+        # from the edges in O(n).  Every edge is the half-edge of some face,
+        # and both of its endpoints are updated.  Points Qhull left out of
+        # every face keep r = inf and stay uncovered at every mu.
+        r = np.full(n, np.inf)
+        np.minimum.at(r, self.he_org, length)
+        np.minimum.at(r, self.he_dst, length)
+        self.r = r
+        self.edge_mu = length / (r[self.he_org] + r[self.he_dst])
+        self.face_mu = self.edge_mu.reshape(m, 3).max(axis=1)
+        # The mu at which each point first lies on a kept face.
+        cover = np.full(n, np.inf)
+        np.minimum.at(cover, self.tri.ravel(), np.repeat(self.face_mu, 3))
+        self.cover_mu = cover
+
+    # -- adjacency ---------------------------------------------------------
+    def _twins(self):
+        """Opposite half-edge of each half-edge, -1 on the convex hull."""
+        m = len(self.tri)
+        g = self.nb.ravel()
+        twin = np.full(3 * m, -1, dtype=self.tri.dtype)
+        has = np.flatnonzero(g >= 0)
+        gf = g[has]
+        # The twin starts where this half-edge ends.
+        col = np.argmax(self.tri[gf] == self.he_dst[has, None], axis=1)
+        twin[has] = 3 * gf + col
+        return twin
+
+    @staticmethod
+    def next_he(h):
+        """Next half-edge in the same face."""
+        return h - h % 3 + _NEXT[h % 3]
+
+    @staticmethod
+    def prev_he(h):
+        """Previous half-edge in the same face."""
+        return h - h % 3 + _PREV[h % 3]
+
+    # -- neighbourhood statistics -----------------------------------------
+    def isolated_points(self, factor):
+        """Points whose radius exceeds ``factor`` times their neighbours' median radius.
+
+        Neighbours already flagged do not count, and flagging repeats until
+        nothing changes, so a few outliers next to each other (whose medians
+        are each other's large radii) are found too.
+        """
+        src = np.concatenate([self.he_org, self.he_dst])
+        dst = np.concatenate([self.he_dst, self.he_org])
+        flagged = np.zeros(self.n, dtype=bool)
+        finite = np.isfinite(self.r)
+        while True:
+            use = ~flagged[dst]
+            ref = group_median(src[use], self.r[dst[use]], self.n)
+            with np.errstate(invalid="ignore"):
+                now = finite & ~(self.r <= factor * ref)  # no inlier neighbour: isolated
+            if (now == flagged).all():
+                return flagged
+            flagged = now
+
+    # -- irregularity intervals -------------------------------------------
+    def free_edge_intervals(self):
+        """Intervals ``[start, end)`` of mu on which each Delaunay edge is free.
+
+        An edge is in the diagram from its own threshold and stops being free
+        when the first of its (at most two) faces enters.  Returns arrays
+        ``(start, end)`` over undirected edges, empty intervals removed.
+        """
+        h = np.flatnonzero((self.twin < 0) | (np.arange(3 * self.m) < self.twin))
+        left = self.face_mu[h // 3]
+        tw = self.twin[h]
+        right = np.where(tw >= 0, self.face_mu[np.maximum(tw, 0) // 3], np.inf)
+        start = self.edge_mu[h]
+        end = np.minimum(left, right)
+        keep = end > start
+        return start[keep], end[keep]
+
+    def nonmanifold_intervals(self):
+        """Intervals ``[start, end)`` of mu on which a vertex is non-manifold.
+
+        Around a vertex, kept faces form fans (runs in the cyclic order of its
+        faces).  When a face enters, the number of fans changes by
+        ``1 - (#of its two neighbours around the vertex already kept)``.  A
+        cumulative sum over the vertex's faces sorted by threshold gives the
+        fan count between consecutive events; two or more fans mean a
+        non-manifold vertex.  Ties are broken by face index, consistently.
+        """
+        m = self.m
+        t = self.face_mu
+        f = np.repeat(np.arange(m), 3)
+        k = np.tile(np.arange(3), m)
+        v = self.tri.ravel()
+        g1 = self.nb[f, k]  # across the edge leaving v
+        g2 = self.nb[f, _PREV[k]]  # across the edge entering v
+
+        def earlier(g):
+            gg = np.maximum(g, 0)
+            return (g >= 0) & ((t[gg] < t[f]) | ((t[gg] == t[f]) & (gg < f)))
+
+        delta = 1 - earlier(g1).astype(np.int8) - earlier(g2).astype(np.int8)
+        order = np.lexsort((f, t[f], v))
+        vs = v[order]
+        ts = t[f][order]
+        dsorted = delta[order].astype(np.int32)
+        running = np.cumsum(dsorted)
+        group_start = np.concatenate([[True], vs[1:] != vs[:-1]])
+        # Restart the running sum at each vertex: subtract the sum before
+        # the first event of its group.
+        first = np.maximum.accumulate(np.where(group_start, np.arange(len(vs)), 0))
+        fans = running - (running - dsorted)[first]
+        nxt_t = np.concatenate([ts[1:], [np.inf]])
+        last = np.concatenate([vs[1:] != vs[:-1], [True]])
+        nxt_t[last] = np.inf
+        bad = (fans >= 2) & (nxt_t > ts)
+        return ts[bad], nxt_t[bad], vs[bad]

@@ -1,0 +1,611 @@
+"""The public core: :class:`Diagram` and its :class:`Reconstruction`.
+
+A :class:`Diagram` validates and merges the input points, centres them,
+triangulates once and precomputes every threshold.  :meth:`Diagram.reconstruct`
+is then a threshold query: a new mu never recomputes the triangulation.
+"""
+
+import numpy as np
+
+from ..errors import (
+    DegenerateInputError,
+    InvalidMuError,
+    InvalidParameterError,
+    InvalidPointsError,
+)
+from .boundary import extract_boundary
+from .complex import SoidComplex
+from .tuning import (
+    AUTO_MIN_HOLE,
+    AUTO_MIN_PART,
+    AUTO_MU_MIN,
+    DEFAULT_OUTLIER_FACTOR,
+    first_regular_mu,
+)
+
+__all__ = ["Diagram", "Reconstruction", "outline", "validate_mu"]
+
+
+def validate_mu(mu):
+    """Return ``mu`` as a float, or ``"auto"``; raise :class:`InvalidMuError` otherwise.
+
+    Examples
+    --------
+    >>> validate_mu("1.2"), validate_mu("auto")
+    (1.2, 'auto')
+    """
+    if isinstance(mu, str):
+        text = mu.strip().lower()
+        if text == "auto":
+            return "auto"
+        try:
+            mu = float(text)
+        except ValueError:
+            raise InvalidMuError(
+                f"mu must be a positive number or 'auto', got {mu!r}"
+            ) from None
+    if isinstance(mu, bool) or not isinstance(mu, (int, float, np.integer, np.floating)):
+        raise InvalidMuError(f"mu must be a positive number or 'auto', got {mu!r}")
+    mu = float(mu)
+    if not np.isfinite(mu) or mu <= 0:
+        raise InvalidMuError(f"mu must be a positive finite number or 'auto', got {mu!r}")
+    return mu
+
+
+def _validate_points(points):
+    try:
+        pts = np.array(points, dtype=np.float64)
+    except (TypeError, ValueError) as err:
+        raise InvalidPointsError(f"points must be an (n, 2) array of numbers: {err}") from None
+    if pts.ndim != 2 or pts.shape[1] != 2:
+        if pts.size == 0:
+            raise InvalidPointsError("no points given: the input is empty")
+        raise InvalidPointsError(
+            f"points must be an (n, 2) array of x, y coordinates, got shape {pts.shape}"
+        )
+    if len(pts) == 0:
+        raise InvalidPointsError("no points given: the input is empty")
+    bad = ~np.isfinite(pts).all(axis=1)
+    if bad.any():
+        rows = np.flatnonzero(bad)
+        raise InvalidPointsError(
+            f"{len(rows)} point(s) have NaN or infinite coordinates (first at row {rows[0]}); "
+            "drop or fix them first"
+        )
+    return pts
+
+
+def _merge(xy, snap):
+    """Representatives of groups of coincident (or within ``snap``) points.
+
+    Returns ``(rep, vertex_of)``: ``rep`` the input index of each distinct
+    point (the smallest index of its group, ascending), ``vertex_of`` the
+    distinct point of each input point.
+    """
+    n = len(xy)
+    if snap > 0:
+        from scipy.sparse import coo_matrix
+        from scipy.sparse.csgraph import connected_components
+        from scipy.spatial import cKDTree
+
+        pairs = cKDTree(xy).query_pairs(snap, output_type="ndarray")
+        graph = coo_matrix((np.ones(len(pairs), np.int8), (pairs[:, 0], pairs[:, 1])), (n, n))
+        _, group = connected_components(graph, directed=False)
+    else:
+        order = np.lexsort((xy[:, 1], xy[:, 0]))
+        s = xy[order]
+        new = np.concatenate([[True], (s[1:] != s[:-1]).any(axis=1)])
+        group = np.empty(n, dtype=np.int64)
+        group[order] = np.cumsum(new) - 1
+    first = np.full(group.max() + 1, n, dtype=np.int64)
+    np.minimum.at(first, group, np.arange(n))
+    rep = np.sort(first)
+    index_of_group = np.empty_like(first)
+    index_of_group[np.argsort(first)] = np.arange(len(first))
+    return rep, index_of_group[group]
+
+
+class _View:
+    """A complex plus the maps between its vertices and the input points."""
+
+    def __init__(self, cx, vertex_input, input_vertex):
+        self.cx = cx
+        self.vertex_input = vertex_input  # complex vertex -> input index
+        self.input_vertex = input_vertex  # input index -> complex vertex or -1
+
+    def auto_mu(self, mu_min):
+        cx = self.cx
+        cover = cx.cover_mu[np.isfinite(cx.cover_mu)]
+        fs, fe = cx.free_edge_intervals()
+        ns, ne, _ = cx.nonmanifold_intervals()
+        starts = np.concatenate([np.zeros(len(cover)), fs, ns])
+        ends = np.concatenate([cover, fe, ne])
+        return first_regular_mu(starts, ends, mu_min)
+
+
+def _points_in_ring(pts, ring_xy):
+    """Crossing-number test of points against one closed ring (vectorised)."""
+    a = ring_xy
+    b = np.roll(ring_xy, -1, axis=0)
+    px = pts[:, None, 0]
+    py = pts[:, None, 1]
+    straddle = (a[None, :, 1] > py) != (b[None, :, 1] > py)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        xcross = a[None, :, 0] + (py - a[None, :, 1]) * (b[None, :, 0] - a[None, :, 0]) / (
+            b[None, :, 1] - a[None, :, 1]
+        )
+    return (np.count_nonzero(straddle & (px < xcross), axis=1) % 2) == 1
+
+
+class Reconstruction:
+    """The region at one mu: rings, labels, irregularities, geometry.
+
+    Created by :meth:`Diagram.reconstruct`; not meant to be built directly.
+
+    Attributes
+    ----------
+    mu : float
+        The mu used.
+    auto : bool
+        Whether mu was chosen automatically.
+    rings : list of lists of int arrays
+        Per part ``[shell, hole, ...]``: indices into :attr:`Diagram.points`,
+        shells counter-clockwise, holes clockwise, open rings.
+    labels : (n,) int array
+        Part index covering each input point, -1 where none does.  A point on
+        two touching parts gets the lower part id.
+    irregularities : dict
+        ``n_free``, ``n_nonman``, ``n_uncov``, ``n_outliers``, ``n_dropped``
+        (counts) and ``free_edges`` ((k, 2) input index pairs),
+        ``nonmanifold_vertices``, ``uncovered_points``, ``outliers``,
+        ``dropped_points`` (input indices).
+    kept_triangles : (k, 3) int array
+        Kept faces as input indices.
+    parameters : dict
+        The options in effect (mu, min_hole, min_part, outliers, ...).
+    """
+
+    def __init__(self, diagram, mu, auto, rings, labels, irregularities, kept, parameters):
+        self._diagram = diagram
+        self.mu = mu
+        self.auto = auto
+        self.rings = rings
+        self.labels = labels
+        self.irregularities = irregularities
+        self.kept_triangles = kept
+        self.parameters = parameters
+        self._geometry = None
+
+    @property
+    def n_parts(self):
+        """Number of parts (polygons)."""
+        return len(self.rings)
+
+    @property
+    def n_holes(self):
+        """Number of holes over all parts."""
+        return sum(len(p) - 1 for p in self.rings)
+
+    @property
+    def geometry(self):
+        """The region as a valid shapely MultiPolygon, vertices from the input points."""
+        if self._geometry is None:
+            from ..geometry import rings_to_multipolygon
+
+            self._geometry = rings_to_multipolygon(self.rings, self._diagram.points)
+        return self._geometry
+
+    def __repr__(self):
+        irr = self.irregularities
+        return (
+            f"<Reconstruction mu={self.mu:.4g}{' (auto)' if self.auto else ''}: "
+            f"{self.n_parts} part(s), {self.n_holes} hole(s), {irr['n_free']} free edge(s), "
+            f"{irr['n_nonman']} non-manifold, {irr['n_uncov']} uncovered>"
+        )
+
+
+class Diagram:
+    """Sphere-of-influence diagram of a planar point set, built once.
+
+    Parameters
+    ----------
+    points : (n, 2) array_like
+        Planar coordinates (a metric projection for geographic data).
+    snap : float, default 0
+        Points closer than this (in coordinate units) are merged into one,
+        whose position is the first of them; exact duplicates are always
+        merged.  Merged points share a label.
+    outlier_factor : float or None, default 3.0
+        For ``mu="auto"``: a point whose nearest-neighbour radius exceeds this
+        many times the median radius of its Delaunay neighbours is an
+        outlier; outliers are left out, labelled -1 and reported, so one
+        isolated point cannot drag the automatic mu towards the convex hull.
+        ``None`` keeps every point.
+    backend : str, default "auto"
+        Triangulation backend (see :mod:`soid_geo.core.triangulation`).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> g = np.mgrid[0:10, 0:10].reshape(2, -1).T.astype(float)
+    >>> d = Diagram(g)
+    >>> round(d.critical_mu, 3)  # the diagonals of a unit grid
+    0.707
+    >>> r = d.reconstruct(mu=1.0)
+    >>> r.n_parts, r.n_holes, r.geometry.area
+    (1, 0, 81.0)
+    """
+
+    def __init__(
+        self, points, *, snap=0.0, outlier_factor=DEFAULT_OUTLIER_FACTOR, backend="auto"
+    ):
+        pts = _validate_points(points)
+        if not (np.isfinite(snap) and snap >= 0):
+            raise InvalidParameterError(f"snap must be a distance >= 0, got {snap!r}")
+        if outlier_factor is not None and not (outlier_factor > 1):
+            raise InvalidParameterError(
+                f"outlier_factor must be a number above 1 or None, got {outlier_factor!r}"
+            )
+        self.points = pts
+        self.snap = float(snap)
+        self.outlier_factor = outlier_factor
+        # Centre on the bounding box so UTM-sized coordinates keep precision.
+        self.offset = (pts.min(axis=0) + pts.max(axis=0)) / 2.0
+        xy = pts - self.offset
+        rep, vertex_of = _merge(xy, self.snap)
+        if len(rep) < 3:
+            raise DegenerateInputError(
+                f"need at least 3 distinct points to outline a region, got {len(rep)}"
+            )
+        sub = xy[rep]
+        scale = np.abs(sub).max()
+        sv = np.linalg.svd((sub - sub.mean(axis=0)) / scale, compute_uv=False)
+        if sv[1] <= 1e-12 * sv[0] * np.sqrt(len(sub)):
+            raise DegenerateInputError(
+                "all points lie on one line: they enclose no region "
+                "(check the coordinate columns, or that the layer is not one road or transect)"
+            )
+        try:
+            cx = SoidComplex(sub, backend)
+        except DegenerateInputError:
+            raise
+        except Exception as err:  # Qhull's own errors on degenerate input
+            if type(err).__name__ == "QhullError":
+                raise DegenerateInputError(
+                    f"the points could not be triangulated (degenerate input): {err}"
+                ) from None
+            raise
+        self._full = _View(cx, rep, vertex_of)
+        self._inliers = None
+        self._auto_mu = {}
+
+    # -- basic facts ---------------------------------------------------------
+    @property
+    def n_points(self):
+        """Number of input points (before merging)."""
+        return len(self.points)
+
+    @property
+    def backend(self):
+        """Name of the triangulation backend used."""
+        return self._full.cx.backend
+
+    @property
+    def triangles(self):
+        """All Delaunay faces, counter-clockwise, as input indices ((m, 3) int)."""
+        return self._full.vertex_input[self._full.cx.tri]
+
+    @property
+    def face_mu(self):
+        """Threshold of each Delaunay face: the mu from which it is kept ((m,) float)."""
+        return self._full.cx.face_mu
+
+    @property
+    def radii(self):
+        """Nearest-neighbour radius of each input point ((n,) float)."""
+        return self._full.cx.r[self._full.input_vertex]
+
+    @property
+    def critical_mu(self):
+        """Smallest mu at which every point lies on a kept face (the paper's critical value)."""
+        c = self._full.cx.cover_mu
+        return float(c[np.isfinite(c)].max())
+
+    def spectrum(self):
+        """The mu-spectrum: sorted face thresholds.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> Diagram(np.array([[0., 0], [1, 0], [0, 1]])).spectrum()
+        array([0.70710678])
+        """
+        return np.sort(self._full.cx.face_mu)
+
+    # -- outliers ------------------------------------------------------------
+    @property
+    def outliers(self):
+        """(n,) bool: points the outlier policy leaves out for ``mu="auto"``."""
+        view = self._inlier_view()
+        return view.input_vertex < 0
+
+    def _inlier_view(self):
+        if self._inliers is None:
+            full = self._full
+            cx = full.cx
+            if self.outlier_factor is None:
+                self._inliers = full
+            else:
+                bad = cx.isolated_points(self.outlier_factor)
+                keep = np.flatnonzero(~bad)
+                if not bad.any() or len(keep) < 3:
+                    self._inliers = full
+                else:
+                    # Outliers change their neighbours' Delaunay faces: the
+                    # inliers get a triangulation of their own, once.
+                    sub = SoidComplex(cx.xy[keep], cx.backend)
+                    new_of_old = np.full(cx.n, -1, dtype=np.int64)
+                    new_of_old[keep] = np.arange(len(keep))
+                    self._inliers = _View(
+                        sub, full.vertex_input[keep], new_of_old[full.input_vertex]
+                    )
+        return self._inliers
+
+    # -- automatic mu --------------------------------------------------------
+    def auto_mu(self, *, mu_min=AUTO_MU_MIN):
+        """The automatic mu: the first regular mu at or above ``mu_min``.
+
+        The smallest mu >= ``mu_min`` at which every point (outliers aside) is
+        covered and there is no free edge and no non-manifold vertex, found
+        from the intervals on which these irregularities exist.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> g = np.mgrid[0:10, 0:10].reshape(2, -1).T.astype(float)
+        >>> Diagram(g).auto_mu()
+        1.0
+        """
+        key = float(mu_min)
+        if key not in self._auto_mu:
+            self._auto_mu[key] = self._inlier_view().auto_mu(key)
+        return self._auto_mu[key]
+
+    # -- queries -------------------------------------------------------------
+    def reconstruct(
+        self, mu=1.0, *, min_hole=None, min_part=None, outliers=None, mu_min=AUTO_MU_MIN
+    ):
+        """The region at ``mu``.
+
+        Parameters
+        ----------
+        mu : float or "auto"
+            Scaling of the spheres of influence (positive), or "auto" for
+            :meth:`auto_mu`.
+        min_hole : float, optional
+            Close holes whose area is below ``min_hole * r**2``, r the mean
+            nearest-neighbour radius on the hole's ring.  Default: off for a
+            numeric mu (no hole is dropped), ``AUTO_MIN_HOLE`` (8) for "auto".
+        min_part : float, optional
+            Drop parts whose area is below ``min_part * r**2`` (r on the
+            shell).  Default: off for numeric mu, ``AUTO_MIN_PART`` for "auto".
+        outliers : {"exclude", "keep"}, optional
+            Whether the outlier policy applies.  Default: "exclude" for "auto",
+            "keep" for a numeric mu (the paper's diagram on all points).
+        mu_min : float, default 1
+            Lower bound for the automatic mu.
+
+        Returns
+        -------
+        Reconstruction
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> g = np.mgrid[0:10, 0:10].reshape(2, -1).T.astype(float)
+        >>> r = Diagram(g).reconstruct("auto")
+        >>> r.mu, r.n_parts, int((r.labels >= 0).sum())
+        (1.0, 1, 100)
+        """
+        mu = validate_mu(mu)
+        auto = mu == "auto"
+        if outliers is None:
+            outliers = "exclude" if auto else "keep"
+        if outliers not in ("exclude", "keep"):
+            raise InvalidParameterError(f"outliers must be 'exclude' or 'keep', got {outliers!r}")
+        if min_hole is None:
+            min_hole = AUTO_MIN_HOLE if auto else 0.0
+        if min_part is None:
+            min_part = AUTO_MIN_PART if auto else 0.0
+        for name, value in (("min_hole", min_hole), ("min_part", min_part)):
+            if not (np.isfinite(value) and value >= 0):
+                raise InvalidParameterError(f"{name} must be a number >= 0, got {value!r}")
+        view = self._inlier_view() if outliers == "exclude" else self._full
+        if auto:
+            mu = view.auto_mu(float(mu_min))
+        params = {
+            "mu": mu,
+            "auto": auto,
+            "min_hole": float(min_hole),
+            "min_part": float(min_part),
+            "outliers": outliers,
+            "outlier_factor": self.outlier_factor,
+            "snap": self.snap,
+            "mu_min": float(mu_min) if auto else None,
+        }
+        return self._reconstruct_view(view, mu, auto, float(min_hole), float(min_part), params)
+
+    def _reconstruct_view(self, view, mu, auto, min_hole, min_part, params):
+        cx = view.cx
+        keep = cx.face_mu <= mu
+        bd = extract_boundary(cx, keep)
+        ring_verts = bd.ring_vertices
+        n_rings = len(ring_verts)
+        lengths = np.array([len(v) for v in ring_verts], dtype=np.int64)
+        area = bd.ring_area
+        ring_part = bd.ring_part
+        drop_ring = np.zeros(n_rings, dtype=bool)
+        drop_part = np.zeros(bd.n_parts, dtype=bool)
+        if n_rings and (min_hole > 0 or min_part > 0):
+            allv = np.concatenate(ring_verts)
+            starts = np.concatenate([[0], np.cumsum(lengths)[:-1]])
+            r_local = np.add.reduceat(cx.r[allv], starts) / lengths
+            small = np.abs(area) < np.where(area < 0, min_hole, min_part) * r_local**2
+            drop_ring = small & (area < 0)
+            drop_part[ring_part[bd.part_shell]] = small[bd.part_shell]
+
+        # Labels: lowest surviving part id among each vertex's kept faces.
+        n_keep_parts = bd.n_parts - int(drop_part.sum())
+        new_id = np.full(bd.n_parts, -1, dtype=np.int64)
+        new_id[~drop_part] = np.arange(n_keep_parts)
+        kf = np.flatnonzero(keep)
+        face_new = new_id[bd.face_part[kf]] if len(kf) else np.zeros(0, np.int64)
+        big = np.iinfo(np.int64).max
+        lab = np.full(cx.n, big, dtype=np.int64)
+        ok = face_new >= 0
+        np.minimum.at(lab, cx.tri[kf[ok]].ravel(), np.repeat(face_new[ok], 3))
+        in_dropped_part = np.zeros(cx.n, dtype=bool)
+        in_dropped_part[cx.tri[kf[~ok]].ravel()] = True
+        in_dropped_part &= lab == big
+
+        # Closed holes: whatever lies inside them (uncovered points, islands)
+        # now belongs to the part around the hole.  One pass per closed hole.
+        island_drop = np.zeros(bd.n_parts, dtype=bool)
+        # A point strictly inside each part: the centroid of one of its faces.
+        part_face = np.full(bd.n_parts, -1, dtype=np.int64)
+        part_face[bd.face_part[kf]] = kf
+        probe = cx.xy[cx.tri[np.maximum(part_face, 0)]].mean(axis=1)
+        for hole in np.flatnonzero(drop_ring & ~drop_part[ring_part]):
+            hxy = cx.xy[ring_verts[hole]]
+            lo, hi = hxy.min(axis=0), hxy.max(axis=0)
+            pid = new_id[ring_part[hole]]
+            cand = np.flatnonzero(
+                (lab == big) & (cx.xy >= lo).all(axis=1) & (cx.xy <= hi).all(axis=1)
+            )
+            if len(cand):
+                lab[cand[_points_in_ring(cx.xy[cand], hxy)]] = pid
+            inbox = np.flatnonzero(
+                ~drop_part & ~island_drop & (probe >= lo).all(axis=1) & (probe <= hi).all(axis=1)
+            )
+            inbox = inbox[inbox != ring_part[hole]]
+            if len(inbox):
+                islands = inbox[_points_in_ring(probe[inbox], hxy)]
+                island_drop[islands] = True
+                lab[np.isin(lab, new_id[islands])] = pid
+        lab[lab == big] = -1
+
+        # Assemble surviving rings per part, shell first.
+        parts = [[] for _ in range(bd.n_parts)]
+        for s in bd.part_shell:
+            parts[ring_part[s]].append(ring_verts[s])
+        for i in np.flatnonzero((area < 0) & ~drop_ring):
+            parts[ring_part[i]].append(ring_verts[i])
+        vin = view.vertex_input
+        alive = ~drop_part & ~island_drop
+        rings = [[vin[r] for r in parts[p]] for p in np.flatnonzero(alive)]
+        if island_drop.any():
+            # Renumber labels to the surviving parts, order kept.
+            remap = np.full(n_keep_parts, -1, dtype=np.int64)
+            remap[new_id[alive]] = np.arange(int(alive.sum()))
+            lab = np.where(lab >= 0, remap[np.maximum(lab, 0)], -1)
+
+        labels = np.full(self.n_points, -1, dtype=np.int64)
+        has_v = view.input_vertex >= 0
+        labels[has_v] = lab[view.input_vertex[has_v]]
+        irr = self._irregularities(view, keep, mu, bd, lab, in_dropped_part)
+        kept = vin[cx.tri[kf[ok]]]
+        return Reconstruction(self, mu, auto, rings, labels, irr, kept, params)
+
+    def _irregularities(self, view, keep, mu, bd, lab, in_dropped_part):
+        cx = view.cx
+        vin = view.vertex_input
+        h = np.arange(3 * cx.m)
+        tw = cx.twin
+        tw_keep = np.where(tw >= 0, keep[np.maximum(tw, 0) // 3], False)
+        free = (
+            ((tw < 0) | (h < tw)) & (cx.edge_mu <= mu) & ~keep[h // 3] & ~tw_keep
+        )
+        fh = np.flatnonzero(free)
+        free_edges = np.column_stack([vin[cx.he_org[fh]], vin[cx.he_dst[fh]]])
+        out_count = np.bincount(cx.he_org[bd.boundary_he], minlength=cx.n)
+        nonman = vin[np.flatnonzero(out_count >= 2)]
+        uncovered = np.flatnonzero((lab < 0) & ~in_dropped_part)
+        # Report every input point (duplicates included) by input index.
+        iv = view.input_vertex
+        uncov_in = np.flatnonzero(np.isin(iv, uncovered))
+        dropped_in = np.flatnonzero(np.isin(iv, np.flatnonzero(in_dropped_part)))
+        outl = np.flatnonzero(iv < 0)
+        return {
+            "n_free": len(free_edges),
+            "n_nonman": len(nonman),
+            "n_uncov": len(uncov_in),
+            "n_outliers": len(outl),
+            "n_dropped": len(dropped_in),
+            "free_edges": free_edges,
+            "nonmanifold_vertices": nonman,
+            "uncovered_points": uncov_in,
+            "outliers": outl,
+            "dropped_points": dropped_in,
+        }
+
+    def profile(self, mus=None):
+        """How parts, holes and irregularities change along mu.
+
+        Parameters
+        ----------
+        mus : array_like, optional
+            The mu values to evaluate.  Default: the critical and the
+            automatic mu and 40 values spread geometrically between half the
+            smaller and twice the larger of them.
+
+        Returns
+        -------
+        dict of arrays
+            ``mu``, ``n_parts``, ``n_holes``, ``n_free``, ``n_nonman``,
+            ``n_uncov``, ``area`` (in coordinate units squared), sorted by mu.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> g = np.mgrid[0:6, 0:6].reshape(2, -1).T.astype(float)
+        >>> p = Diagram(g).profile([0.4, 1.0])
+        >>> p["n_parts"].tolist(), p["n_uncov"].tolist()
+        ([0, 1], [36, 0])
+        """
+        if mus is None:
+            lo = min(self.critical_mu, self.auto_mu())
+            hi = max(self.critical_mu, self.auto_mu())
+            mus = np.concatenate([np.geomspace(lo / 2, hi * 2, 40), [lo, hi]])
+        mus = np.unique(np.array([validate_mu(m) for m in np.atleast_1d(mus)], dtype=float))
+        cols = {k: [] for k in ("n_parts", "n_holes", "n_free", "n_nonman", "n_uncov", "area")}
+        for mu in mus:
+            r = self._reconstruct_view(self._full, mu, False, 0.0, 0.0, {})
+            cols["n_parts"].append(r.n_parts)
+            cols["n_holes"].append(r.n_holes)
+            for k in ("n_free", "n_nonman", "n_uncov"):
+                cols[k].append(r.irregularities[k])
+            cx = self._full.cx
+            tri = cx.xy[cx.tri[cx.face_mu <= mu]]
+            e1, e2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
+            cols["area"].append(0.5 * float(np.sum(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])))
+        out = {"mu": mus}
+        out.update({k: np.asarray(v) for k, v in cols.items()})
+        return out
+
+
+def outline(points, mu=1.0, **kwargs):
+    """The region of ``points`` at ``mu`` as a shapely MultiPolygon.
+
+    Shorthand for ``Diagram(points).reconstruct(mu, ...).geometry``; keyword
+    options of :class:`Diagram` and :meth:`Diagram.reconstruct` are accepted.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> g = np.mgrid[0:5, 0:5].reshape(2, -1).T.astype(float)
+    >>> outline(g, mu=1.0).area
+    16.0
+    """
+    dkeys = {"snap", "outlier_factor", "backend"}
+    d = Diagram(points, **{k: v for k, v in kwargs.items() if k in dkeys})
+    return d.reconstruct(mu, **{k: v for k, v in kwargs.items() if k not in dkeys}).geometry

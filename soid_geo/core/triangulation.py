@@ -1,0 +1,173 @@
+"""Delaunay triangulation backends behind one seam.
+
+A backend takes centred (n, 2) float64 coordinates of distinct points and
+returns ``(triangles, neighbours)``: triangles as an (m, 3) integer array
+oriented counter-clockwise, and neighbours as an (m, 3) array where
+``neighbours[f, k]`` is the face across the half-edge from corner ``k`` to
+corner ``k + 1`` (-1 on the convex hull), or ``None`` when the backend does
+not know them (they are then derived by sorting edge keys).
+
+scipy's Qhull is the default and the fallback that always works; faster
+backends plug in through :func:`register_backend`.
+"""
+
+import numpy as np
+
+from ..errors import InvalidParameterError
+
+__all__ = ["triangulate", "register_backend", "available_backends", "neighbours_from_triangles"]
+
+_BACKENDS = {}
+
+
+def register_backend(name, func, *, priority=0):
+    """Register a triangulation backend.
+
+    Parameters
+    ----------
+    name : str
+        Name users pass as ``backend=``.
+    func : callable
+        ``func(points) -> (triangles, neighbours_or_None)``; it may raise
+        ImportError when its library is missing.
+    priority : int
+        ``backend="auto"`` tries backends from the highest priority down.
+    """
+    _BACKENDS[name] = (priority, func)
+
+
+def available_backends():
+    """Names of the registered backends whose library imports, best first."""
+    names = []
+    for name, (_, func) in sorted(_BACKENDS.items(), key=lambda kv: -kv[1][0]):
+        probe = getattr(func, "available", None)
+        if probe is None or probe():
+            names.append(name)
+    return names
+
+
+def _scipy_backend(points):
+    from scipy.spatial import Delaunay
+
+    # "Qbb Qc Qz Q12" is scipy's default for 2-D; "Qt" would triangulate
+    # non-simplicial facets, which Delaunay already does.
+    tri = Delaunay(points)
+    # scipy's neighbours[f, j] is the face opposite corner j, i.e. across the
+    # edge from corner j+1 to corner j+2: rotate to index by edge start.
+    return tri.simplices, tri.neighbors[:, [2, 0, 1]]
+
+
+register_backend("scipy", _scipy_backend, priority=0)
+
+
+def neighbours_from_triangles(triangles):
+    """Face across each half-edge, found by sorting undirected edge keys.
+
+    Parameters
+    ----------
+    triangles : (m, 3) int array
+        Counter-clockwise triangles.
+
+    Returns
+    -------
+    (m, 3) int64 array
+        ``out[f, k]`` is the face across the edge from corner k to k+1, or -1.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> neighbours_from_triangles(np.array([[0, 1, 2], [2, 1, 3]]))
+    array([[-1,  1, -1],
+           [ 0, -1, -1]])
+    """
+    m = len(triangles)
+    a = triangles.ravel()
+    b = triangles[:, [1, 2, 0]].ravel()
+    lo = np.minimum(a, b).astype(np.int64)
+    hi = np.maximum(a, b).astype(np.int64)
+    key = lo * (int(hi.max(initial=0)) + 1) + hi
+    order = np.argsort(key, kind="stable")
+    ks = key[order]
+    same = ks[1:] == ks[:-1]
+    out = np.full(3 * m, -1, dtype=np.int64)
+    first = order[:-1][same]
+    second = order[1:][same]
+    out[first] = second // 3
+    out[second] = first // 3
+    return out.reshape(m, 3)
+
+
+def _orient_ccw(points, triangles, neighbours):
+    p0 = points[triangles[:, 0]]
+    p1 = points[triangles[:, 1]]
+    p2 = points[triangles[:, 2]]
+    cross = (p1[:, 0] - p0[:, 0]) * (p2[:, 1] - p0[:, 1]) - (p1[:, 1] - p0[:, 1]) * (
+        p2[:, 0] - p0[:, 0]
+    )
+    flip = cross < 0
+    if flip.any():
+        triangles = triangles.copy()
+        triangles[flip] = triangles[flip][:, [0, 2, 1]]
+        if neighbours is not None:
+            # edges (0->1, 1->2, 2->0) become (0->2, 2->1, 1->0): the face
+            # across new edge k is the one across old edge (2, 1, 0)[k].
+            neighbours = neighbours.copy()
+            neighbours[flip] = neighbours[flip][:, [2, 1, 0]]
+    return triangles, neighbours, cross
+
+
+def triangulate(points, backend="auto"):
+    """Delaunay triangulation of distinct, centred points.
+
+    Parameters
+    ----------
+    points : (n, 2) float64 array
+        Distinct points, preferably centred on the origin.
+    backend : str, default "auto"
+        A registered backend name, or "auto" for the best one installed.
+
+    Returns
+    -------
+    triangles : (m, 3) int64 array
+        Counter-clockwise triangles; zero-area faces are dropped.
+    neighbours : (m, 3) int64 array
+        Face across each half-edge (corner k to k+1), -1 where none.
+    backend : str
+        The backend used.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> tri, nb, name = triangulate(np.array([[0., 0], [1, 0], [0, 1], [1, 1]]), "scipy")
+    >>> tri.shape, name
+    ((2, 3), 'scipy')
+    """
+    if backend == "auto":
+        names = available_backends()
+    elif backend in _BACKENDS:
+        names = [backend]
+    else:
+        raise InvalidParameterError(
+            f"unknown triangulation backend {backend!r}; choose one of "
+            f"{sorted(_BACKENDS)} or 'auto'"
+        )
+    last_error = None
+    for name in names:
+        try:
+            triangles, neighbours = _BACKENDS[name][1](points)
+        except ImportError as err:  # library missing: try the next backend
+            last_error = err
+            continue
+        break
+    else:
+        raise InvalidParameterError(f"triangulation backend {backend!r} unavailable: {last_error}")
+    triangles = np.asarray(triangles, dtype=np.int64)
+    if neighbours is not None:
+        neighbours = np.asarray(neighbours, dtype=np.int64)
+    triangles, neighbours, cross = _orient_ccw(points, triangles, neighbours)
+    flat = cross == 0
+    if flat.any() or neighbours is None:
+        # A zero-area face is no region; drop it and rebuild adjacency.
+        triangles = triangles[~flat]
+        neighbours = neighbours_from_triangles(triangles)
+    return triangles, neighbours, name

@@ -1,0 +1,77 @@
+"""Rings of point indices to shapely geometry, vectorised.
+
+The only module of the package proper that builds shapely objects from the
+core's output; polygons are assembled directly from the rings
+(``shapely.linearrings`` and ``shapely.polygons`` with ``indices=``), never by
+unioning triangles.
+"""
+
+import numpy as np
+
+__all__ = ["rings_to_multipolygon", "rings_to_polygons", "triangles_to_polygons"]
+
+
+def _flatten(rings):
+    parts = [ring for part in rings for ring in part]
+    if not parts:
+        return None, None, None
+    verts = np.concatenate(parts)
+    ring_id = np.repeat(np.arange(len(parts)), [len(r) for r in parts])
+    part_of_ring = np.repeat(np.arange(len(rings)), [len(p) for p in rings])
+    return verts, ring_id, part_of_ring
+
+
+def rings_to_polygons(rings, coords):
+    """One shapely Polygon per part.
+
+    Parameters
+    ----------
+    rings : list of lists of int arrays
+        Per part, ``[shell, hole, ...]`` as indices into ``coords`` (open rings).
+    coords : (n, 2) float array
+        Coordinates the indices refer to (typically the source coordinates).
+
+    Returns
+    -------
+    numpy.ndarray of shapely.Polygon
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> xy = np.array([[0., 0], [1, 0], [1, 1], [0, 1]])
+    >>> rings_to_polygons([[np.array([0, 1, 2, 3])]], xy)[0].area
+    1.0
+    """
+    import shapely
+
+    verts, ring_id, part_of_ring = _flatten(rings)
+    if verts is None:
+        return np.empty(0, dtype=object)
+    lr = shapely.linearrings(np.asarray(coords, dtype=float)[verts], indices=ring_id)
+    return shapely.polygons(lr, indices=part_of_ring)
+
+
+def rings_to_multipolygon(rings, coords):
+    """All parts as one shapely MultiPolygon (empty when there are no parts).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> xy = np.array([[0., 0], [1, 0], [1, 1], [0, 1]])
+    >>> rings_to_multipolygon([[np.array([0, 1, 2, 3])]], xy).geom_type
+    'MultiPolygon'
+    """
+    import shapely
+
+    return shapely.multipolygons(rings_to_polygons(rings, coords))
+
+
+def triangles_to_polygons(triangles, coords):
+    """One triangle Polygon per row of ``triangles`` (indices into ``coords``)."""
+    import shapely
+
+    triangles = np.asarray(triangles)
+    if len(triangles) == 0:
+        return np.empty(0, dtype=object)
+    xy = np.asarray(coords, dtype=float)[triangles]  # (k, 3, 2)
+    return shapely.polygons(xy)
