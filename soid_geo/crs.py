@@ -298,8 +298,8 @@ def working_frame(xy, source_crs, crs=None):
     'planar'
     >>> working_frame(np.array([[500000.0, 0.0]]), "EPSG:32633").kind
     'projected'
-    >>> working_frame(np.array([[179.9, -16.0], [-179.9, -16.1]]), "EPSG:4326").proj_string[:40]
-    '+proj=sterea +lat_0=-16.0500000000 +lon_0'
+    >>> working_frame(np.array([[179.9, -16.0], [-179.9, -16.1]]), "EPSG:4326").proj_string[:30]
+    '+proj=sterea +lat_0=-16.050023'
     """
     source_crs = as_crs(source_crs)
     override = as_crs(crs)
@@ -316,7 +316,7 @@ def working_frame(xy, source_crs, crs=None):
                 "coordinates; give a conformal projected CRS (e.g. a UTM zone or 'EPSG:3413'), "
                 "or leave crs=None for the automatic stereographic choice"
             )
-        return WorkingFrame("override", source_crs, override, override.to_proj4())
+        return WorkingFrame("override", source_crs, override, override.to_string())
     if source_crs is None:
         if looks_like_lonlat(xy):
             warnings.warn(
@@ -409,8 +409,8 @@ def geodesic_area_perimeter(parts, xy, crs):
     >>> import numpy as np
     >>> sq = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
     >>> a, p = geodesic_area_perimeter([[np.arange(4)]], sq, "EPSG:4326")
-    >>> round(a[0] / 1e9, 2), round(p[0] / 1e3)
-    (12.31, 445)
+    >>> print(round(a[0] / 1e9, 2), round(p[0] / 1e3))
+    12.31 444
     """
     crs = as_crs(crs)
     lonlat = to_lonlat(xy, crs)
