@@ -1,0 +1,302 @@
+"""Build ``dist/soid_qgis.zip``, the QGIS plugin with the core vendored in.
+
+QGIS ships numpy and scipy but not shapely, pyproj or soid_geo itself, so the
+numpy+scipy core (``soid_geo/core/*.py`` and ``soid_geo/errors.py``) is copied
+into ``soid_qgis/soid_geo_core/`` with its imports rewritten to stay inside
+that folder.  The build then checks that no vendored module imports anything
+but the standard library, numpy, scipy and itself at module level (optional
+imports inside ``try`` blocks or functions are listed, not refused), so the
+zip is proven to need nothing QGIS does not ship.
+
+Run with any Python >= 3.9 (standard library only)::
+
+    python3 qgis_plugin/build.py            # -> dist/soid_qgis.zip
+    python3 qgis_plugin/build.py --vendor-only
+
+Examples
+--------
+>>> rewrite_import_target("errors", 2, {"errors", "diagram"})
+('errors', 1)
+>>> rewrite_import_target("soid_geo.core.diagram", 0, {"errors", "diagram"})
+('diagram', 1)
+"""
+
+import argparse
+import ast
+import re
+import shutil
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+REPO = HERE.parent
+PLUGIN = HERE / "soid_qgis"
+VENDOR = PLUGIN / "soid_geo_core"
+CORE = REPO / "soid_geo" / "core"
+ERRORS = REPO / "soid_geo" / "errors.py"
+ALLOWED_THIRD_PARTY = {"numpy", "scipy"}
+# Fixed timestamp: the same sources give the same zip, byte for byte.
+ZIP_DATE = (2020, 1, 1, 0, 0, 0)
+SKIP_PARTS = {"__pycache__", ".pytest_cache", ".ruff_cache"}
+
+
+class BuildError(Exception):
+    """The sources cannot be vendored or packaged as they are."""
+
+
+def stdlib_names():
+    """Return the top-level module names of the standard library."""
+    names = getattr(sys, "stdlib_module_names", None)
+    if names is None:  # Python 3.9: a conservative list of what the core may use
+        names = {
+            "abc", "collections", "dataclasses", "functools", "itertools", "math",
+            "numbers", "operator", "os", "re", "sys", "typing", "warnings", "enum",
+        }  # fmt: skip
+    return set(names) | {"__future__"}
+
+
+def rewrite_import_target(module, level, vendored):
+    """Say where an import of the core should point once vendored.
+
+    Parameters
+    ----------
+    module : str or None
+        ``node.module`` of an ``ImportFrom`` (``None`` for ``from . import x``).
+    level : int
+        Number of leading dots.
+    vendored : set of str
+        Module names (without ``.py``) present in ``soid_geo_core``.
+
+    Returns
+    -------
+    (str or None, int) or None
+        New ``(module, level)``, or None when the import does not refer to
+        soid_geo and stays as it is.
+    """
+    parts = module.split(".") if module else []
+    if level == 0:
+        if not parts or parts[0] != "soid_geo":
+            return None
+        parts = parts[1:]
+        if parts[:1] == ["core"]:
+            parts = parts[1:]
+    elif level == 1:  # inside soid_geo/core: already relative to the core
+        pass
+    elif level == 2:  # ..errors, ..geometry: relative to soid_geo
+        if parts[:1] == ["core"]:
+            parts = parts[1:]
+    else:
+        raise BuildError(f"import with {level} leading dots reaches outside soid_geo")
+    if parts and parts[0] not in vendored:
+        return ("soid_geo." + ".".join(parts), 0)  # not vendored: stays absolute
+    return (".".join(parts) or None, 1)
+
+
+def _format_from(module, level, names):
+    alias = ", ".join(n.name + (f" as {n.asname}" if n.asname else "") for n in names)
+    return f"from {'.' * level}{module or ''} import {alias}"
+
+
+def vendor_source(text, name, vendored, origin):
+    """Rewrite the soid_geo imports of one module's source text.
+
+    Parameters
+    ----------
+    text : str
+        Source of the module.
+    name : str
+        Its file name, for messages.
+    vendored : set of str
+        Module names present in ``soid_geo_core``.
+    origin : str
+        Header line naming where the file comes from.
+
+    Returns
+    -------
+    str
+        The rewritten source, with a header comment.
+    """
+    tree = ast.parse(text, filename=name)
+    lines = text.splitlines(keepends=True)
+    edits = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            for alias in node.names:
+                if alias.name.split(".")[0] == "soid_geo":
+                    raise BuildError(
+                        f"{name}:{node.lineno}: 'import {alias.name}' cannot be vendored; "
+                        "use 'from ..errors import X' style imports in the core"
+                    )
+        elif isinstance(node, ast.ImportFrom):
+            target = rewrite_import_target(node.module, node.level, vendored)
+            if target == (None, 1) and any(a.name not in vendored for a in node.names):
+                target = ("soid_geo", 0)  # from .. import geometry: not vendored
+            if target is None or target == (node.module, node.level):
+                continue
+            first, last = node.lineno - 1, node.end_lineno - 1
+            head, tail = lines[first][: node.col_offset], lines[last][node.end_col_offset :]
+            if head.strip() or (tail.strip() and not tail.lstrip().startswith("#")):
+                raise BuildError(f"{name}:{node.lineno}: put the import on lines of its own")
+            new = head + _format_from(*target, node.names) + tail
+            edits.append((first, last, new if new.endswith("\n") else new + "\n"))
+    for first, last, new in sorted(edits, reverse=True):
+        lines[first : last + 1] = [new]
+    header = f"# {origin}\n# Vendored by qgis_plugin/build.py: edit the original, not this copy.\n"
+    return header + "".join(lines)
+
+
+def check_imports(folder):
+    """Refuse vendored modules that need more than stdlib, numpy and scipy.
+
+    Returns
+    -------
+    list of str
+        Optional imports (inside ``try`` or a function), for the build log.
+    """
+    stdlib = stdlib_names()
+    local = {p.stem for p in folder.glob("*.py")}
+    optional, refused = [], []
+    for path in sorted(folder.glob("*.py")):
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        guarded = set()
+        for node in ast.walk(tree):
+            if isinstance(node, (ast.Try, ast.FunctionDef, ast.AsyncFunctionDef)):
+                for sub in ast.walk(node):
+                    if sub is not node:
+                        guarded.add(id(sub))
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Import):
+                mods = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                if node.level:
+                    top = (node.module or "").split(".")[0]
+                    if top and top not in local:
+                        refused.append(f"{path.name}:{node.lineno}: relative import of "
+                                       f"missing module {top!r}")
+                    continue
+                mods = [node.module]
+            else:
+                continue
+            for mod in mods:
+                top = mod.split(".")[0]
+                if top in stdlib or top in ALLOWED_THIRD_PARTY:
+                    continue
+                where = f"{path.name}:{node.lineno}: {mod}"
+                (optional if id(node) in guarded else refused).append(where)
+    if refused:
+        raise BuildError(
+            "vendored core needs more than numpy and scipy at import time:\n  "
+            + "\n  ".join(refused)
+        )
+    return optional
+
+
+def git_commit():
+    """Return the short commit of the sources, or 'unknown' outside a git checkout."""
+    try:
+        out = subprocess.run(
+            ["git", "-C", str(REPO), "rev-parse", "--short", "HEAD"],
+            capture_output=True, text=True, check=True,
+        )  # fmt: skip
+        dirty = subprocess.run(
+            ["git", "-C", str(REPO), "status", "--porcelain", "--", "soid_geo"],
+            capture_output=True, text=True, check=True,
+        )  # fmt: skip
+        return out.stdout.strip() + ("+dirty" if dirty.stdout.strip() else "")
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def project_version():
+    """Return the ``version`` of pyproject.toml (the plugin carries the same one)."""
+    text = (REPO / "pyproject.toml").read_text(encoding="utf-8")
+    m = re.search(r'^version\s*=\s*"([^"]+)"', text, flags=re.M)
+    if not m:
+        raise BuildError("no version = \"...\" in pyproject.toml")
+    return m.group(1)
+
+
+def vendor():
+    """Copy the core into ``soid_qgis/soid_geo_core`` with rewritten imports."""
+    sources = sorted(CORE.glob("*.py")) + [ERRORS]
+    if not (CORE / "__init__.py").exists():
+        raise BuildError(f"{CORE}/__init__.py missing: the core is not there yet")
+    vendored = {p.stem for p in sources}
+    commit = git_commit()
+    if VENDOR.exists():
+        shutil.rmtree(VENDOR)
+    VENDOR.mkdir(parents=True)
+    for src in sources:
+        rel = src.relative_to(REPO).as_posix()
+        text = vendor_source(src.read_text(encoding="utf-8"), rel, vendored,
+                             f"Copied from {rel} at {commit}.")
+        (VENDOR / src.name).write_text(text, encoding="utf-8")
+    (VENDOR / "VENDORED.txt").write_text(
+        f"soid_geo core {project_version()} at commit {commit}\n"
+        f"files: {', '.join(sorted(p.name for p in sources))}\n",
+        encoding="utf-8",
+    )
+    return check_imports(VENDOR)
+
+
+def _zip_entry(zf, arcname, data):
+    info = zipfile.ZipInfo(arcname, date_time=ZIP_DATE)
+    info.compress_type = zipfile.ZIP_DEFLATED
+    info.external_attr = (0o40755 << 16) | 0x10 if arcname.endswith("/") else 0o644 << 16
+    zf.writestr(info, data)
+
+
+def package(output):
+    """Write the plugin folder (with the vendored core) into ``output``."""
+    version = project_version()
+    output.parent.mkdir(parents=True, exist_ok=True)
+    files = sorted(
+        p for p in PLUGIN.rglob("*")
+        if p.is_file() and not SKIP_PARTS & set(p.relative_to(PLUGIN).parts)
+        and p.suffix not in (".pyc", ".pyo")
+    )  # fmt: skip
+    dirs = sorted({d for p in files for d in p.relative_to(PLUGIN).parents if str(d) != "."})
+    tmp = output.with_suffix(".zip.tmp")
+    with zipfile.ZipFile(tmp, "w") as zf:
+        _zip_entry(zf, "soid_qgis/", b"")
+        for d in dirs:
+            _zip_entry(zf, f"soid_qgis/{d.as_posix()}/", b"")
+        for p in files:
+            data = p.read_bytes()
+            rel = p.relative_to(PLUGIN).as_posix()
+            if rel == "metadata.txt":
+                text = re.sub(r"^version=.*$", f"version={version}", data.decode("utf-8"),
+                              flags=re.M)
+                data = text.encode("utf-8")
+            _zip_entry(zf, f"soid_qgis/{rel}", data)
+        _zip_entry(zf, "soid_qgis/LICENSE", (REPO / "LICENSE").read_bytes())
+    tmp.replace(output)
+    return len(files) + 1
+
+
+def main(argv=None):
+    """Command line entry point; returns the exit code."""
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--output", type=Path, default=REPO / "dist" / "soid_qgis.zip")
+    parser.add_argument("--vendor-only", action="store_true",
+                        help="refresh soid_qgis/soid_geo_core and stop (for development)")
+    args = parser.parse_args(argv)
+    try:
+        optional = vendor()
+        for where in optional:
+            print(f"build.py: optional import (not needed in QGIS): {where}")
+        if args.vendor_only:
+            print(f"build.py: vendored the core into {VENDOR.relative_to(REPO)}")
+            return 0
+        n = package(args.output)
+    except BuildError as err:
+        print(f"build.py: error: {err}", file=sys.stderr)
+        return 1
+    print(f"build.py: wrote {args.output} ({n} files)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

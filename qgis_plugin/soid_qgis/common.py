@@ -1,0 +1,623 @@
+"""What both algorithms share: reading points, the working plane, geometry, errors.
+
+The algorithms only read parameters, call the bundled core
+(``soid_geo_core``, numpy and scipy only) and write sinks.  Everything that
+touches QGIS objects more than once lives here:
+
+* :func:`read_points` turns a point source (selection honoured, multipoints
+  exploded) into numpy arrays and group codes, checking it really holds
+  points;
+* :func:`working_coordinates` projects lon/lat groups into the core's
+  conformal plane through QGIS's own CRS classes (no pyproj in QGIS);
+* :func:`multipolygon` builds output rings from the *source* coordinates by
+  index, so output vertices are exactly the input points;
+* :class:`Measurer` gives geodesic areas and perimeters (QgsDistanceArea on
+  the ellipsoid), or planar ones for a layer without CRS;
+* :class:`SoidAlgorithm` maps every error to a QgsProcessingException, so a
+  user never sees a Python traceback.
+"""
+
+import configparser
+import os
+import traceback
+
+import numpy as np
+from qgis.core import (
+    QgsCoordinateReferenceSystem,
+    QgsCoordinateTransform,
+    QgsCsException,
+    QgsDistanceArea,
+    QgsFeatureRequest,
+    QgsField,
+    QgsFields,
+    QgsGeometry,
+    QgsLineString,
+    QgsMultiPolygon,
+    QgsPolygon,
+    QgsProcessing,
+    QgsProcessingAlgorithm,
+    QgsProcessingException,
+    QgsProcessingParameterDefinition,
+    QgsProcessingParameterFeatureSource,
+    QgsProcessingParameterField,
+    QgsProcessingParameterNumber,
+    QgsUnitTypes,
+    QgsWkbTypes,
+)
+from qgis.PyQt.QtCore import QCoreApplication, QVariant
+from qgis.PyQt.QtGui import QIcon
+
+from .soid_geo_core import Diagram, conformal_proj_string
+from .soid_geo_core.errors import CRSError, InvalidPointsError, SoidError
+
+HERE = os.path.dirname(__file__)
+STATUS_LEN = 254  # Shapefile's longest string: status texts are cut to it
+
+__all__ = [
+    "SoidAlgorithm",
+    "PointSet",
+    "read_points",
+    "working_coordinates",
+    "transform_array",
+    "multipolygon",
+    "points_wkb",
+    "triangles_wkb",
+    "geometries_from_wkb",
+    "Measurer",
+    "key_fields",
+    "group_label",
+    "group_error_status",
+]
+
+
+def plugin_version():
+    """Return the plugin version from metadata.txt."""
+    meta = configparser.ConfigParser(interpolation=None)
+    meta.read(os.path.join(HERE, "metadata.txt"), encoding="utf-8")
+    return meta.get("general", "version", fallback="unknown")
+
+
+def icon_path(name):
+    """Return the path of an icon of the plugin."""
+    return os.path.join(HERE, "icons", name)
+
+
+def icon(name):
+    """Return an icon of the plugin as a QIcon."""
+    return QIcon(icon_path(name))
+
+
+def tr(text):
+    """Translate ``text`` in the plugin's context."""
+    return QCoreApplication.translate("soid", text)
+
+
+# -- reading ---------------------------------------------------------------
+
+
+class PointSet:
+    """Points read from a source, one row per point (multipoints exploded).
+
+    Attributes
+    ----------
+    xy : (n, 2) float64 array
+        Source coordinates.
+    fid : (n,) int64 array
+        Feature id of each point.
+    feature : (n,) int64 array
+        Index of each point's feature in :attr:`attributes`.
+    codes : (n,) int64 array
+        Group of each point, an index into :attr:`keys`.
+    keys : list
+        Group keys, sorted (``None`` for NULL, last); ``[None]`` without a
+        group field.
+    attributes : list of lists or None
+        Attribute values per feature with a geometry (when asked for).
+    n_skipped : int
+        Features without a geometry, left out.
+    """
+
+    def __init__(self, xy, fid, feature, codes, keys, attributes, n_skipped):
+        self.xy = xy
+        self.fid = fid
+        self.feature = feature
+        self.codes = codes
+        self.keys = keys
+        self.attributes = attributes
+        self.n_skipped = n_skipped
+
+    def groups(self):
+        """Yield ``(key, point indices)`` per group, in key order."""
+        order = np.argsort(self.codes, kind="stable")
+        counts = np.bincount(self.codes, minlength=len(self.keys))
+        yield from zip(self.keys, np.split(order, np.cumsum(counts)[:-1]))
+
+
+def _geometry_kind(wkb_type):
+    return QgsWkbTypes.geometryDisplayString(QgsWkbTypes.geometryType(wkb_type)).lower()
+
+
+def check_point_source(source, name="INPUT"):
+    """Raise a QgsProcessingException unless ``source`` is a point layer with features."""
+    gtype = QgsWkbTypes.geometryType(source.wkbType())
+    if source.wkbType() == QgsWkbTypes.NoGeometry or gtype == QgsWkbTypes.NullGeometry:
+        raise QgsProcessingException(
+            tr(f"{name} has no geometry: soid outlines point layers; choose a layer of points")
+        )
+    if gtype not in (QgsWkbTypes.PointGeometry, QgsWkbTypes.UnknownGeometry):
+        raise QgsProcessingException(
+            tr(
+                f"{name} is a {_geometry_kind(source.wkbType())} layer, but soid outlines "
+                "point layers: give it points (for example run 'Centroids' or "
+                "'Extract vertices' on it first)"
+            )
+        )
+    if source.featureCount() == 0:
+        raise QgsProcessingException(
+            tr(
+                f"{name} has no features, so no points to outline "
+                "(with 'Selected features only', check the selection is not empty)"
+            )
+        )
+
+
+def _plain(value):
+    """Return ``value`` with QGIS's NULL (a null QVariant) as None."""
+    if value is None or (isinstance(value, QVariant) and value.isNull()):
+        return None
+    return value
+
+
+def _sorted_keys(keys):
+    try:
+        return sorted(keys, key=lambda k: (k is None, k if k is not None else 0))
+    except TypeError:  # keys of mixed types: keep the order they came in
+        return list(keys)
+
+
+def read_points(source, group_field, feedback, *, keep_attributes=False, span=(0.0, 20.0)):
+    """Read a point source into a :class:`PointSet`.
+
+    Parameters
+    ----------
+    source : QgsProcessingFeatureSource
+        A point source; a selection (``selectedFeaturesOnly``) is already
+        applied by ``parameterAsSource``.
+    group_field : str or None
+        Field whose values split the points into groups.
+    feedback : QgsProcessingFeedback
+        Progress over ``span`` (percent) and cancellation.
+    keep_attributes : bool
+        Keep every feature's attribute values (for the labels output).
+    span : (float, float)
+        Progress range of the reading.
+
+    Returns
+    -------
+    PointSet or None
+        None when cancelled.
+
+    Raises
+    ------
+    QgsProcessingException
+        When the source is not a point layer, is empty, names an unknown
+        field or has only features without geometry.
+    """
+    check_point_source(source)
+    fields = source.fields()
+    gidx = -1
+    if group_field:
+        gidx = fields.lookupField(group_field)
+        if gidx < 0:
+            raise QgsProcessingException(
+                tr(f"GROUP_FIELD {group_field!r} is not a field of the input layer")
+            )
+    request = QgsFeatureRequest()
+    if not keep_attributes:
+        request.setSubsetOfAttributes([gidx] if gidx >= 0 else [])
+    total = source.featureCount()
+    step = (span[1] - span[0]) / total if total > 0 else 0.0
+    xs, ys, fids, counts, gcodes = [], [], [], [], []
+    code_of = {}
+    attributes = [] if keep_attributes else None
+    n_skipped = 0
+    for i, feat in enumerate(source.getFeatures(request)):
+        if i % 1000 == 0:
+            if feedback.isCanceled():
+                return None
+            feedback.setProgress(span[0] + i * step)
+        geom = feat.geometry()
+        if geom.isNull() or geom.isEmpty():
+            n_skipped += 1
+            continue
+        gtype = QgsWkbTypes.geometryType(geom.wkbType())
+        if gtype != QgsWkbTypes.PointGeometry:
+            raise QgsProcessingException(
+                tr(
+                    f"feature {feat.id()} is a {_geometry_kind(geom.wkbType())}, not a point: "
+                    "soid outlines points only"
+                )
+            )
+        if geom.isMultipart():
+            pts = geom.asMultiPoint()
+            xs.extend(p.x() for p in pts)
+            ys.extend(p.y() for p in pts)
+            count = len(pts)
+        else:
+            p = geom.constGet()
+            xs.append(p.x())
+            ys.append(p.y())
+            count = 1
+        key = _plain(feat.attribute(gidx)) if gidx >= 0 else None
+        code = code_of.setdefault(key, len(code_of))
+        fids.append(feat.id())
+        counts.append(count)
+        gcodes.append(code)
+        if keep_attributes:
+            attributes.append(feat.attributes())
+    if not xs:
+        raise QgsProcessingException(
+            tr(f"INPUT has no points: all {n_skipped} feature(s) have an empty geometry")
+        )
+    counts = np.array(counts, dtype=np.int64)
+    fid = np.repeat(np.array(fids, dtype=np.int64), counts)
+    feature = np.repeat(np.arange(len(counts), dtype=np.int64), counts)
+    first_codes = np.array(gcodes, dtype=np.int64)
+    keys = _sorted_keys(list(code_of))
+    rank = np.empty(len(keys), dtype=np.int64)
+    rank[[code_of[k] for k in keys]] = np.arange(len(keys))
+    codes = np.repeat(rank[first_codes], counts)
+    xy = np.column_stack([np.asarray(xs, dtype=np.float64), np.asarray(ys, dtype=np.float64)])
+    feedback.setProgress(span[1])
+    return PointSet(xy, fid, feature, codes, keys, attributes, n_skipped)
+
+
+# -- the working plane -------------------------------------------------------
+
+
+def transform_array(transform, xy):
+    """Transform an (n, 2) array with a QgsCoordinateTransform, in C++.
+
+    The points go through one QgsLineString (transformed in one call) and come
+    back through the buffer of a QPolygonF, so no Python loop runs per point.
+    """
+    if len(xy) == 0:
+        return np.zeros((0, 2))
+    line = QgsLineString(xy[:, 0].tolist(), xy[:, 1].tolist())
+    line.transform(transform)
+    poly = line.asQPolygonF()
+    ptr = poly.data()
+    ptr.setsize(16 * len(poly))  # QPointF: two doubles
+    return np.frombuffer(ptr, dtype=np.float64).reshape(-1, 2).copy()
+
+
+def working_coordinates(xy, crs, context):
+    """Coordinates the diagram is computed in, and the PROJ string used (or None).
+
+    Projected layers and layers without CRS are used as they are; lon/lat
+    layers go into the core's oblique stereographic projection centred on
+    the points (conformal, and circle-preserving, so the planar diagram is
+    the spherical one).
+
+    Raises
+    ------
+    CRSError
+        When QGIS cannot build the projection or transform the points; an
+        ExtentError (a CRSError) when the points spread over a hemisphere.
+    """
+    if not crs.isValid() or not crs.isGeographic():
+        return xy, None
+    proj = conformal_proj_string(xy[:, 0], xy[:, 1])
+    dest = QgsCoordinateReferenceSystem.fromProj(proj)
+    if not dest.isValid():  # pragma: no cover - PROJ always knows sterea
+        raise CRSError(f"QGIS could not build the conformal projection {proj!r}")
+    transform = QgsCoordinateTransform(crs, dest, context.transformContext())
+    try:
+        return transform_array(transform, xy), proj
+    except QgsCsException as err:
+        raise CRSError(f"could not project the points to {proj!r}: {err}") from None
+
+
+# -- geometry ----------------------------------------------------------------
+
+
+def _ring(xy, idx):
+    closed = np.append(idx, idx[:1])
+    return QgsLineString(xy[closed, 0].tolist(), xy[closed, 1].tolist())
+
+
+def multipolygon(rings, xy):
+    """Build a MultiPolygon QgsGeometry from core rings and source coordinates.
+
+    Parameters
+    ----------
+    rings : list of lists of int arrays
+        ``Reconstruction.rings``: per part ``[shell, hole, ...]``, open rings
+        of indices into ``xy``.
+    xy : (n, 2) array
+        The source coordinates of the points given to the core.
+
+    Returns
+    -------
+    QgsGeometry
+        An empty MultiPolygon when there are no rings.
+    """
+    mp = QgsMultiPolygon()
+    for part in rings:
+        poly = QgsPolygon()
+        poly.setExteriorRing(_ring(xy, part[0]))
+        for hole in part[1:]:
+            poly.addInteriorRing(_ring(xy, hole))
+        mp.addGeometry(poly)
+    return QgsGeometry(mp)
+
+
+_POINT_WKB = np.dtype([("order", "u1"), ("type", "<u4"), ("x", "<f8"), ("y", "<f8")])
+_TRIANGLE_WKB = np.dtype(
+    [("order", "u1"), ("type", "<u4"), ("rings", "<u4"), ("n", "<u4"), ("xy", "<f8", (8,))]
+)
+
+
+def points_wkb(xy):
+    """Return little-endian WKB Points for an (n, 2) array, as one buffer of fixed-size records."""
+    rec = np.zeros(len(xy), dtype=_POINT_WKB)
+    rec["order"], rec["type"] = 1, 1
+    rec["x"], rec["y"] = xy[:, 0], xy[:, 1]
+    return rec.tobytes(), _POINT_WKB.itemsize
+
+
+def triangles_wkb(xy, triangles):
+    """Return little-endian WKB Polygons for (m, 3) index triangles into ``xy``, fixed-size."""
+    rec = np.zeros(len(triangles), dtype=_TRIANGLE_WKB)
+    rec["order"], rec["type"], rec["rings"], rec["n"] = 1, 3, 1, 4
+    closed = np.column_stack([triangles, triangles[:, :1]])
+    rec["xy"] = xy[closed].reshape(len(triangles), 8)
+    return rec.tobytes(), _TRIANGLE_WKB.itemsize
+
+
+def geometries_from_wkb(buffer, size):
+    """Yield a QgsGeometry per fixed-size WKB record of ``buffer``."""
+    for start in range(0, len(buffer), size):
+        geom = QgsGeometry()
+        geom.fromWkb(buffer[start : start + size])
+        yield geom
+
+
+class Measurer:
+    """Area and perimeter of output geometries.
+
+    Geodesic (QgsDistanceArea on the ellipsoid of the processing context, or
+    of the layer's CRS) for a layer with a CRS; planar, in layer units, for a
+    layer without one (image-like dot patterns).
+
+    Attributes
+    ----------
+    planar : bool
+        True without CRS: fields ``area`` and ``perim`` replace ``area_m2`` and
+        ``perim_m``.
+    ellipsoid : str or None
+        The ellipsoid measured on.
+    """
+
+    def __init__(self, crs, context):
+        self.planar = not crs.isValid()
+        self.ellipsoid = None
+        if self.planar:
+            return
+        self.da = QgsDistanceArea()
+        self.da.setSourceCrs(crs, context.transformContext())
+        for ellipsoid in (context.ellipsoid(), crs.ellipsoidAcronym(), "EPSG:7030"):
+            if ellipsoid and ellipsoid.upper() != "NONE" and self.da.setEllipsoid(ellipsoid):
+                if self.da.willUseEllipsoid():
+                    self.ellipsoid = ellipsoid
+                    break
+
+    @property
+    def field_names(self):
+        """Return the names of the area and perimeter fields."""
+        return ("area", "perim") if self.planar else ("area_m2", "perim_m")
+
+    def measure(self, geometry, rings, xy):
+        """Return ``(area, perimeter)`` of one output geometry."""
+        if self.planar:
+            return planar_measures(rings, xy)
+        area = self.da.measureArea(geometry)
+        perim = self.da.measurePerimeter(geometry)
+        return (
+            self.da.convertAreaMeasurement(area, QgsUnitTypes.AreaSquareMeters),
+            self.da.convertLengthMeasurement(perim, QgsUnitTypes.DistanceMeters),
+        )
+
+
+def planar_measures(rings, xy):
+    """Return planar ``(area, perimeter)`` of core rings (shells CCW, holes CW), shoelace.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> sq = np.array([[0.0, 0], [2, 0], [2, 2], [0, 2]])
+    >>> planar_measures([[np.arange(4)]], sq)
+    (4.0, 8.0)
+    """
+    flat = [r for part in rings for r in part]
+    if not flat:
+        return 0.0, 0.0
+    idx = np.concatenate(flat)
+    nxt = np.concatenate([np.roll(r, -1) for r in flat])
+    a, b = xy[idx], xy[nxt]
+    area = 0.5 * float(np.sum(a[:, 0] * b[:, 1] - b[:, 0] * a[:, 1]))  # holes are negative
+    perim = float(np.hypot(*(b - a).T).sum())
+    return area, perim
+
+
+# -- fields ------------------------------------------------------------------
+
+
+def key_fields(source, group_field):
+    """Return the QgsFields holding the group key (empty without a group field)."""
+    out = QgsFields()
+    if group_field:
+        out.append(QgsField(source.fields().field(group_field)))
+    return out
+
+
+def group_label(key, group_field):
+    """Return how a group is named in log messages."""
+    return f"{group_field}={key!r}" if group_field else "all points"
+
+
+def group_error_status(err):
+    """Return the status text of a group the core could not outline."""
+    return str(err)[:STATUS_LEN]
+
+
+def string_field(name, length=STATUS_LEN):
+    """Return a QgsField of type string."""
+    return QgsField(name, QVariant.String, "String", length)
+
+
+# -- the algorithm base ------------------------------------------------------
+
+
+class SoidAlgorithm(QgsProcessingAlgorithm):
+    """Base of the soid algorithms: shared parameters, errors never as tracebacks."""
+
+    INPUT = "INPUT"
+    GROUP_FIELD = "GROUP_FIELD"
+    SNAP = "SNAP"
+    OUTLIER_FACTOR = "OUTLIER_FACTOR"
+
+    ICON = "soid.svg"
+
+    def tr(self, text):
+        """Translate ``text``."""
+        return tr(text)
+
+    def createInstance(self):
+        """Return a new instance, as Processing runs a copy of each algorithm."""
+        return type(self)()
+
+    def icon(self):
+        """Return the algorithm icon."""
+        return icon(self.ICON)
+
+    def svgIconPath(self):
+        """Return the path of the algorithm icon."""
+        return icon_path(self.ICON)
+
+    def group(self):
+        """Return the toolbox group."""
+        return self.tr("Point outlines")
+
+    def groupId(self):
+        """Return the toolbox group id."""
+        return "outlines"
+
+    # -- parameters shared by both algorithms --------------------------------
+    def add_input_parameters(self):
+        """Add INPUT and GROUP_FIELD."""
+        p = QgsProcessingParameterFeatureSource(
+            self.INPUT, self.tr("Input point layer"), [QgsProcessing.TypeVectorPoint]
+        )
+        p.setHelp(
+            self.tr(
+                "Points sampling the region(s) to outline (multipoints are exploded). "
+                "With 'Selected features only', only the selection is used."
+            )
+        )
+        self.addParameter(p)
+        p = QgsProcessingParameterField(
+            self.GROUP_FIELD,
+            self.tr("Group field (one outline per value)"),
+            parentLayerParameterName=self.INPUT,
+            optional=True,
+        )
+        p.setHelp(self.tr("Points with the same value are outlined together; NULL is a group."))
+        self.addParameter(p)
+
+    def add_diagram_parameters(self):
+        """Add the advanced SNAP and OUTLIER_FACTOR parameters of the core's Diagram."""
+        p = QgsProcessingParameterNumber(
+            self.SNAP,
+            self.tr("Snap distance (points closer are merged)"),
+            QgsProcessingParameterNumber.Double,
+            defaultValue=0.0,
+            minValue=0.0,
+        )
+        p.setHelp(
+            self.tr(
+                "Points closer than this are merged into one (exact duplicates always are): "
+                "near-duplicates otherwise stay uncovered up to a huge mu. In layer units, "
+                "or metres for a lon/lat layer."
+            )
+        )
+        p.setFlags(p.flags() | QgsProcessingParameterDefinition.FlagAdvanced)
+        self.addParameter(p)
+        p = QgsProcessingParameterNumber(
+            self.OUTLIER_FACTOR,
+            self.tr("Outlier factor for automatic mu (0: keep every point)"),
+            QgsProcessingParameterNumber.Double,
+            defaultValue=3.0,
+            minValue=0.0,
+        )
+        p.setHelp(
+            self.tr(
+                "With automatic mu, a point whose nearest-neighbour distance exceeds this many "
+                "times the median of its Delaunay neighbours' is an outlier: left out and "
+                "reported, so one stray point cannot inflate mu. 0 keeps every point."
+            )
+        )
+        p.setFlags(p.flags() | QgsProcessingParameterDefinition.FlagAdvanced)
+        self.addParameter(p)
+
+    def diagram_options(self, parameters, context):
+        """Return the keyword options of the core's Diagram from the parameters."""
+        factor = self.parameterAsDouble(parameters, self.OUTLIER_FACTOR, context)
+        return {
+            "snap": self.parameterAsDouble(parameters, self.SNAP, context),
+            "outlier_factor": None if factor == 0 else factor,
+        }
+
+    def optional_double(self, parameters, name, context):
+        """Return an optional number parameter, or None when it is not set."""
+        value = parameters.get(name)
+        if value is None or (isinstance(value, str) and not value.strip()):
+            return None
+        return self.parameterAsDouble(parameters, name, context)
+
+    @staticmethod
+    def validate_options(diagram_options, **reconstruct_options):
+        """Check the core options on a tiny triangle, before a long read.
+
+        The core stays the one place that knows the valid ranges: this raises
+        its InvalidParameterError (a SoidError) for a bad value.
+        """
+        tiny = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+        Diagram(tiny, **diagram_options).reconstruct(**reconstruct_options)
+
+    # -- errors --------------------------------------------------------------
+    def processAlgorithm(self, parameters, context, feedback):
+        """Run :meth:`process`, turning every error into a QgsProcessingException."""
+        try:
+            return self.process(parameters, context, feedback)
+        except QgsProcessingException:
+            raise
+        except SoidError as err:
+            raise QgsProcessingException(str(err)) from None
+        except Exception as err:  # a bug: say so, keep the traceback out of sight
+            feedback.pushDebugInfo(traceback.format_exc())
+            raise QgsProcessingException(
+                self.tr(
+                    f"soid failed unexpectedly ({type(err).__name__}: {err}). "
+                    "Please report it with the log, which holds the details."
+                )
+            ) from None
+
+    def process(self, parameters, context, feedback):  # pragma: no cover - abstract
+        """Do the work; subclasses implement it."""
+        raise NotImplementedError
+
+    @staticmethod
+    def group_errors():
+        """Return the errors that empty one group instead of stopping the run."""
+        return (InvalidPointsError, CRSError, QgsCsException)

@@ -1,0 +1,210 @@
+"""``soid:spectrum``: how parts, holes and irregularities change along mu."""
+
+import numpy as np
+from qgis.core import (
+    QgsFeature,
+    QgsFeatureSink,
+    QgsField,
+    QgsFields,
+    QgsProcessing,
+    QgsProcessingException,
+    QgsProcessingOutputNumber,
+    QgsProcessingParameterFeatureSink,
+    QgsProcessingParameterNumber,
+    QgsWkbTypes,
+)
+from qgis.PyQt.QtCore import QVariant
+
+from .common import (
+    SoidAlgorithm,
+    check_point_source,
+    group_error_status,
+    group_label,
+    key_fields,
+    read_points,
+    string_field,
+    working_coordinates,
+)
+from .soid_geo_core import Diagram
+from .soid_geo_core.errors import InvalidParameterError
+
+COUNTS = ("n_parts", "n_holes", "n_free", "n_nonman", "n_uncov")
+
+HELP = """
+<p>Tabulates the <b>mu-spectrum</b> of the sphere-of-influence diagram: for a
+range of mu, the number of parts and holes and the irregularities
+(<code>n_free</code> free edges, <code>n_nonman</code> non-manifold points,
+<code>n_uncov</code> points outside the region) and the planar area of the kept
+triangles (<code>area_plane</code>, in layer units squared, or square metres of
+the conformal projection for a lon/lat layer). One table per group, computed
+from one triangulation: every mu is a threshold query.</p>
+<p>Two rows are marked in <code>event</code>: the <b>critical</b> mu (the smallest
+at which every point is on a kept triangle) and the <b>auto</b> mu (the smallest
+mu &ge; 1 with no irregularity, outliers left out) that "Outline points" uses with
+automatic mu. Plot <code>n_holes</code> against <code>mu</code> to see where false holes
+close and true ones stay: plateaus are stable choices.</p>
+<p>Default range: from half the smaller to twice the larger of the critical and the
+automatic mu, in geometric steps.</p>
+"""
+
+
+class SpectrumAlgorithm(SoidAlgorithm):
+    """Processing algorithm ``soid:spectrum``."""
+
+    MU_MIN = "MU_MIN"
+    MU_MAX = "MU_MAX"
+    STEPS = "STEPS"
+    OUTPUT = "OUTPUT"
+    CRITICAL_MU = "CRITICAL_MU"
+    AUTO_MU = "AUTO_MU"
+    N_ROWS = "N_ROWS"
+
+    ICON = "spectrum.svg"
+
+    def name(self):
+        """Return the algorithm name (id ``soid:spectrum``)."""
+        return "spectrum"
+
+    def displayName(self):
+        """Return the name shown in the toolbox."""
+        return self.tr("mu spectrum (SOID)")
+
+    def tags(self):
+        """Return search tags."""
+        return self.tr("mu,spectrum,profile,critical,holes,parts,concave,hull,outline").split(",")
+
+    def shortDescription(self):
+        """Return the one-line description."""
+        return self.tr("Parts, holes and irregularities along mu, with the critical and auto mu.")
+
+    def shortHelpString(self):
+        """Return the help shown next to the dialog."""
+        return self.tr(HELP)
+
+    def initAlgorithm(self, config=None):
+        """Declare parameters and outputs."""
+        self.add_input_parameters()
+        for name, text in (
+            (self.MU_MIN, "Smallest mu (empty: half the critical or auto mu)"),
+            (self.MU_MAX, "Largest mu (empty: twice the critical or auto mu)"),
+        ):
+            p = QgsProcessingParameterNumber(
+                name, self.tr(text), QgsProcessingParameterNumber.Double,
+                optional=True, minValue=0.0,
+            )  # fmt: skip
+            p.setHelp(self.tr("Range of the table (> 0); the critical and auto mu are always in."))
+            self.addParameter(p)
+        p = QgsProcessingParameterNumber(
+            self.STEPS, self.tr("Number of mu values"), QgsProcessingParameterNumber.Integer,
+            defaultValue=40, minValue=2, maxValue=100000,
+        )  # fmt: skip
+        p.setHelp(self.tr("mu values spread geometrically over the range."))
+        self.addParameter(p)
+        self.add_diagram_parameters()
+        self.addParameter(
+            QgsProcessingParameterFeatureSink(
+                self.OUTPUT, self.tr("mu spectrum"), QgsProcessing.TypeVector
+            )
+        )
+        for name, text in (
+            (self.CRITICAL_MU, "Critical mu (largest)"), (self.AUTO_MU, "Automatic mu (largest)"),
+            (self.N_ROWS, "Number of rows"),
+        ):  # fmt: skip
+            self.addOutput(QgsProcessingOutputNumber(name, self.tr(text)))
+
+    def process(self, parameters, context, feedback):
+        """Tabulate the spectrum of each group."""
+        source = self.parameterAsSource(parameters, self.INPUT, context)
+        if source is None:
+            raise QgsProcessingException(self.invalidSourceError(parameters, self.INPUT))
+        check_point_source(source)
+        group_field = self.parameterAsString(parameters, self.GROUP_FIELD, context) or None
+        lo = self.optional_double(parameters, self.MU_MIN, context)
+        hi = self.optional_double(parameters, self.MU_MAX, context)
+        steps = self.parameterAsInt(parameters, self.STEPS, context)
+        for name, value in ((self.MU_MIN, lo), (self.MU_MAX, hi)):
+            if value is not None and not value > 0:
+                raise InvalidParameterError(f"{name} must be a positive number, got {value:g}")
+        if lo is not None and hi is not None and not lo < hi:
+            raise InvalidParameterError(f"MU_MIN ({lo:g}) must be smaller than MU_MAX ({hi:g})")
+        dopts = self.diagram_options(parameters, context)
+        self.validate_options(dopts)
+
+        crs = source.sourceCrs()
+        fields = QgsFields(key_fields(source, group_field))
+        for name in ("mu",) + COUNTS + ("area_plane",):
+            fields.append(QgsField(name, QVariant.Double if "mu" in name or "area" in name
+                                   else QVariant.Int))  # fmt: skip
+        fields.append(string_field("event", 16))
+        fields.append(string_field("status"))
+        sink, dest = self.parameterAsSink(
+            parameters, self.OUTPUT, context, fields, QgsWkbTypes.NoGeometry
+        )
+        if sink is None:
+            raise QgsProcessingException(self.invalidSinkError(parameters, self.OUTPUT))
+        data = read_points(source, group_field, feedback, span=(0.0, 20.0))
+        if data is None:
+            return {}
+        crit_all, auto_all, n_rows = [], [], 0
+        done, total = 0, len(data.xy)
+        has_key = bool(group_field)
+        for key, idx in data.groups():
+            if feedback.isCanceled():
+                break
+            prefix = [key] if has_key else []
+            label = group_label(key, group_field)
+            try:
+                work, _ = working_coordinates(data.xy[idx], crs, context)
+                diagram = Diagram(work, **dopts)
+                crit, auto = diagram.critical_mu, diagram.auto_mu()
+                prof = diagram.profile(self._mus(crit, auto, lo, hi, steps))
+            except self.group_errors() as err:
+                status = group_error_status(err)
+                feedback.pushWarning(self.tr(f"{label}: no spectrum: {status}"))
+                rows = [prefix + [None] * (2 + len(COUNTS)) + ["", status]]
+            else:
+                crit_all.append(crit)
+                auto_all.append(auto)
+                rows = self._rows(prof, crit, auto, prefix)
+                feedback.pushInfo(
+                    self.tr(f"{label}: critical mu {crit:.6g}, auto mu {auto:.6g}, "
+                            f"{len(rows)} rows")
+                )  # fmt: skip
+            feats = []
+            for attrs in rows:
+                feat = QgsFeature(fields)
+                feat.setAttributes(attrs)
+                feats.append(feat)
+            if not sink.addFeatures(feats, QgsFeatureSink.FastInsert):
+                raise QgsProcessingException(self.writeFeatureError(sink, parameters, self.OUTPUT))
+            n_rows += len(rows)
+            done += len(idx)
+            feedback.setProgress(20.0 + 80.0 * done / total)
+        return {
+            self.OUTPUT: dest,
+            self.CRITICAL_MU: max(crit_all) if crit_all else None,
+            self.AUTO_MU: max(auto_all) if auto_all else None,
+            self.N_ROWS: n_rows,
+        }
+
+    @staticmethod
+    def _mus(crit, auto, lo, hi, steps):
+        lo = min(crit, auto) / 2 if lo is None else lo
+        hi = max(crit, auto) * 2 if hi is None else hi
+        if not lo < hi:  # only one bound given, beyond the default other one
+            lo, hi = (lo, lo * 4) if hi == max(crit, auto) * 2 else (hi / 4, hi)
+        return np.unique(np.concatenate([np.geomspace(lo, hi, steps), [crit, auto]]))
+
+    @staticmethod
+    def _rows(prof, crit, auto, prefix):
+        rows = []
+        for i, mu in enumerate(prof["mu"]):
+            event = " ".join(
+                name for name, value in (("critical", crit), ("auto", auto))
+                if np.isclose(mu, value, rtol=1e-12, atol=0)
+            )  # fmt: skip
+            rows.append(
+                prefix + [float(mu)] + [int(prof[k][i]) for k in COUNTS]
+                + [float(prof["area"][i]), event, "ok"]
+            )  # fmt: skip
+        return rows

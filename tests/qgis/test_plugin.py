@@ -1,0 +1,100 @@
+"""The plugin as QGIS loads it from the zip: metadata, provider, algorithms, vendored core."""
+
+import ast
+import configparser
+import sys
+from pathlib import Path
+
+import pytest
+from helpers import core
+
+
+def plugin_dir():
+    import soid_qgis
+
+    return Path(soid_qgis.__file__).parent
+
+
+def test_metadata_declares_a_processing_provider(qgis):
+    meta = configparser.ConfigParser(interpolation=None)
+    meta.read(plugin_dir() / "metadata.txt", encoding="utf-8")
+    general = meta["general"]
+    assert general["hasProcessingProvider"] == "yes"
+    assert general["qgisMinimumVersion"] == "3.22"
+    for key in ("name", "description", "version", "author", "about", "icon"):
+        assert general[key].strip(), key
+    assert (plugin_dir() / general["icon"]).is_file()
+
+
+def test_metadata_version_is_the_project_version(qgis):
+    import re
+
+    from helpers import REPO
+
+    pyproject = (REPO / "pyproject.toml").read_text(encoding="utf-8")
+    version = re.search(r'^version\s*=\s*"([^"]+)"', pyproject, flags=re.M).group(1)
+    meta = configparser.ConfigParser(interpolation=None)
+    meta.read(plugin_dir() / "metadata.txt", encoding="utf-8")
+    assert meta["general"]["version"] == version
+
+
+def test_provider_and_algorithms_are_registered(qgis):
+    from qgis.core import QgsApplication
+
+    provider = QgsApplication.processingRegistry().providerById("soid")
+    assert provider is not None
+    assert {a.id() for a in provider.algorithms()} == {"soid:outline", "soid:spectrum"}
+    assert not provider.icon().isNull()
+
+
+@pytest.mark.parametrize("alg_id", ["soid:outline", "soid:spectrum"])
+def test_each_algorithm_has_help_an_icon_and_parameter_help(qgis, alg_id):
+    from qgis.core import QgsApplication
+    from qgis.PyQt.QtSvg import QSvgRenderer
+
+    alg = QgsApplication.processingRegistry().algorithmById(alg_id)
+    assert len(alg.shortHelpString()) > 200
+    assert alg.shortDescription() and alg.displayName()
+    assert QSvgRenderer(alg.svgIconPath()).isValid()
+    assert not alg.icon().isNull()
+    inputs = [p for p in alg.parameterDefinitions() if not p.isDestination()]
+    missing = [p.name() for p in inputs if not p.help()]
+    assert not missing, f"parameters without help: {missing}"
+
+
+def test_plugin_works_without_iface_and_unloads(qgis):
+    import soid_qgis
+    from qgis.core import QgsApplication
+
+    other = soid_qgis.classFactory(None)
+    registry = QgsApplication.processingRegistry()
+    qgis.plugin.unload()
+    assert registry.providerById("soid") is None
+    other.initGui()  # no GUI is touched: works with iface=None
+    assert registry.providerById("soid") is not None
+    other.unload()
+    assert registry.providerById("soid") is None
+    qgis.plugin.initProcessing()
+    assert registry.algorithmById("soid:outline") is not None
+
+
+def test_core_is_vendored_and_needs_only_numpy_and_scipy(qgis):
+    vendored = plugin_dir() / "soid_geo_core"
+    assert (vendored / "diagram.py").is_file() and (vendored / "errors.py").is_file()
+    allowed = set(sys.stdlib_module_names) | {"numpy", "scipy"}
+    for path in vendored.glob("*.py"):
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        for node in tree.body:  # module level: what importing the core needs
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom) and node.level == 0:
+                names = [node.module]
+            else:
+                continue
+            for name in names:
+                assert name.split(".")[0] in allowed, f"{path.name} imports {name}"
+    assert core().Diagram is not None
+    # Neither the source tree nor shapely/pyproj was used by anything so far.
+    assert "soid_geo" not in sys.modules
+    for mod in ("shapely", "pyproj", "geopandas"):
+        assert mod not in sys.modules, mod
