@@ -385,7 +385,8 @@ def read_layer(path, *, layer=None, where=None, engine="pyogrio", check=True):
     >>> import os, tempfile
     >>> import geopandas as gpd
     >>> path = os.path.join(tempfile.mkdtemp(), "pts.geojson")
-    >>> pts = gpd.GeoDataFrame({"k": [1, 2]}, geometry=gpd.points_from_xy([0, 1], [0, 1]), crs=3857)
+    >>> xy = gpd.points_from_xy([0, 1], [0, 1])
+    >>> pts = gpd.GeoDataFrame({"k": [1, 2]}, geometry=xy, crs=3857)
     >>> pts.to_file(path)
     >>> read_layer(path, where="k > 1")["k"].tolist()
     [2]
