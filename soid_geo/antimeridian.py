@@ -66,10 +66,37 @@ def _unwrapped(ring):
     """
     ring = np.asarray(ring, dtype=float).reshape(-1, 2)
     step = _wrap(np.diff(ring[:, 0], append=ring[:1, 0]))
+    cont = ring[0, 0] + np.concatenate([[0.0], np.cumsum(step[:-1])])
     out = ring.copy()
-    out[1:, 0] = ring[0, 0] + np.cumsum(step[:-1])
+    # whole turns added to the input longitudes (not the cumulated sum), so
+    # vertices that need no shift stay bit-for-bit the input ones
+    out[:, 0] += 360.0 * np.round((cont - ring[:, 0]) / 360.0)
     turn = float(step.sum())
     return out, 360.0 * round(turn / 360.0)
+
+
+def _snap_lon(geom, lons):
+    """Give vertices shifted by whole turns back their exact input longitude.
+
+    ``(lon + 360) - 360`` is not always ``lon`` in floating point; output
+    vertices must be the input points, so longitudes within 1e-9 degrees of
+    an input longitude take it (vertices on the cut at +-180 are left alone).
+    """
+    lons = np.asarray(lons, dtype=float)
+    # wrapping is not exact either: wrap only longitudes outside [-180, 180]
+    targets = np.unique(np.where(np.abs(lons) <= 180.0, lons, _wrap(lons)))
+
+    def snap(c):
+        x = c[:, 0]
+        pos = np.clip(np.searchsorted(targets, x), 1, len(targets) - 1)
+        lo, hi = targets[pos - 1], targets[pos]
+        near = np.where(np.abs(x - lo) <= np.abs(hi - x), lo, hi)
+        ok = (np.abs(near - x) <= 1e-9) & (np.abs(x) < 180.0)
+        out = c.copy()
+        out[ok, 0] = near[ok]
+        return out
+
+    return shapely.transform(geom, snap)
 
 
 def ring_winding(ring):
@@ -233,7 +260,7 @@ def lonlat_polygon(shell, holes=(), *, close_poles=True):
                 cut.extend(_fold(Polygon(_unwrapped(hole)[0])))
         if cut:
             cap = shapely.difference(cap, shapely.union_all(cut))
-        return MultiPolygon(_polygons_of(cap))
+        return _snap_lon(MultiPolygon(_polygons_of(cap)), np.concatenate(rings)[:, 0])
     # No pole: lay each hole out next to the shell (a 360-degree shift), then cut.
     outer = Polygon(shell_u)
     placed = []
@@ -245,7 +272,8 @@ def lonlat_polygon(shell, holes=(), *, close_poles=True):
         inside = np.flatnonzero(shapely.contains(outer, probes))
         shift = shifts[inside[0]] if len(inside) else 0.0
         placed.append(hu + np.array([shift, 0.0]))
-    return MultiPolygon(_fold(Polygon(shell_u, placed)))
+    folded = MultiPolygon(_fold(Polygon(shell_u, placed)))
+    return _snap_lon(folded, np.concatenate(rings)[:, 0])
 
 
 def lonlat_multipolygon(parts, *, close_poles=True):
