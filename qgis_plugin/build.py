@@ -1,7 +1,8 @@
 """Build ``dist/soid_qgis.zip``, the QGIS plugin with the core vendored in.
 
 QGIS ships numpy and scipy but not shapely, pyproj or soid_geo itself, so the
-numpy+scipy core (``soid_geo/core/*.py`` and ``soid_geo/errors.py``) is copied
+numpy+scipy core (``soid_geo/core/*.py``, ``soid_geo/errors.py`` and the output
+schema ``soid_geo/schema.py``) is copied
 into ``soid_qgis/soid_geo_core/`` with its imports rewritten to stay inside
 that folder.  The build then checks that no vendored module imports anything
 but the standard library, numpy, scipy and itself at module level (optional
@@ -15,9 +16,7 @@ Run with any Python >= 3.9 (standard library only)::
 
 Examples
 --------
->>> rewrite_import_target("errors", 2, {"errors", "diagram"})
-('errors', 1)
->>> rewrite_import_target("soid_geo.core.diagram", 0, {"errors", "diagram"})
+>>> rewrite_import_target("soid_geo.core.diagram", 0, "soid_geo", {"errors", "diagram"})
 ('diagram', 1)
 """
 
@@ -35,7 +34,9 @@ REPO = HERE.parent
 PLUGIN = HERE / "soid_qgis"
 VENDOR = PLUGIN / "soid_geo_core"
 CORE = REPO / "soid_geo" / "core"
-ERRORS = REPO / "soid_geo" / "errors.py"
+# Beyond the core: the exception hierarchy, and the output schema shared with
+# the accessor and the CLI (stdlib only), so QGIS writes the very same columns.
+EXTRA = [REPO / "soid_geo" / "errors.py", REPO / "soid_geo" / "schema.py"]
 ALLOWED_THIRD_PARTY = {"numpy", "scipy"}
 # Fixed timestamp: the same sources give the same zip, byte for byte.
 ZIP_DATE = (2020, 1, 1, 0, 0, 0)
@@ -57,8 +58,13 @@ def stdlib_names():
     return set(names) | {"__future__"}
 
 
-def rewrite_import_target(module, level, vendored):
-    """Say where an import of the core should point once vendored.
+def rewrite_import_target(module, level, package, vendored):
+    """Say where an import of a vendored module should point once vendored.
+
+    The vendored folder is flat: the core's modules plus ``errors`` and
+    ``schema`` from ``soid_geo``.  Imports of those become relative to it;
+    imports of other soid_geo modules become absolute (they only work where
+    soid_geo is installed, so the build refuses them at module level).
 
     Parameters
     ----------
@@ -66,6 +72,8 @@ def rewrite_import_target(module, level, vendored):
         ``node.module`` of an ``ImportFrom`` (``None`` for ``from . import x``).
     level : int
         Number of leading dots.
+    package : str
+        Package of the importing file (``"soid_geo.core"`` or ``"soid_geo"``).
     vendored : set of str
         Module names (without ``.py``) present in ``soid_geo_core``.
 
@@ -74,24 +82,37 @@ def rewrite_import_target(module, level, vendored):
     (str or None, int) or None
         New ``(module, level)``, or None when the import does not refer to
         soid_geo and stays as it is.
+
+    Examples
+    --------
+    >>> rewrite_import_target("errors", 2, "soid_geo.core", {"errors", "diagram"})
+    ('errors', 1)
+    >>> rewrite_import_target("core.tuning", 1, "soid_geo", {"tuning", "schema"})
+    ('tuning', 1)
+    >>> rewrite_import_target("geometry", 2, "soid_geo.core", {"errors"})
+    ('soid_geo.geometry', 0)
     """
-    parts = module.split(".") if module else []
     if level == 0:
-        if not parts or parts[0] != "soid_geo":
-            return None
-        parts = parts[1:]
-        if parts[:1] == ["core"]:
-            parts = parts[1:]
-    elif level == 1:  # inside soid_geo/core: already relative to the core
-        pass
-    elif level == 2:  # ..errors, ..geometry: relative to soid_geo
-        if parts[:1] == ["core"]:
-            parts = parts[1:]
+        target = module or ""
     else:
-        raise BuildError(f"import with {level} leading dots reaches outside soid_geo")
-    if parts and parts[0] not in vendored:
-        return ("soid_geo." + ".".join(parts), 0)  # not vendored: stays absolute
-    return (".".join(parts) or None, 1)
+        base = package.split(".")
+        if level - 1 >= len(base):
+            raise BuildError(f"import with {level} leading dots reaches outside soid_geo")
+        base = base[: len(base) - (level - 1)]
+        target = ".".join(base + ([module] if module else []))
+    parts = target.split(".")
+    if parts[0] != "soid_geo":
+        return None
+    rest = parts[1:]
+    if rest[:1] == ["core"]:
+        rest = rest[1:]
+        if not rest:
+            return (None, 1)  # from soid_geo.core import X: the vendored __init__
+    elif not rest:
+        return ("soid_geo", 0)  # from soid_geo import X: decided per name by the caller
+    if rest[0] not in vendored:
+        return (target, 0)  # not vendored: stays absolute
+    return (".".join(rest), 1)
 
 
 def _format_from(module, level, names):
@@ -99,7 +120,7 @@ def _format_from(module, level, names):
     return f"from {'.' * level}{module or ''} import {alias}"
 
 
-def vendor_source(text, name, vendored, origin):
+def vendor_source(text, name, package, vendored, origin):
     """Rewrite the soid_geo imports of one module's source text.
 
     Parameters
@@ -108,6 +129,8 @@ def vendor_source(text, name, vendored, origin):
         Source of the module.
     name : str
         Its file name, for messages.
+    package : str
+        Its package (``"soid_geo.core"`` or ``"soid_geo"``).
     vendored : set of str
         Module names present in ``soid_geo_core``.
     origin : str
@@ -130,9 +153,9 @@ def vendor_source(text, name, vendored, origin):
                         "use 'from ..errors import X' style imports in the core"
                     )
         elif isinstance(node, ast.ImportFrom):
-            target = rewrite_import_target(node.module, node.level, vendored)
-            if target == (None, 1) and any(a.name not in vendored for a in node.names):
-                target = ("soid_geo", 0)  # from .. import geometry: not vendored
+            target = rewrite_import_target(node.module, node.level, package, vendored)
+            if target == ("soid_geo", 0) and all(a.name in vendored for a in node.names):
+                target = (None, 1)  # from soid_geo import errors: vendored modules
             if target is None or target == (node.module, node.level):
                 continue
             first, last = node.lineno - 1, node.end_lineno - 1
@@ -220,7 +243,7 @@ def project_version():
 
 def vendor():
     """Copy the core into ``soid_qgis/soid_geo_core`` with rewritten imports."""
-    sources = sorted(CORE.glob("*.py")) + [ERRORS]
+    sources = sorted(CORE.glob("*.py")) + EXTRA
     if not (CORE / "__init__.py").exists():
         raise BuildError(f"{CORE}/__init__.py missing: the core is not there yet")
     vendored = {p.stem for p in sources}
@@ -230,7 +253,8 @@ def vendor():
     VENDOR.mkdir(parents=True)
     for src in sources:
         rel = src.relative_to(REPO).as_posix()
-        text = vendor_source(src.read_text(encoding="utf-8"), rel, vendored,
+        package = "soid_geo.core" if src.parent == CORE else "soid_geo"
+        text = vendor_source(src.read_text(encoding="utf-8"), rel, package, vendored,
                              f"Copied from {rel} at {commit}.")
         (VENDOR / src.name).write_text(text, encoding="utf-8")
     (VENDOR / "VENDORED.txt").write_text(

@@ -33,6 +33,7 @@ from qgis.core import (
     QgsGeometry,
     QgsLineString,
     QgsMultiPolygon,
+    QgsPointXY,
     QgsPolygon,
     QgsProcessing,
     QgsProcessingAlgorithm,
@@ -41,14 +42,18 @@ from qgis.core import (
     QgsProcessingParameterFeatureSource,
     QgsProcessingParameterField,
     QgsProcessingParameterNumber,
+    QgsProcessingUtils,
+    QgsProviderRegistry,
     QgsUnitTypes,
     QgsWkbTypes,
 )
 from qgis.PyQt.QtCore import QCoreApplication, QVariant
 from qgis.PyQt.QtGui import QIcon
 
-from .soid_geo_core import Diagram, conformal_proj_string
+from .lonlat import lonlat_multipolygon
+from .soid_geo_core import Diagram, conformal_proj_string, schema
 from .soid_geo_core.errors import CRSError, InvalidPointsError, SoidError
+from .soid_geo_core.tuning import DEFAULT_OUTLIER_FACTOR
 
 HERE = os.path.dirname(__file__)
 STATUS_LEN = 254  # Shapefile's longest string: status texts are cut to it
@@ -60,13 +65,16 @@ __all__ = [
     "working_coordinates",
     "transform_array",
     "multipolygon",
+    "outline_geometry",
     "points_wkb",
     "triangles_wkb",
     "geometries_from_wkb",
     "Measurer",
     "key_fields",
+    "schema_fields",
     "group_label",
     "group_error_status",
+    "write_provenance",
 ]
 
 
@@ -106,31 +114,39 @@ class PointSet:
         Feature id of each point.
     feature : (n,) int64 array
         Index of each point's feature in :attr:`attributes`.
+    point : (n,) int64 array
+        Number of each point within its feature (0 for a Point).
     codes : (n,) int64 array
         Group of each point, an index into :attr:`keys`.
     keys : list
         Group keys, sorted (``None`` for NULL, last); ``[None]`` without a
         group field.
+    skipped : (len(keys),) int64 array
+        Features without a geometry per group, left out.
     attributes : list of lists or None
         Attribute values per feature with a geometry (when asked for).
-    n_skipped : int
-        Features without a geometry, left out.
     """
 
-    def __init__(self, xy, fid, feature, codes, keys, attributes, n_skipped):
+    def __init__(self, xy, fid, feature, point, codes, keys, skipped, attributes):
         self.xy = xy
         self.fid = fid
         self.feature = feature
+        self.point = point
         self.codes = codes
         self.keys = keys
+        self.skipped = skipped
         self.attributes = attributes
-        self.n_skipped = n_skipped
+
+    @property
+    def n_skipped(self):
+        """Return the number of features without a geometry."""
+        return int(self.skipped.sum())
 
     def groups(self):
-        """Yield ``(key, point indices)`` per group, in key order."""
+        """Yield ``(key, point indices, skipped features)`` per group, in key order."""
         order = np.argsort(self.codes, kind="stable")
         counts = np.bincount(self.codes, minlength=len(self.keys))
-        yield from zip(self.keys, np.split(order, np.cumsum(counts)[:-1]))
+        yield from zip(self.keys, np.split(order, np.cumsum(counts)[:-1]), self.skipped)
 
 
 def _geometry_kind(wkb_type):
@@ -217,18 +233,19 @@ def read_points(source, group_field, feedback, *, keep_attributes=False, span=(0
         request.setSubsetOfAttributes([gidx] if gidx >= 0 else [])
     total = source.featureCount()
     step = (span[1] - span[0]) / total if total > 0 else 0.0
-    xs, ys, fids, counts, gcodes = [], [], [], [], []
+    xs, ys, fids, counts, gcodes, skipped_codes = [], [], [], [], [], []
     code_of = {}
     attributes = [] if keep_attributes else None
-    n_skipped = 0
     for i, feat in enumerate(source.getFeatures(request)):
         if i % 1000 == 0:
             if feedback.isCanceled():
                 return None
             feedback.setProgress(span[0] + i * step)
         geom = feat.geometry()
+        key = _plain(feat.attribute(gidx)) if gidx >= 0 else None
+        code = code_of.setdefault(key, len(code_of))
         if geom.isNull() or geom.isEmpty():
-            n_skipped += 1
+            skipped_codes.append(code)
             continue
         gtype = QgsWkbTypes.geometryType(geom.wkbType())
         if gtype != QgsWkbTypes.PointGeometry:
@@ -248,8 +265,6 @@ def read_points(source, group_field, feedback, *, keep_attributes=False, span=(0
             xs.append(p.x())
             ys.append(p.y())
             count = 1
-        key = _plain(feat.attribute(gidx)) if gidx >= 0 else None
-        code = code_of.setdefault(key, len(code_of))
         fids.append(feat.id())
         counts.append(count)
         gcodes.append(code)
@@ -257,19 +272,22 @@ def read_points(source, group_field, feedback, *, keep_attributes=False, span=(0
             attributes.append(feat.attributes())
     if not xs:
         raise QgsProcessingException(
-            tr(f"INPUT has no points: all {n_skipped} feature(s) have an empty geometry")
+            tr(f"INPUT has no points: all {len(skipped_codes)} feature(s) have an empty geometry")
         )
     counts = np.array(counts, dtype=np.int64)
     fid = np.repeat(np.array(fids, dtype=np.int64), counts)
     feature = np.repeat(np.arange(len(counts), dtype=np.int64), counts)
+    starts = np.cumsum(counts) - counts
+    point = np.arange(int(counts.sum()), dtype=np.int64) - np.repeat(starts, counts)
     first_codes = np.array(gcodes, dtype=np.int64)
     keys = _sorted_keys(list(code_of))
     rank = np.empty(len(keys), dtype=np.int64)
     rank[[code_of[k] for k in keys]] = np.arange(len(keys))
     codes = np.repeat(rank[first_codes], counts)
+    skipped = np.bincount(rank[np.array(skipped_codes, dtype=np.int64)], minlength=len(keys))
     xy = np.column_stack([np.asarray(xs, dtype=np.float64), np.asarray(ys, dtype=np.float64)])
     feedback.setProgress(span[1])
-    return PointSet(xy, fid, feature, codes, keys, attributes, n_skipped)
+    return PointSet(xy, fid, feature, point, codes, keys, skipped, attributes)
 
 
 # -- the working plane -------------------------------------------------------
@@ -352,10 +370,25 @@ def multipolygon(rings, xy):
     return QgsGeometry(mp)
 
 
+def outline_geometry(rings, xy, lonlat):
+    """Return ``(geometry, split)``: the output MultiPolygon of core rings.
+
+    For a lon/lat layer a part crossing the antimeridian is split there and a
+    part around a pole closed along it (``split`` is then True); otherwise
+    the vertices are exactly the source points.
+    """
+    if lonlat:
+        return lonlat_multipolygon(rings, xy)
+    return multipolygon(rings, xy), False
+
+
 _POINT_WKB = np.dtype([("order", "u1"), ("type", "<u4"), ("x", "<f8"), ("y", "<f8")])
+# A MultiPolygon of one triangle: the diagram sink is MultiPolygon because a
+# lon/lat triangle across the antimeridian is split in two.
 _TRIANGLE_WKB = np.dtype(
-    [("order", "u1"), ("type", "<u4"), ("rings", "<u4"), ("n", "<u4"), ("xy", "<f8", (8,))]
-)
+    [("order", "u1"), ("type", "<u4"), ("parts", "<u4"), ("porder", "u1"), ("ptype", "<u4"),
+     ("rings", "<u4"), ("n", "<u4"), ("xy", "<f8", (8,))]
+)  # fmt: skip
 
 
 def points_wkb(xy):
@@ -367,9 +400,10 @@ def points_wkb(xy):
 
 
 def triangles_wkb(xy, triangles):
-    """Return little-endian WKB Polygons for (m, 3) index triangles into ``xy``, fixed-size."""
+    """Return little-endian WKB MultiPolygons of (m, 3) index triangles into ``xy``, fixed-size."""
     rec = np.zeros(len(triangles), dtype=_TRIANGLE_WKB)
-    rec["order"], rec["type"], rec["rings"], rec["n"] = 1, 3, 1, 4
+    rec["order"], rec["type"], rec["parts"] = 1, 6, 1
+    rec["porder"], rec["ptype"], rec["rings"], rec["n"] = 1, 3, 1, 4
     closed = np.column_stack([triangles, triangles[:, :1]])
     rec["xy"] = xy[closed].reshape(len(triangles), 8)
     return rec.tobytes(), _TRIANGLE_WKB.itemsize
@@ -393,8 +427,8 @@ class Measurer:
     Attributes
     ----------
     planar : bool
-        True without CRS: fields ``area`` and ``perim`` replace ``area_m2`` and
-        ``perim_m``.
+        True without CRS: ``area_m2`` and ``perim_m`` are null and planar
+        ``area`` and ``perim`` (layer units) are added, as in the schema.
     ellipsoid : str or None
         The ellipsoid measured on.
     """
@@ -412,21 +446,44 @@ class Measurer:
                     self.ellipsoid = ellipsoid
                     break
 
-    @property
-    def field_names(self):
-        """Return the names of the area and perimeter fields."""
-        return ("area", "perim") if self.planar else ("area_m2", "perim_m")
+    def measure(self, geometry, rings, xy, split=False):
+        """Return the schema's measures of one output geometry as a dict.
 
-    def measure(self, geometry, rings, xy):
-        """Return ``(area, perimeter)`` of one output geometry."""
+        Parameters
+        ----------
+        geometry : QgsGeometry
+            The output MultiPolygon.
+        rings : list
+            The core rings it was built from (indices into ``xy``).
+        xy : (n, 2) array
+            Source coordinates.
+        split : bool
+            The lon/lat geometry was split at the antimeridian or closed along
+            a pole: its perimeter is that of the rings, not of the cut pieces.
+        """
         if self.planar:
-            return planar_measures(rings, xy)
-        area = self.da.measureArea(geometry)
-        perim = self.da.measurePerimeter(geometry)
-        return (
-            self.da.convertAreaMeasurement(area, QgsUnitTypes.AreaSquareMeters),
-            self.da.convertLengthMeasurement(perim, QgsUnitTypes.DistanceMeters),
+            area, perim = planar_measures(rings, xy)
+            return {"area_m2": None, "perim_m": None, "area": area, "perim": perim}
+        area = self.da.convertAreaMeasurement(
+            self.da.measureArea(geometry), QgsUnitTypes.AreaSquareMeters
         )
+        if split:
+            perim = sum(
+                self.da.measureLine([QgsPointXY(*map(float, xy[i])) for i in np.append(r, r[0])])
+                for part in rings for r in part
+            )  # fmt: skip
+        else:
+            perim = self.da.measurePerimeter(geometry)
+        perim = self.da.convertLengthMeasurement(perim, QgsUnitTypes.DistanceMeters)
+        return {"area_m2": area, "perim_m": perim}
+
+    @staticmethod
+    def empty(planar):
+        """Return the measures of an empty outline: null, as in the schema."""
+        out = {"area_m2": None, "perim_m": None}
+        if planar:
+            out.update(area=None, perim=None)
+        return out
 
 
 def planar_measures(rings, xy):
@@ -444,13 +501,37 @@ def planar_measures(rings, xy):
         return 0.0, 0.0
     idx = np.concatenate(flat)
     nxt = np.concatenate([np.roll(r, -1) for r in flat])
-    a, b = xy[idx], xy[nxt]
+    origin = xy[idx].mean(axis=0)  # centred: the shoelace of big coordinates cancels badly
+    a, b = xy[idx] - origin, xy[nxt] - origin
     area = 0.5 * float(np.sum(a[:, 0] * b[:, 1] - b[:, 0] * a[:, 1]))  # holes are negative
     perim = float(np.hypot(*(b - a).T).sum())
     return area, perim
 
 
 # -- fields ------------------------------------------------------------------
+
+
+_QVARIANT = {"float64": QVariant.Double, "int64": QVariant.LongLong}
+
+
+def schema_fields(columns, keys):
+    """Return QgsFields for schema columns ``[(name, dtype)]``; keys (dtype None) from ``keys``.
+
+    Examples
+    --------
+    >>> from soid_qgis.soid_geo_core import schema  # doctest: +SKIP
+    >>> schema_fields(schema.outline_columns(), QgsFields()).names()[:2]  # doctest: +SKIP
+    ['mu', 'n_points']
+    """
+    out = QgsFields()
+    for name, dtype in columns:
+        if dtype is None:
+            out.append(QgsField(keys.field(name)))
+        elif dtype == "object":
+            out.append(string_field(name, 12 if name == "kind" else STATUS_LEN))
+        else:
+            out.append(QgsField(name, _QVARIANT[dtype]))
+    return out
 
 
 def key_fields(source, group_field):
@@ -468,12 +549,61 @@ def group_label(key, group_field):
 
 def group_error_status(err):
     """Return the status text of a group the core could not outline."""
-    return str(err)[:STATUS_LEN]
+    return schema.status_empty(str(err))[:STATUS_LEN]
 
 
 def string_field(name, length=STATUS_LEN):
     """Return a QgsField of type string."""
     return QgsField(name, QVariant.String, "String", length)
+
+
+# -- provenance --------------------------------------------------------------
+
+
+def write_provenance(dest, prov, context, feedback, name="OUTPUT"):
+    """Put provenance into an output layer's metadata, where the format allows.
+
+    Parameters
+    ----------
+    dest : str
+        Destination id or path of the output.
+    prov : dict
+        :func:`schema.provenance` of the run.
+    context : QgsProcessingContext
+    feedback : QgsProcessingFeedback
+    name : str
+        Output name, for messages.
+
+    The items of :func:`schema.metadata_items` go into the abstract (one
+    ``key: value`` line each) and the keywords of vocabulary ``soid_geo``.
+    A temporary layer carries them into the project; a GeoPackage stores
+    them in its metadata tables, other files in a ``.qmd`` next to them.
+    """
+    items = schema.metadata_items(prov)
+    layer = QgsProcessingUtils.mapLayerFromString(dest, context)
+    if layer is None:
+        return False
+    md = layer.metadata()
+    md.setTitle(md.title() or f"soid_geo {prov.get('function', '')}".strip())
+    md.setAbstract("\n".join(f"{k}: {v}" for k, v in items.items()))
+    md.addKeywords("soid_geo", [f"{k}={v}" for k, v in items.items()])
+    layer.setMetadata(md)
+    if layer.providerType() != "ogr":
+        return True
+    registry = QgsProviderRegistry.instance()
+    uri = layer.source()
+    if not registry.decodeUri("ogr", uri).get("layerName"):
+        # a GeoPackage opened by path: its metadata is saved per layer
+        subs = registry.querySublayers(uri)
+        if len(subs) == 1:
+            uri = subs[0].uri()
+    ok, error = registry.saveLayerMetadata("ogr", uri, md)
+    if not ok:
+        message, ok = layer.saveDefaultMetadata()
+        error = error or message
+    if not ok:
+        feedback.pushWarning(tr(f"{name}: provenance not saved in the file's metadata: {error}"))
+    return ok
 
 
 # -- the algorithm base ------------------------------------------------------
@@ -557,7 +687,7 @@ class SoidAlgorithm(QgsProcessingAlgorithm):
             self.OUTLIER_FACTOR,
             self.tr("Outlier factor for automatic mu (0: keep every point)"),
             QgsProcessingParameterNumber.Double,
-            defaultValue=3.0,
+            defaultValue=DEFAULT_OUTLIER_FACTOR,
             minValue=0.0,
         )
         p.setHelp(

@@ -18,6 +18,7 @@ from qgis.core import (
 from qgis.PyQt.QtCore import QVariant
 
 from .common import (
+    STATUS_LEN,
     Measurer,
     SoidAlgorithm,
     check_point_source,
@@ -26,13 +27,17 @@ from .common import (
     group_label,
     key_fields,
     multipolygon,
+    outline_geometry,
+    plugin_version,
     points_wkb,
     read_points,
-    string_field,
+    schema_fields,
     triangles_wkb,
     working_coordinates,
+    write_provenance,
 )
-from .soid_geo_core import Diagram
+from .lonlat import lonlat_multipolygon, midpoints
+from .soid_geo_core import Diagram, schema
 from .soid_geo_core.tuning import AUTO_MIN_HOLE, AUTO_MIN_PART
 
 FAST = QgsFeatureSink.FastInsert
@@ -54,17 +59,24 @@ points (conformal, so mu keeps its meaning); the output keeps the layer's CRS an
 its vertices are the input coordinates, never reprojected. Areas and perimeters
 are geodesic (<code>area_m2</code>, <code>perim_m</code>, on the ellipsoid); a layer
 without CRS gets planar <code>area</code> and <code>perim</code> in its units.</p>
-<p>One feature per group (or one for the whole layer): <code>n_points</code>,
-<code>mu</code>, <code>n_parts</code>, <code>n_holes</code>, area, perimeter,
+<p>One feature per group (or one for the whole layer), the columns soid_geo's
+accessor and command line write too: the group field, <code>mu</code>,
+<code>n_points</code>, <code>n_skipped</code> (features without geometry),
+<code>n_parts</code>, <code>n_holes</code>, <code>area_m2</code>,
+<code>perim_m</code> (and <code>area</code>, <code>perim</code> without CRS),
 <code>n_free</code> (free edges), <code>n_nonman</code> (non-manifold points),
 <code>n_uncov</code> (points outside the region) and <code>status</code>: "ok",
-or why the group has an empty geometry (fewer than 3 distinct points, all on a
-line, no triangle kept at this mu...). A bad group never stops the run.</p>
-<p>Optional outputs: the points with their part id (<code>part</code>, -1 when
-outside), the Delaunay triangles with their threshold (<code>face_mu</code>: the
-triangle is kept for every mu &ge; it) and whether they build the outline, and the
-irregularities as points (<code>kind</code>: uncovered, nonmanifold, free_edge at
-the edge's midpoint, outlier, dropped).</p>
+or "empty: " and why the group has an empty geometry (fewer than 3 distinct
+points, all on a line, no triangle kept at this mu...). A bad group never stops
+the run. A lon/lat part crossing the antimeridian is split there; one around a
+pole is closed along it.</p>
+<p>Optional outputs: the points with their part id (<code>part_id</code>, -1 when
+outside), the kept Delaunay triangles (<code>part_id</code>, and <code>face_mu</code>:
+the triangle is kept for every mu &ge; it), and the irregularities as points
+(<code>kind</code>: free_edge at the edge's midpoint, nonmanifold, uncovered,
+outlier; <code>row</code>: the input feature id, a free edge's first end;
+<code>point</code>: its number in a multipoint). The version and parameters are
+written into the outputs' metadata.</p>
 """
 
 
@@ -187,9 +199,10 @@ class OutlineAlgorithm(SoidAlgorithm):
         self.validate_options(dopts, **recon)
 
         crs = source.sourceCrs()
+        lonlat = crs.isValid() and crs.isGeographic()
         measurer = Measurer(crs, context)
         keys = key_fields(source, group_field)
-        sinks = self._sinks(parameters, context, source, keys, measurer, crs)
+        sinks = self._sinks(parameters, context, source, keys, group_field, measurer, crs)
         data = read_points(
             source, group_field, feedback, keep_attributes=self.OUTPUT_LABELS in sinks,
             span=(0.0, 20.0),
@@ -200,7 +213,7 @@ class OutlineAlgorithm(SoidAlgorithm):
             feedback.pushWarning(
                 self.tr(f"{data.n_skipped} feature(s) without geometry were left out")
             )
-        if crs.isValid() and crs.isGeographic():
+        if lonlat:
             feedback.pushInfo(
                 self.tr("lon/lat layer: each group is worked in a stereographic projection "
                         "centred on it; the output keeps the input coordinates")
@@ -208,126 +221,147 @@ class OutlineAlgorithm(SoidAlgorithm):
         if measurer.ellipsoid:
             feedback.pushInfo(self.tr(f"areas and perimeters on ellipsoid {measurer.ellipsoid}"))
 
-        mus, n_parts, n_holes = [], 0, 0
-        done, total = 0, len(data.xy)
-        for key, idx in data.groups():
+        run = _Run(self, data, group_field, crs, lonlat, context, feedback, dopts, recon,
+                   measurer, sinks)  # fmt: skip
+        done, total = 0, max(len(data.xy), 1)
+        for key, idx, skipped in data.groups():
             if feedback.isCanceled():
                 break
-            mu_used, parts, holes = self._group(
-                key, idx, data, group_field, crs, context, feedback, dopts, recon, measurer,
-                sinks, len(keys) > 0,
-            )  # fmt: skip
-            if mu_used is not None:
-                mus.append(mu_used)
-            n_parts += parts
-            n_holes += holes
+            run.group(key, idx, int(skipped))
             done += len(idx)
             feedback.setProgress(20.0 + 80.0 * done / total)
+        self._provenance = run.provenance(parameters, source)
         results = {name: dest for name, (_, dest) in sinks.items()}
-        results[self.MU_USED] = max(mus) if mus else None
-        results[self.N_PARTS] = n_parts
-        results[self.N_HOLES] = n_holes
+        results[self.MU_USED] = max(run.mus) if run.mus else None
+        results[self.N_PARTS] = run.n_parts
+        results[self.N_HOLES] = run.n_holes
         return results
 
-    def _sinks(self, parameters, context, source, keys, measurer, crs):
-        area_name, perim_name = measurer.field_names
-        fields = QgsFields(keys)
-        for name, kind in (
-            ("n_points", QVariant.Int), ("mu", QVariant.Double), ("n_parts", QVariant.Int),
-            ("n_holes", QVariant.Int), (area_name, QVariant.Double),
-            (perim_name, QVariant.Double), ("n_free", QVariant.Int),
-            ("n_nonman", QVariant.Int), ("n_uncov", QVariant.Int),
-        ):  # fmt: skip
-            fields.append(QgsField(name, kind))
-        fields.append(string_field("status"))
+    def _sinks(self, parameters, context, source, keys, group_field, measurer, crs):
+        by = [group_field] if group_field else None
+        fields = schema_fields(schema.outline_columns(by, planar=measurer.planar), keys)
         sink, dest = self.parameterAsSink(
             parameters, self.OUTPUT, context, fields, QgsWkbTypes.MultiPolygon, crs
         )
         if sink is None:
             raise QgsProcessingException(self.invalidSinkError(parameters, self.OUTPUT))
         sinks = {self.OUTPUT: (sink, dest)}
-
         part_field = QgsFields()
-        part_field.append(QgsField("part", QVariant.Int))
-        tri = QgsFields(keys)
-        tri.append(QgsField("face_mu", QVariant.Double))
-        tri.append(QgsField("kept", QVariant.Int))
-        irr = QgsFields(keys)
-        irr.append(string_field("kind", 12))
-        irr.append(QgsField("src_fid", QVariant.LongLong))
-        irr.append(QgsField("src_fid2", QVariant.LongLong))
+        part_field.append(QgsField(schema.PART_ID, QVariant.LongLong))
+        irr = schema.irregularity_columns(by)
+        irr = [(n, "int64") if n == "row" else (n, t) for n, t in irr]  # row: the feature id
         for name, flds, wkb in (
             (self.OUTPUT_LABELS, QgsProcessingUtils.combineFields(source.fields(), part_field),
              QgsWkbTypes.Point),
-            (self.OUTPUT_DIAGRAM, tri, QgsWkbTypes.Polygon),
-            (self.OUTPUT_IRREGULARITIES, irr, QgsWkbTypes.Point),
+            (self.OUTPUT_DIAGRAM, schema_fields(schema.diagram_columns(by), keys),
+             QgsWkbTypes.MultiPolygon),
+            (self.OUTPUT_IRREGULARITIES, schema_fields(irr, keys), QgsWkbTypes.Point),
         ):  # fmt: skip
             sink, dest = self.parameterAsSink(parameters, name, context, flds, wkb, crs)
             if sink is not None:
                 sinks[name] = (sink, dest)
         return sinks
 
-    def _group(self, key, idx, data, group_field, crs, context, feedback, dopts, recon,
-               measurer, sinks, has_key):  # fmt: skip
-        """Outline one group and write its features; return (mu used, parts, holes)."""
-        label = group_label(key, group_field)
-        xy = data.xy[idx]
-        prefix = [key] if has_key else []
-        try:
-            work, _ = working_coordinates(xy, crs, context)
-            diagram = Diagram(work, **dopts)
-            result = diagram.reconstruct(**recon)
-        except self.group_errors() as err:
-            status = group_error_status(err)
-            feedback.pushWarning(self.tr(f"{label}: empty outline: {status}"))
-            mu = None if recon["mu"] == "auto" else recon["mu"]
-            attrs = prefix + [len(idx), mu, 0, 0, 0.0, 0.0, 0, 0, len(idx), status]
-            self._add(sinks, self.OUTPUT, [(multipolygon([], xy), attrs)])
-            if self.OUTPUT_LABELS in sinks:
-                self._write_labels(sinks, data, idx, np.full(len(idx), -1))
-            return None, 0, 0
+    def postProcessAlgorithm(self, context, feedback):
+        """Write provenance (version, parameters, auto-mu rule) into the outputs' metadata."""
+        prov = getattr(self, "_provenance", None)
+        if prov is not None:
+            for name, dest in self._destinations.items():
+                write_provenance(dest, prov, context, feedback, name)
+        return {}
 
-        geom = multipolygon(result.rings, xy)
-        if crs.isValid() and crs.isGeographic() and result.rings and not geom.isGeosValid():
-            # Edges drawn straight in lon/lat are not straight in the plane the
-            # diagram was valid in: a sliver can cross.  Repair, and say so.
-            geom = geom.makeValid()
-            feedback.pushWarning(self.tr(f"{label}: outline repaired in lon/lat (makeValid)"))
-        area, perim = measurer.measure(geom, result.rings, xy)
+
+class _Run:
+    """State of one run of soid:outline: writes each group's features."""
+
+    def __init__(self, alg, data, group_field, crs, lonlat, context, feedback, dopts, recon,
+                 measurer, sinks):  # fmt: skip
+        self.alg, self.data, self.group_field = alg, data, group_field
+        self.crs, self.lonlat, self.context, self.feedback = crs, lonlat, context, feedback
+        self.dopts, self.recon, self.measurer, self.sinks = dopts, recon, measurer, sinks
+        self.mus, self.n_parts, self.n_holes = [], 0, 0
+        self.working, self.notes = {}, []
+        alg._destinations = {name: dest for name, (_, dest) in sinks.items()}
+
+    def provenance(self, parameters, source):
+        params = {k: self.recon[k] for k in ("mu", "min_hole", "min_part")}
+        params.update(self.dopts, by=self.group_field)
+        if self.data.n_skipped:
+            self.notes.append(f"{self.data.n_skipped} feature(s) without geometry left out")
+        return schema.provenance(
+            "outline", params, version=plugin_version(),
+            source_crs=self.crs.authid() or self.crs.toWkt() or None,
+            working_crs=self.working, notes=self.notes,
+        )  # fmt: skip
+
+    def group(self, key, idx, skipped):
+        """Outline one group and write its features."""
+        alg, data, recon = self.alg, self.data, self.recon
+        label = group_label(key, self.group_field)
+        xy = data.xy[idx]
+        prefix = [key] if self.group_field else []
+        try:
+            work, proj = working_coordinates(xy, self.crs, self.context)
+            self.working[label] = proj or ("planar (no CRS)" if not self.crs.isValid()
+                                           else self.crs.authid() or "layer CRS")
+            diagram = Diagram(work, **self.dopts)
+            result = diagram.reconstruct(**recon)
+            if result.n_parts:
+                geom, split = outline_geometry(result.rings, xy, self.lonlat)
+        except alg.group_errors() as err:
+            status = group_error_status(err)
+            self.feedback.pushWarning(alg.tr(f"{label}: {status}"))
+            self.notes.append(f"{label}: {status}")
+            mu = None if recon["mu"] == "auto" else recon["mu"]
+            self._outline_row(prefix, mu, len(idx), skipped, 0, 0, multipolygon([], xy),
+                              Measurer.empty(self.measurer.planar), {}, status)  # fmt: skip
+            if alg.OUTPUT_LABELS in self.sinks:
+                self._write_labels(idx, np.full(len(idx), -1))
+            return
+
         irr = result.irregularities
-        status = "ok" if result.n_parts else self._empty_reason(diagram, result)
-        attrs = prefix + [
-            len(idx), float(result.mu), result.n_parts, result.n_holes, area, perim,
-            int(irr["n_free"]), int(irr["n_nonman"]), int(irr["n_uncov"]), status,
-        ]  # fmt: skip
-        self._add(sinks, self.OUTPUT, [(geom, attrs)])
-        feedback.pushInfo(
-            self.tr(
+        if result.n_parts:
+            measures = self.measurer.measure(geom, result.rings, xy, split)
+            status = schema.STATUS_OK
+        else:
+            geom, measures = multipolygon([], xy), Measurer.empty(self.measurer.planar)
+            status = schema.status_empty(
+                f"no face kept at mu={result.mu:.4g} (every point is covered from "
+                f"mu={diagram.critical_mu:.4g})"
+            )[:STATUS_LEN]
+            self.feedback.pushWarning(alg.tr(f"{label}: {status}"))
+        self._outline_row(prefix, float(result.mu), len(idx), skipped, result.n_parts,
+                          result.n_holes, geom, measures, irr, status)  # fmt: skip
+        self.mus.append(float(result.mu))
+        self.n_parts += result.n_parts
+        self.n_holes += result.n_holes
+        self.feedback.pushInfo(
+            alg.tr(
                 f"{label}: {len(idx)} points, mu={result.mu:.6g}: {result.n_parts} part(s), "
                 f"{result.n_holes} hole(s), {irr['n_free']} free edge(s), "
                 f"{irr['n_nonman']} non-manifold, {irr['n_uncov']} uncovered"
             )
         )
-        if self.OUTPUT_LABELS in sinks:
-            self._write_labels(sinks, data, idx, result.labels)
-        if self.OUTPUT_DIAGRAM in sinks:
-            self._write_diagram(sinks, xy, diagram, result, prefix)
-        if self.OUTPUT_IRREGULARITIES in sinks:
-            self._write_irregularities(sinks, xy, data.fid[idx], irr, prefix)
-        return float(result.mu), result.n_parts, result.n_holes
+        if alg.OUTPUT_LABELS in self.sinks:
+            self._write_labels(idx, result.labels)
+        if alg.OUTPUT_DIAGRAM in self.sinks:
+            self._write_diagram(xy, diagram, result, prefix)
+        if alg.OUTPUT_IRREGULARITIES in self.sinks:
+            self._write_irregularities(idx, xy, result, prefix)
 
-    @staticmethod
-    def _empty_reason(diagram, result):
-        lowest = float(diagram.face_mu.min()) if len(diagram.face_mu) else float("inf")
-        if lowest > result.mu:
-            return (
-                f"empty: no triangle is kept at mu={result.mu:.6g} (the smallest threshold "
-                f"is {lowest:.6g}); raise MU or choose mu automatically"
-            )
-        return "empty: every part is smaller than MIN_PART"
+    def _outline_row(self, prefix, mu, n_points, skipped, n_parts, n_holes, geom, measures,
+                     irr, status):  # fmt: skip
+        values = dict(measures, mu=mu, n_points=n_points, n_skipped=skipped, n_parts=n_parts,
+                      n_holes=n_holes, status=status)  # fmt: skip
+        for name in ("n_free", "n_nonman", "n_uncov"):
+            values[name] = int(irr.get(name, 0))
+        by = [self.group_field] if self.group_field else None
+        names = [n for n, _ in schema.outline_columns(by, planar=self.measurer.planar)]
+        attrs = prefix + [values[n] for n in names[len(prefix):]]
+        self._add(self.alg.OUTPUT, [(geom, attrs)])
 
-    def _add(self, sinks, name, rows):
-        sink = sinks[name][0]
+    def _add(self, name, rows):
+        sink = self.sinks[name][0]
         feats = []
         for geom, attrs in rows:
             feat = QgsFeature()
@@ -335,61 +369,81 @@ class OutlineAlgorithm(SoidAlgorithm):
             feat.setAttributes(attrs)
             feats.append(feat)
         if not sink.addFeatures(feats, FAST):
-            raise QgsProcessingException(self.writeFeatureError(sink, self._parameters, name))
+            raise QgsProcessingException(
+                self.alg.writeFeatureError(sink, self.alg._parameters, name)
+            )
 
-    def _write_labels(self, sinks, data, idx, labels):
+    def _write_labels(self, idx, labels):
+        data = self.data
         buf, size = points_wkb(data.xy[idx])
-        feat_of = data.feature[idx]
         rows = (
             (geom, data.attributes[f] + [int(lab)])
-            for geom, f, lab in zip(geometries_from_wkb(buf, size), feat_of, labels)
+            for geom, f, lab in zip(geometries_from_wkb(buf, size), data.feature[idx], labels)
         )
-        self._add(sinks, self.OUTPUT_LABELS, rows)
+        self._add(self.alg.OUTPUT_LABELS, rows)
 
-    def _write_diagram(self, sinks, xy, diagram, result, prefix):
-        tri = diagram.triangles
-        face_mu = diagram.face_mu.astype(float)
-        kept_tri = result.kept_triangles
-        # Kept faces by value (sorted corners): with outliers left out, auto mu
-        # keeps faces of the inliers' own triangulation, not all in ``tri``.
-        both = np.sort(np.vstack([tri, kept_tri]), axis=1)
-        _, inverse = np.unique(both, axis=0, return_inverse=True)
-        inverse = inverse.ravel()
-        kept = np.isin(inverse[: len(tri)], inverse[len(tri) :])
-        extra = ~np.isin(inverse[len(tri) :], inverse[: len(tri)])
-        all_tri = np.vstack([tri, kept_tri[extra]])
-        mus = list(face_mu) + [None] * int(extra.sum())
-        flags = np.concatenate([kept, np.ones(int(extra.sum()), dtype=bool)]).astype(int)
-        buf, size = triangles_wkb(xy, all_tri)
+    def _write_diagram(self, xy, diagram, result, prefix):
+        tri = result.kept_triangles
+        if not len(tri):
+            return
+        part = result.labels[tri].max(axis=1)
+        face_mu = kept_face_mu(tri, diagram.triangles, diagram.face_mu)
+        buf, size = triangles_wkb(xy, tri)
+        geoms = list(geometries_from_wkb(buf, size))
+        if self.lonlat:
+            lon = xy[tri][:, :, 0]
+            for i in np.flatnonzero(np.abs(lon - np.roll(lon, 1, axis=1)).max(axis=1) > 180.0):
+                geoms[i] = lonlat_multipolygon([[tri[i]]], xy)[0]
         rows = (
-            (geom, prefix + [m if m is None else float(m), int(k)])
-            for geom, m, k in zip(geometries_from_wkb(buf, size), mus, flags)
+            (geom, prefix + [float(result.mu), int(p), None if np.isnan(m) else float(m)])
+            for geom, p, m in zip(geoms, part, face_mu)
         )
-        self._add(sinks, self.OUTPUT_DIAGRAM, rows)
+        self._add(self.alg.OUTPUT_DIAGRAM, rows)
 
-    def _write_irregularities(self, sinks, xy, fid, irr, prefix):
-        kinds, pts, fid1, fid2 = [], [], [], []
-        for kind, key in (
-            ("uncovered", "uncovered_points"), ("nonmanifold", "nonmanifold_vertices"),
-            ("outlier", "outliers"), ("dropped", "dropped_points"),
-        ):  # fmt: skip
+    def _write_irregularities(self, idx, xy, result, prefix):
+        irr = result.irregularities
+        edges = np.asarray(irr["free_edges"], dtype=np.int64).reshape(-1, 2)
+        if self.lonlat:
+            mids = midpoints(xy[edges[:, 0]], xy[edges[:, 1]])
+        else:
+            mids = (xy[edges[:, 0]] + xy[edges[:, 1]]) / 2.0
+        kinds, first, pts = ["free_edge"] * len(edges), [edges[:, 0]], [mids]
+        for kind, key in (("nonmanifold", "nonmanifold_vertices"),
+                          ("uncovered", "uncovered_points"), ("outlier", "outliers")):  # fmt: skip
             where = np.asarray(irr.get(key, []), dtype=np.int64)
             kinds += [kind] * len(where)
+            first.append(where)
             pts.append(xy[where])
-            fid1.append(fid[where])
-            fid2.append(np.full(len(where), -1))
-        edges = np.asarray(irr["free_edges"], dtype=np.int64).reshape(-1, 2)
-        kinds += ["free_edge"] * len(edges)
-        pts.append(xy[edges].mean(axis=1))
-        fid1.append(fid[edges[:, 0]])
-        fid2.append(fid[edges[:, 1]])
+        first = idx[np.concatenate(first)]
         buf, size = points_wkb(np.vstack(pts))
         rows = (
-            (geom, prefix + [kind, int(a), None if b < 0 else int(b)])
-            for geom, kind, a, b in zip(
-                geometries_from_wkb(buf, size), kinds, np.concatenate(fid1), np.concatenate(fid2)
-            )
-        )
-        self._add(sinks, self.OUTPUT_IRREGULARITIES, rows)
+            (geom, prefix + [float(result.mu), kind, int(row), int(pt)])
+            for geom, kind, row, pt in zip(geometries_from_wkb(buf, size), kinds,
+                                           self.data.fid[first], self.data.point[first])
+        )  # fmt: skip
+        self._add(self.alg.OUTPUT_IRREGULARITIES, rows)
 
 
+def kept_face_mu(tri, all_tri, all_mu):
+    """Return the threshold of each kept triangle, matched by its corners (NaN if absent).
+
+    With outliers left out, automatic mu keeps faces of the inliers' own
+    triangulation, which the full one may not have.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> kept_face_mu(np.array([[2, 0, 1], [0, 1, 3]]), np.array([[0, 1, 2]]), np.array([0.7]))
+    array([0.7, nan])
+    """
+    def keys(t):
+        t = np.ascontiguousarray(np.sort(np.asarray(t, dtype=np.int64).reshape(-1, 3), axis=1))
+        return t.view(np.dtype((np.void, 24))).ravel()
+
+    ka, kt = keys(all_tri), keys(tri)
+    if not len(ka):
+        return np.full(len(kt), np.nan)
+    order = np.argsort(ka)
+    pos = np.minimum(np.searchsorted(ka[order], kt), len(ka) - 1)
+    hit = ka[order][pos] == kt
+    return np.where(hit, np.asarray(all_mu, dtype=float)[order][pos], np.nan)

@@ -94,6 +94,7 @@ def make_layer(qgis):
     written with QgsVectorFileWriter and opened from the file.
     """
     from qgis.core import (
+        QgsCoordinateReferenceSystem,
         QgsCoordinateTransformContext,
         QgsFeature,
         QgsField,
@@ -109,6 +110,8 @@ def make_layer(qgis):
         uri = geometry + (f"?crs={crs}" if crs else "")
         mem = QgsVectorLayer(uri, name, "memory")
         assert mem.isValid()
+        if not crs:
+            mem.setCrs(QgsCoordinateReferenceSystem())  # memory layers default to EPSG:4326
         qfields = []
         for fname, values in fields.items():
             kind = QVariant.String if any(isinstance(v, str) for v in values) else QVariant.Int
@@ -123,7 +126,8 @@ def make_layer(qgis):
                 f.setGeometry(QgsGeometry.fromWkt(wkts[i]) if wkts[i] else QgsGeometry())
             else:
                 f.setGeometry(QgsGeometry.fromPointXY(QgsPointXY(*map(float, xy[i]))))
-            f.setAttributes([None if v[i] is None else v[i] for v in fields.values()])
+            f.setAttributes([v[i].item() if hasattr(v[i], "item") else v[i]
+                             for v in fields.values()])
             feats.append(f)
         assert mem.dataProvider().addFeatures(feats)
         if path is None:

@@ -41,9 +41,14 @@ def ring_and_disk(spacing=1.0, seed=0):
     return np.vstack([ring, disk]), np.repeat([0, 1], [len(ring), len(disk)])
 
 
-def random_blob(n=600, seed=3):
-    """Uniform random points in a square: irregular at mu = 1 (false holes, free edges)."""
-    return np.random.default_rng(seed).uniform(0, 1000.0, (n, 2))
+def noisy_ring(spacing=SPACING, jitter=0.3, seed=4):
+    """A strongly jittered lattice annulus: irregular at mu = 1, one part and one hole at auto.
+
+    At mu = 1: several parts, false holes, free edges and non-manifold points;
+    the automatic mu (about 1.4) gives the annulus back.
+    """
+    xy = hex_lattice(12 * spacing, spacing, jitter=jitter, seed=seed)
+    return xy[np.hypot(xy[:, 0], xy[:, 1]) > 3 * spacing]
 
 
 def recording_feedback():
@@ -97,9 +102,15 @@ def core():
     return soid_geo_core
 
 
+def is_null(value):
+    """Whether an attribute value is NULL (None, or a null QVariant)."""
+    return value is None or (hasattr(value, "isNull") and value.isNull())
+
+
 def core_area(rings, xy):
     """Planar area of core rings (shells CCW positive, holes CW negative)."""
     total = 0.0
+    xy = xy - xy.mean(axis=0)
     for part in rings:
         for ring in part:
             a, b = xy[ring], xy[np.roll(ring, -1)]
