@@ -682,6 +682,19 @@ def _metadata_strings(metadata):
             for k, v in (metadata or {}).items()}
 
 
+def _metadata_json(metadata):
+    """One JSON document of the metadata, values that are JSON text decoded (no JSON in JSON)."""
+    out = {}
+    for key, value in metadata.items():
+        if isinstance(value, str) and value[:1] in "[{":
+            try:
+                value = json.loads(value)
+            except ValueError:
+                pass
+        out[key] = value
+    return json.dumps(out, default=str)
+
+
 def _same_crs(a, b):
     if a is None or b is None:
         return a is None and b is None
@@ -728,9 +741,11 @@ def write_layer(frame, path, *, driver=None, layer=None, if_exists="fail", engin
     layer_options, dataset_options : dict, optional
         GDAL layer and dataset creation options (``-lco``, ``-dsco``).
     metadata : dict, optional
-        Provenance, stored where the format allows: GeoPackage layer
-        metadata (key/value), a JSON ``DESCRIPTION`` in GeoJSON and
-        FlatGeobuf, the ``soid`` key of the GeoParquet schema metadata.
+        Provenance (string values, JSON text for structured ones), stored
+        where the format allows: GeoPackage layer metadata (key/value); one
+        JSON document (structured values decoded) in the ``DESCRIPTION`` of
+        GeoJSON and FlatGeobuf and under the ``soid`` key of the GeoParquet
+        schema metadata.
         Ignored for Shapefiles and other formats, and when appending.
 
     Raises
@@ -799,7 +814,7 @@ def _write_parquet(frame, target, staged, *, append, metadata):
 
         table = pq.read_table(staged)
         meta = dict(table.schema.metadata or {})
-        meta[b"soid"] = json.dumps(metadata).encode()
+        meta[b"soid"] = _metadata_json(metadata).encode()
         pq.write_table(table.replace_schema_metadata(meta), staged)
 
 
@@ -808,7 +823,7 @@ def _write_gdal(frame, staged, *, driver, layer, append, engine, layer_options, 
     lco = {str(k).upper(): str(v) for k, v in (layer_options or {}).items()}
     dsco = {str(k).upper(): str(v) for k, v in (dataset_options or {}).items()}
     if metadata and driver in _DESCRIPTION_LCO and "DESCRIPTION" not in lco and not append:
-        lco["DESCRIPTION"] = json.dumps(metadata)
+        lco["DESCRIPTION"] = _metadata_json(metadata)
     if replace_layer and engine == "fiona":
         lco.setdefault("OVERWRITE", "YES")
     kv = metadata if driver in _KV_METADATA else None

@@ -198,14 +198,15 @@ def test_provenance_where_the_format_allows(tmp_path):
                 import pyarrow.parquet as pq
 
                 stored = json.loads(pq.read_schema(out).metadata[b"soid"])
-                assert stored["soid_params"] == '{"mu": 1.5}'
+                assert stored["soid_params"] == {"mu": 1.5}
                 continue
             info = pyogrio.read_info(out)["layer_metadata"]
             if ext == ".gpkg":
                 assert info["soid_version"] == "9.9"
                 assert json.loads(info["soid_params"]) == {"mu": 1.5}
             else:
-                assert json.loads(info["DESCRIPTION"])["soid_version"] == "9.9"
+                stored = json.loads(info["DESCRIPTION"])
+                assert stored["soid_version"] == "9.9" and stored["soid_params"] == {"mu": 1.5}
 
 
 @pytest.mark.parametrize("engine", ENGINES)
