@@ -535,10 +535,21 @@ def schema_fields(columns, keys):
 
 
 def key_fields(source, group_field):
-    """Return the QgsFields holding the group key (empty without a group field)."""
+    """Return the QgsFields holding the group key (empty without a group field).
+
+    Raises
+    ------
+    QgsProcessingException
+        When ``group_field`` is not a field of the source.
+    """
     out = QgsFields()
     if group_field:
-        out.append(QgsField(source.fields().field(group_field)))
+        idx = source.fields().lookupField(group_field)
+        if idx < 0:
+            raise QgsProcessingException(
+                tr(f"GROUP_FIELD {group_field!r} is not a field of the input layer")
+            )
+        out.append(QgsField(source.fields().at(idx)))
     return out
 
 
@@ -734,14 +745,23 @@ class SoidAlgorithm(QgsProcessingAlgorithm):
             raise
         except SoidError as err:
             raise QgsProcessingException(str(err)) from None
-        except Exception as err:  # a bug: say so, keep the traceback out of sight
-            feedback.pushDebugInfo(traceback.format_exc())
+        except Exception as err:  # a bug: say so and where, without a traceback
+            frame = traceback.extract_tb(err.__traceback__)[-1]
+            where = f"{os.path.basename(frame.filename)}:{frame.lineno} in {frame.name}"
             raise QgsProcessingException(
                 self.tr(
-                    f"soid failed unexpectedly ({type(err).__name__}: {err}). "
-                    "Please report it with the log, which holds the details."
+                    f"soid failed unexpectedly ({type(err).__name__}: {err}, at {where}). "
+                    "Please report it with this message and the soid version."
                 )
             ) from None
+
+    def postProcessAlgorithm(self, context, feedback):
+        """Write provenance (version, parameters, auto-mu rule) into the outputs' metadata."""
+        prov = getattr(self, "_provenance", None)
+        if prov is not None:
+            for name, dest in getattr(self, "_destinations", {}).items():
+                write_provenance(dest, prov, context, feedback, name)
+        return {}
 
     def process(self, parameters, context, feedback):  # pragma: no cover - abstract
         """Do the work; subclasses implement it."""

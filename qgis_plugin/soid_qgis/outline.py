@@ -34,7 +34,6 @@ from .common import (
     schema_fields,
     triangles_wkb,
     working_coordinates,
-    write_provenance,
 )
 from .lonlat import lonlat_multipolygon, midpoints
 from .soid_geo_core import Diagram, schema
@@ -261,14 +260,6 @@ class OutlineAlgorithm(SoidAlgorithm):
             if sink is not None:
                 sinks[name] = (sink, dest)
         return sinks
-
-    def postProcessAlgorithm(self, context, feedback):
-        """Write provenance (version, parameters, auto-mu rule) into the outputs' metadata."""
-        prov = getattr(self, "_provenance", None)
-        if prov is not None:
-            for name, dest in self._destinations.items():
-                write_provenance(dest, prov, context, feedback, name)
-        return {}
 
 
 class _Run:

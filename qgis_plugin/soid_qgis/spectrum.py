@@ -4,8 +4,6 @@ import numpy as np
 from qgis.core import (
     QgsFeature,
     QgsFeatureSink,
-    QgsField,
-    QgsFields,
     QgsProcessing,
     QgsProcessingException,
     QgsProcessingOutputNumber,
@@ -13,38 +11,40 @@ from qgis.core import (
     QgsProcessingParameterNumber,
     QgsWkbTypes,
 )
-from qgis.PyQt.QtCore import QVariant
 
 from .common import (
     SoidAlgorithm,
     check_point_source,
-    group_error_status,
     group_label,
     key_fields,
+    plugin_version,
     read_points,
-    string_field,
+    schema_fields,
     working_coordinates,
 )
-from .soid_geo_core import Diagram
+from .soid_geo_core import Diagram, schema
 from .soid_geo_core.errors import InvalidParameterError
 
 COUNTS = ("n_parts", "n_holes", "n_free", "n_nonman", "n_uncov")
+DEFAULT_STEPS = 40  # as Diagram.profile's default
 
 HELP = """
 <p>Tabulates the <b>mu-spectrum</b> of the sphere-of-influence diagram: for a
-range of mu, the number of parts and holes and the irregularities
-(<code>n_free</code> free edges, <code>n_nonman</code> non-manifold points,
-<code>n_uncov</code> points outside the region) and the planar area of the kept
-triangles (<code>area_plane</code>, in layer units squared, or square metres of
-the conformal projection for a lon/lat layer). One table per group, computed
-from one triangulation: every mu is a threshold query.</p>
-<p>Two rows are marked in <code>event</code>: the <b>critical</b> mu (the smallest
-at which every point is on a kept triangle) and the <b>auto</b> mu (the smallest
-mu &ge; 1 with no irregularity, outliers left out) that "Outline points" uses with
-automatic mu. Plot <code>n_holes</code> against <code>mu</code> to see where false holes
+range of mu, the number of parts (<code>n_parts</code>) and holes
+(<code>n_holes</code>) and the irregularities (<code>n_free</code> free edges,
+<code>n_nonman</code> non-manifold points, <code>n_uncov</code> points outside the
+region), one row per group and mu, computed from one triangulation per group:
+every mu is a threshold query. The columns are those of soid_geo's accessor and
+command line.</p>
+<p>Each row also carries the group's <b>critical</b> mu (<code>crit_mu</code>: the
+smallest mu at which every point is on a kept triangle) and <b>automatic</b> mu
+(<code>auto_mu</code>: the smallest mu &ge; 1 with no irregularity, outliers left
+out), which "Outline points" uses with automatic mu; both are also rows of the
+table. Plot <code>n_holes</code> against <code>mu</code> to see where false holes
 close and true ones stay: plateaus are stable choices.</p>
-<p>Default range: from half the smaller to twice the larger of the critical and the
-automatic mu, in geometric steps.</p>
+<p>Default: 40 values spread geometrically from half the smaller to twice the
+larger of the critical and the automatic mu. Groups with too few or collinear
+points have no spectrum: they are left out, with a warning.</p>
 """
 
 
@@ -96,7 +96,7 @@ class SpectrumAlgorithm(SoidAlgorithm):
             self.addParameter(p)
         p = QgsProcessingParameterNumber(
             self.STEPS, self.tr("Number of mu values"), QgsProcessingParameterNumber.Integer,
-            defaultValue=40, minValue=2, maxValue=100000,
+            defaultValue=DEFAULT_STEPS, minValue=2, maxValue=100000,
         )  # fmt: skip
         p.setHelp(self.tr("mu values spread geometrically over the range."))
         self.addParameter(p)
@@ -131,45 +131,48 @@ class SpectrumAlgorithm(SoidAlgorithm):
         self.validate_options(dopts)
 
         crs = source.sourceCrs()
-        fields = QgsFields(key_fields(source, group_field))
-        for name in ("mu",) + COUNTS + ("area_plane",):
-            fields.append(QgsField(name, QVariant.Double if "mu" in name or "area" in name
-                                   else QVariant.Int))  # fmt: skip
-        fields.append(string_field("event", 16))
-        fields.append(string_field("status"))
+        by = [group_field] if group_field else None
+        fields = schema_fields(schema.spectrum_columns(by), key_fields(source, group_field))
         sink, dest = self.parameterAsSink(
             parameters, self.OUTPUT, context, fields, QgsWkbTypes.NoGeometry
         )
         if sink is None:
             raise QgsProcessingException(self.invalidSinkError(parameters, self.OUTPUT))
+        self._destinations = {self.OUTPUT: dest}
         data = read_points(source, group_field, feedback, span=(0.0, 20.0))
         if data is None:
             return {}
-        crit_all, auto_all, n_rows = [], [], 0
-        done, total = 0, len(data.xy)
+        crit_all, auto_all, n_rows, notes, working = [], [], 0, [], {}
+        done, total = 0, max(len(data.xy), 1)
         has_key = bool(group_field)
-        for key, idx in data.groups():
+        custom = lo is not None or hi is not None or steps != DEFAULT_STEPS
+        for key, idx, _ in data.groups():
             if feedback.isCanceled():
                 break
             prefix = [key] if has_key else []
             label = group_label(key, group_field)
             try:
-                work, _ = working_coordinates(data.xy[idx], crs, context)
+                work, proj = working_coordinates(data.xy[idx], crs, context)
+                working[label] = proj or ("planar (no CRS)" if not crs.isValid()
+                                          else crs.authid() or "layer CRS")  # fmt: skip
                 diagram = Diagram(work, **dopts)
                 crit, auto = diagram.critical_mu, diagram.auto_mu()
-                prof = diagram.profile(self._mus(crit, auto, lo, hi, steps))
+                prof = diagram.profile(self._mus(crit, auto, lo, hi, steps) if custom else None)
             except self.group_errors() as err:
-                status = group_error_status(err)
-                feedback.pushWarning(self.tr(f"{label}: no spectrum: {status}"))
-                rows = [prefix + [None] * (2 + len(COUNTS)) + ["", status]]
-            else:
-                crit_all.append(crit)
-                auto_all.append(auto)
-                rows = self._rows(prof, crit, auto, prefix)
-                feedback.pushInfo(
-                    self.tr(f"{label}: critical mu {crit:.6g}, auto mu {auto:.6g}, "
-                            f"{len(rows)} rows")
-                )  # fmt: skip
+                reason = str(err)
+                feedback.pushWarning(self.tr(f"{label}: no spectrum, left out: {reason}"))
+                notes.append(f"group {label}: no diagram ({reason})")
+                continue
+            crit_all.append(crit)
+            auto_all.append(auto)
+            rows = [
+                prefix + [float(prof["mu"][i])] + [int(prof[k][i]) for k in COUNTS]
+                + [float(crit), float(auto)]
+                for i in range(len(prof["mu"]))
+            ]  # fmt: skip
+            feedback.pushInfo(
+                self.tr(f"{label}: critical mu {crit:.6g}, auto mu {auto:.6g}, {len(rows)} rows")
+            )
             feats = []
             for attrs in rows:
                 feat = QgsFeature(fields)
@@ -180,6 +183,13 @@ class SpectrumAlgorithm(SoidAlgorithm):
             n_rows += len(rows)
             done += len(idx)
             feedback.setProgress(20.0 + 80.0 * done / total)
+        params = {"mus": {"mu_min": lo, "mu_max": hi, "steps": steps} if custom else None,
+                  "by": group_field}  # fmt: skip
+        params.update(dopts)
+        self._provenance = schema.provenance(
+            "spectrum", params, version=plugin_version(),
+            source_crs=crs.authid() or crs.toWkt() or None, working_crs=working, notes=notes,
+        )  # fmt: skip
         return {
             self.OUTPUT: dest,
             self.CRITICAL_MU: max(crit_all) if crit_all else None,
@@ -194,17 +204,3 @@ class SpectrumAlgorithm(SoidAlgorithm):
         if not lo < hi:  # only one bound given, beyond the default other one
             lo, hi = (lo, lo * 4) if hi == max(crit, auto) * 2 else (hi / 4, hi)
         return np.unique(np.concatenate([np.geomspace(lo, hi, steps), [crit, auto]]))
-
-    @staticmethod
-    def _rows(prof, crit, auto, prefix):
-        rows = []
-        for i, mu in enumerate(prof["mu"]):
-            event = " ".join(
-                name for name, value in (("critical", crit), ("auto", auto))
-                if np.isclose(mu, value, rtol=1e-12, atol=0)
-            )  # fmt: skip
-            rows.append(
-                prefix + [float(mu)] + [int(prof[k][i]) for k in COUNTS]
-                + [float(prof["area"][i]), event, "ok"]
-            )  # fmt: skip
-        return rows

@@ -1,0 +1,138 @@
+"""Bad input gives a QgsProcessingException saying what is wrong, never a traceback."""
+
+import numpy as np
+import pytest
+from helpers import ORIGIN, features, noisy_ring, recording_feedback
+
+
+@pytest.fixture()
+def expect_error(qgis, run):
+    """``expect_error(alg, params, *words)``: the run fails with a message holding the words."""
+    from qgis.core import QgsProcessingException
+
+    def check(alg, params, *words):
+        before = len(qgis.messages)
+        with pytest.raises(QgsProcessingException) as info:
+            run(alg, dict(params, OUTPUT="TEMPORARY_OUTPUT"))
+        message = str(info.value)
+        for word in words:
+            assert word in message.lower(), message
+        assert "Traceback" not in message
+        logged = " ".join(m for _, _, m in qgis.messages[before:])
+        assert "Traceback" not in logged, logged
+        return message
+
+    return check
+
+
+ALGS = ["soid:outline", "soid:spectrum"]
+
+
+@pytest.mark.parametrize("alg", ALGS)
+@pytest.mark.parametrize("geometry, wkt, kind", [
+    ("Polygon", "Polygon ((0 0, 10 0, 10 10, 0 0))", "polygon"),
+    ("LineString", "LineString (0 0, 10 10)", "line"),
+])  # fmt: skip
+def test_non_point_layer_is_refused_and_the_message_says_points(
+    make_layer, expect_error, tmp_path, alg, geometry, wkt, kind
+):
+    layer = make_layer(None, tmp_path / f"{kind}.gpkg", wkts=[wkt] * 3, geometry=geometry)
+    expect_error(alg, {"INPUT": layer.source()}, "point", kind)
+
+
+@pytest.mark.parametrize("alg", ALGS)
+def test_table_without_geometry_is_refused(make_layer, expect_error, alg):
+    layer = make_layer(None, wkts=[None] * 3, geometry="None", fields={"v": [1, 2, 3]})
+    expect_error(alg, {"INPUT": layer}, "no geometry", "point")
+
+
+@pytest.mark.parametrize("alg", ALGS)
+@pytest.mark.parametrize("ext", ["gpkg", "shp"])
+def test_empty_layer_is_refused(make_layer, expect_error, tmp_path, alg, ext):
+    layer = make_layer(np.zeros((0, 2)), tmp_path / f"empty.{ext}")
+    expect_error(alg, {"INPUT": layer.source()}, "no features", "points")
+
+
+@pytest.mark.parametrize("alg", ALGS)
+def test_empty_selection_is_refused(make_layer, project, expect_error, alg):
+    from qgis.core import QgsProcessingFeatureSourceDefinition
+
+    layer = make_layer(noisy_ring() + ORIGIN)
+    project.addMapLayer(layer)
+    layer.removeSelection()
+    src = QgsProcessingFeatureSourceDefinition(layer.id(), selectedFeaturesOnly=True)
+    expect_error(alg, {"INPUT": src}, "no features", "selection")
+
+
+def test_layer_of_null_geometries_is_refused(make_layer, expect_error):
+    layer = make_layer(None, wkts=[None, None], geometry="Point")
+    expect_error("soid:outline", {"INPUT": layer}, "no points", "empty geometry")
+
+
+@pytest.mark.parametrize("mu", [0.0, -1.0])
+def test_bad_mu_is_refused(make_layer, expect_error, mu):
+    layer = make_layer(noisy_ring() + ORIGIN)
+    expect_error("soid:outline", {"INPUT": layer, "MU": mu}, "mu")
+
+
+def test_bad_outlier_factor_is_refused(make_layer, expect_error):
+    layer = make_layer(noisy_ring() + ORIGIN)
+    expect_error("soid:outline", {"INPUT": layer, "AUTO_MU": True, "OUTLIER_FACTOR": 0.5},
+                 "outlier_factor")  # fmt: skip
+
+
+def test_unknown_group_field_is_refused(make_layer, expect_error):
+    layer = make_layer(noisy_ring() + ORIGIN)
+    expect_error("soid:outline", {"INPUT": layer, "GROUP_FIELD": "nope"}, "nope")
+
+
+def test_degenerate_layer_without_groups_still_gives_a_feature(run, make_layer):
+    layer = make_layer(ORIGIN + np.array([[0.0, 0.0], [1.0, 1.0], [2.0, 2.0]]))
+    res, fb = run("soid:outline", {"INPUT": layer, "OUTPUT": "TEMPORARY_OUTPUT"})
+    (feat,) = features(res["OUTPUT"])
+    assert feat["status"].startswith("empty: all points lie on one line")
+    assert feat.geometry().isEmpty() and feat["n_parts"] == 0 and feat["n_points"] == 3
+    assert res["MU_USED"] is None and res["N_PARTS"] == 0
+    assert fb.warnings
+
+
+def test_lonlat_beyond_a_hemisphere_empties_the_group_only(run, make_layer):
+    lon = np.linspace(-180, 179, 40)
+    world = np.column_stack([np.tile(lon, 3), np.repeat([-30.0, 0.0, 30.0], 40)])
+    local = np.array([[24.9, 60.1], [25.0, 60.1], [24.95, 60.2], [25.0, 60.25]])
+    pts = np.vstack([world, local])
+    layer = make_layer(pts, crs="EPSG:4326", fields={"g": ["world"] * 120 + ["local"] * 4})
+    res, _ = run("soid:outline", {"INPUT": layer, "GROUP_FIELD": "g",
+                                  "OUTPUT": "TEMPORARY_OUTPUT"})  # fmt: skip
+    feats = {f["g"]: f for f in features(res["OUTPUT"])}
+    assert feats["local"]["status"] == "ok" and feats["local"]["n_parts"] == 1
+    assert feats["world"]["status"].startswith("empty:") and "split" in feats["world"]["status"]
+
+
+def test_unexpected_errors_are_reported_without_traceback(qgis, run):
+    """The base class's guard: a bug in an algorithm still reaches the user as one message."""
+    from qgis.core import QgsProcessingException
+    from soid_qgis.common import SoidAlgorithm
+
+    class Failing(SoidAlgorithm):
+        def name(self):
+            return "failing"
+
+        def displayName(self):
+            return "failing"
+
+        def initAlgorithm(self, config=None):
+            self.add_input_parameters()
+
+        def process(self, parameters, context, feedback):
+            return {"x": 1 / 0}
+
+    before = len(qgis.messages)
+    fb = recording_feedback()
+    with pytest.raises(QgsProcessingException) as info:
+        run(Failing(), {"INPUT": "memory:"}, feedback=fb)
+    message = str(info.value)
+    assert "unexpectedly" in message and "ZeroDivisionError" in message
+    assert "in process" in message  # where it happened, for the bug report
+    logged = [m for _, _, m in qgis.messages[before:]] + fb.infos + fb.debug + fb.errors
+    assert not any("Traceback" in m for m in [message] + logged)
