@@ -59,7 +59,16 @@ unset PYTHONPATH VIRTUAL_ENV || true
 # Run from the temporary folder so neither the source tree nor the root
 # tests/conftest.py is importable; tests/qgis has its own pytest.ini and conftest.
 cd "$TMP"
+# Test paths given as arguments replace the default (the whole of tests/qgis).
+paths="$REPO/tests/qgis"
+for arg in "$@"; do
+    case "$arg" in
+        -*) ;;
+        *.py | *.py::* | */*) paths="" ;;
+    esac
+done
 status=0
+# shellcheck disable=SC2086 # $paths is one path or nothing
 "$QGIS_PYTHON" -m pytest -c "$REPO/tests/qgis/pytest.ini" --rootdir "$REPO/tests/qgis" \
-    -p no:cacheprovider "$REPO/tests/qgis" "$@" || status=$?
+    -p no:cacheprovider $paths "$@" || status=$?
 exit $status

@@ -1,0 +1,85 @@
+"""Lon/lat layers at the antimeridian and around a pole: valid output, right measures."""
+
+import numpy as np
+import pytest
+from helpers import core, core_area, features, ring_and_disk, vertices
+
+
+def to_lonlat(xy, lon0, lat0):
+    """Points given in metres around (lon0, lat0), in EPSG:4326 (by QGIS)."""
+    from qgis.core import (
+        QgsCoordinateReferenceSystem,
+        QgsCoordinateTransform,
+        QgsPointXY,
+        QgsProject,
+    )
+
+    local = QgsCoordinateReferenceSystem.fromProj(
+        f"+proj=sterea +lat_0={lat0} +lon_0={lon0} +k=1 +x_0=0 +y_0=0 +datum=WGS84 +units=m"
+    )
+    ct = QgsCoordinateTransform(local, QgsCoordinateReferenceSystem("EPSG:4326"),
+                                QgsProject.instance())  # fmt: skip
+    out = np.array([[p.x(), p.y()] for p in
+                    (ct.transform(QgsPointXY(*map(float, q))) for q in xy)])  # fmt: skip
+    out[:, 0] = (out[:, 0] + 180.0) % 360.0 - 180.0
+    return out
+
+
+@pytest.fixture(scope="module")
+def shape(qgis):
+    """The annulus and the disk, 20 km lattice: about 1000 km across."""
+    return ring_and_disk(20_000.0)
+
+
+def test_antimeridian_part_is_split_and_measured_like_at_greenwich(run, make_layer, shape):
+    xy, _ = shape
+    # the annulus is centred on the meridian, the disk 500 km east of it
+    at_zero = to_lonlat(xy, 0.0, 10.0)
+    at_180 = at_zero.copy()
+    at_180[:, 0] = (at_180[:, 0] + 360.0) % 360.0 - 180.0  # the same shape, turned by 180
+    assert at_180[:, 0].min() < -178 and at_180[:, 0].max() > 178
+    res0, _ = run("soid:outline", {"INPUT": make_layer(at_zero, crs="EPSG:4326"),
+                                   "OUTPUT": "TEMPORARY_OUTPUT"})  # fmt: skip
+    res1, _ = run("soid:outline", {"INPUT": make_layer(at_180, crs="EPSG:4326"),
+                                   "OUTPUT": "TEMPORARY_OUTPUT",
+                                   "OUTPUT_DIAGRAM": "TEMPORARY_OUTPUT"})  # fmt: skip
+    (f0,) = features(res0["OUTPUT"])
+    (f1,) = features(res1["OUTPUT"])
+    assert (f1["n_parts"], f1["n_holes"], f1["status"]) == (f0["n_parts"], f0["n_holes"], "ok")
+    assert (f0["n_parts"], f0["n_holes"]) == (2, 1)
+    g0, g1 = f0.geometry(), f1.geometry()
+    assert g0.constGet().numGeometries() == 2
+    assert g1.constGet().numGeometries() > 2  # a part crossing 180 comes in pieces
+    assert g1.isGeosValid()
+    box = g1.boundingBox()
+    assert box.xMinimum() >= -180.0 and box.xMaximum() <= 180.0
+    # vertices: the input points, or new ones on the cut at +-180
+    inputs = {tuple(p) for p in at_180}
+    new = [v for v in map(tuple, vertices(g1)) if v not in inputs]
+    assert new and all(abs(abs(x) - 180.0) < 1e-9 for x, _ in new)
+    assert f1["area_m2"] == pytest.approx(f0["area_m2"], rel=1e-6)
+    assert f1["perim_m"] == pytest.approx(f0["perim_m"], rel=1e-6)  # the cut is not perimeter
+    tri = features(res1["OUTPUT_DIAGRAM"])
+    assert all(t.geometry().isGeosValid() for t in tri)
+    pieces = [p for t in tri for p in t.geometry().asGeometryCollection()]
+    assert len(pieces) > len(tri)  # triangles across 180 are split too
+    assert max(p.boundingBox().width() for p in pieces) < 10.0  # no 360-degree sliver
+
+
+def test_part_around_the_pole_is_closed_along_it(run, make_layer, shape):
+    xy, part = shape
+    disk = xy[part == 0]  # the annulus, hole off the pole: move it so the pole is covered
+    disk = disk + [4 * 20_000.0, 0.0]
+    pts = to_lonlat(disk, 0.0, 90.0)
+    res, _ = run("soid:outline", {"INPUT": make_layer(pts, crs="EPSG:4326"),
+                                  "OUTPUT": "TEMPORARY_OUTPUT"})  # fmt: skip
+    (feat,) = features(res["OUTPUT"])
+    assert (feat["n_parts"], feat["n_holes"], feat["status"]) == (1, 1, "ok")
+    geom = feat.geometry()
+    assert geom.isGeosValid()
+    box = geom.boundingBox()
+    assert box.yMaximum() == 90.0 and box.xMinimum() == -180.0 and box.xMaximum() == 180.0
+    # Area against the core's rings in the polar plane (conformal, scale ~1 near the pole).
+    expected = core().Diagram(disk).reconstruct(1.0)
+    assert (expected.n_parts, expected.n_holes) == (1, 1)
+    assert feat["area_m2"] == pytest.approx(core_area(expected.rings, disk), rel=1e-2)
