@@ -293,9 +293,19 @@ def _repair(geom):
     return MultiPolygon(polys)
 
 
-def _multipolygon(parts):
-    polys = [p for g in parts for p in shapely.get_parts(g)]
-    return _repair(MultiPolygon(polys))
+def _same_plane(grp):
+    """True when the diagram was built on the source coordinates themselves.
+
+    Then the geometry is the core's, valid by construction, and the validity
+    guard (costly on many parts) is skipped.
+    """
+    return grp.frame is not None and grp.frame.kind in ("planar", "projected")
+
+
+def _multipolygon(parts, check=True):
+    polys = shapely.get_parts(np.asarray(parts, dtype=object)) if parts else []
+    geom = shapely.multipolygons(polys) if len(polys) else MultiPolygon()
+    return _repair(geom) if check else geom
 
 
 def _measures(inp, grp, rings):
@@ -459,7 +469,7 @@ class SoidAccessor:
                         if planar:
                             rec.update(area=a_pl[pid], perim=p_pl[pid])
                         records.append(rec)
-                        geoms.append(_repair(geom))
+                        geoms.append(geom if _same_plane(grp) else _repair(geom))
                 else:
                     rec = dict(base, n_points=len(grp.xy), n_parts=r.n_parts,
                                n_holes=r.n_holes, area_m2=float(a_m2.sum()),
@@ -467,7 +477,7 @@ class SoidAccessor:
                     if planar:
                         rec.update(area=float(a_pl.sum()), perim=float(p_pl.sum()))
                     records.append(rec)
-                    geoms.append(_multipolygon(parts))
+                    geoms.append(_multipolygon(parts, check=not _same_plane(grp)))
         frame = pd.DataFrame.from_records(records, columns=cols) if records else pd.DataFrame(
             columns=cols)
         frame = _typed(frame, schema.outline_columns(inp.keys, planar=planar, explode=explode),

@@ -141,11 +141,17 @@ def needs_split(rings):
     >>> needs_split([np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]])])
     False
     """
-    for ring in rings:
-        lon = np.asarray(ring, dtype=float)[:, 0]
-        if np.any(np.abs(np.diff(lon, append=lon[:1])) > 180.0):
-            return True
-    return False
+    rings = [np.asarray(r, dtype=float).reshape(-1, 2) for r in rings]
+    if not rings:
+        return False
+    lon = np.concatenate([r[:, 0] for r in rings])
+    # index of each vertex's successor on its own (closed) ring, all rings at once
+    size = np.array([len(r) for r in rings])
+    start = np.repeat(np.cumsum(size) - size, size)
+    nxt = np.arange(len(lon)) + 1
+    last = nxt == start + np.repeat(size, size)
+    nxt[last] = start[last]
+    return bool(np.any(np.abs(lon[nxt] - lon) > 180.0))
 
 
 def _polygons_of(geom):
