@@ -247,6 +247,8 @@ def vendor():
     if not (CORE / "__init__.py").exists():
         raise BuildError(f"{CORE}/__init__.py missing: the core is not there yet")
     vendored = {p.stem for p in sources}
+    if len(vendored) != len(sources):
+        raise BuildError("two vendored modules share a name: the vendored folder is flat")
     commit = git_commit()
     if VENDOR.exists():
         shutil.rmtree(VENDOR)

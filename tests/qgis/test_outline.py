@@ -266,13 +266,18 @@ def test_optional_outputs_match_the_core(run, make_layer, tmp_path):
             assert f.geometry().asPoint() == src[f["row"]] and f["point"] == 0
 
 
-def test_provenance_in_the_output_metadata(run, make_layer, tmp_path, utm_points):
+@pytest.mark.parametrize("ext", ["gpkg", "shp"])
+def test_provenance_in_the_output_metadata(run, make_layer, tmp_path, utm_points, ext):
     from qgis.core import QgsVectorLayer
 
     layer = make_layer(utm_points[0])
-    res, _ = run("soid:outline", {"INPUT": layer, "AUTO_MU": True,
-                                  "OUTPUT": str(tmp_path / "prov.gpkg")})  # fmt: skip
+    res, fb = run("soid:outline", {"INPUT": layer, "AUTO_MU": True,
+                                   "OUTPUT": str(tmp_path / f"prov.{ext}")})  # fmt: skip
+    assert not fb.warnings
     reopened = QgsVectorLayer(res["OUTPUT"], "o", "ogr")
+    if ext == "shp":  # kept next to the file, in prov.qmd, loaded on request
+        assert (tmp_path / "prov.qmd").is_file()
+        reopened.loadDefaultMetadata()
     abstract = reopened.metadata().abstract()
     assert "soid_version:" in abstract and "soid_auto_mu_rule:" in abstract
     assert '"mu": "auto"' in abstract
