@@ -29,7 +29,9 @@ def pytest_runtest_makereport(item, call):
     report = outcome.get_result()
     if REQUIRE_ALL and report.skipped and not hasattr(report, "wasxfail"):
         report.outcome = "failed"
-        report.longrepr = f"skipped under SOID_REQUIRE_ALL=1 (CI never passes by skipping): {report.longrepr}"
+        report.longrepr = (
+            f"skipped under SOID_REQUIRE_ALL=1 (CI never passes by skipping): {report.longrepr}"
+        )
 
 
 @pytest.fixture(scope="session")

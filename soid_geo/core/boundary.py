@@ -84,8 +84,12 @@ def _cycles(succ):
     return n_cyc, label, rank
 
 
-def _signed_areas(xy, org, dst, label, n):
-    cross = xy[org, 0] * xy[dst, 1] - xy[dst, 0] * xy[org, 1]
+def _signed_areas(xy, org, dst, label, origin, n):
+    """Shoelace per ring, relative to a vertex of the ring to avoid cancellation."""
+    o = xy[origin[label]]
+    a = xy[org] - o
+    b = xy[dst] - o
+    cross = a[:, 0] * b[:, 1] - b[:, 0] * a[:, 1]
     return 0.5 * np.bincount(label, weights=cross, minlength=n)
 
 
@@ -145,10 +149,11 @@ def extract_boundary(cx, keep):
         pi, pj = pred[i], pred[j]
         succ[pi], succ[pj] = j, i
 
-    area = _signed_areas(cx.xy, org, cx.he_dst[B], label, n_cyc)
     seq = np.lexsort((rank, label))
     counts = np.bincount(label, minlength=n_cyc)
-    ring_vertices = np.split(org[seq], np.cumsum(counts)[:-1])
+    ring_start = np.cumsum(counts) - counts
+    area = _signed_areas(cx.xy, org, cx.he_dst[B], label, org[seq[ring_start]], n_cyc)
+    ring_vertices = np.split(org[seq], ring_start[1:])
 
     # Parts: kept faces joined across shared kept edges.
     kf = np.flatnonzero(keep)
@@ -158,12 +163,18 @@ def extract_boundary(cx, keep):
     fid[kf] = np.arange(len(kf))
     graph = coo_matrix((np.ones(len(h), dtype=np.int8), (fid[a], fid[b])), shape=(len(kf),) * 2)
     n_comp, comp = connected_components(graph, directed=False)
-    ring_comp = comp[fid[B[seq[np.cumsum(counts) - counts]] // 3]]
+    ring_comp = comp[fid[B[seq[ring_start]] // 3]]
 
-    shells = np.flatnonzero(area > 0)
-    shell_comp = ring_comp[shells]
-    if len(np.unique(shell_comp)) != len(shells):  # pragma: no cover - planar theory says no
-        raise RuntimeError("internal error: a part has two outer rings; please report")
+    # Each part has exactly one outer ring (the split surface is a disk with
+    # holes): the ring of largest signed area.  Choosing it by topology, not
+    # by the sign of a sliver's area, keeps near-degenerate parts whole.
+    by_comp = np.lexsort((-area, ring_comp))
+    first = np.concatenate([[True], ring_comp[by_comp][1:] != ring_comp[by_comp][:-1]])
+    shells = by_comp[first]
+    is_shell = np.zeros(n_cyc, dtype=bool)
+    is_shell[shells] = True
+    # Holes run clockwise by construction; keep the sign convention exact.
+    area = np.where(is_shell, np.abs(area), -np.abs(area))
     # Order parts by decreasing shell area (largest first), ties by ring id.
     part_order = shells[np.lexsort((shells, -area[shells]))]
     comp_part = np.full(n_comp, -1, dtype=np.int64)

@@ -111,9 +111,11 @@ class SoidComplex:
     def isolated_points(self, factor):
         """Points whose radius exceeds ``factor`` times their neighbours' median radius.
 
-        Neighbours already flagged do not count, and flagging repeats until
-        nothing changes, so a few outliers next to each other (whose medians
-        are each other's large radii) are found too.
+        Neighbours already flagged do not count, and flagging repeats (only
+        ever adding points, so it ends) until nothing changes, so a few
+        outliers next to each other, whose medians are each other's large
+        radii, are found too.  If half the points or more would be flagged,
+        the layer has no majority to be measured against: none is flagged.
         """
         src = np.concatenate([self.he_org, self.he_dst])
         dst = np.concatenate([self.he_dst, self.he_org])
@@ -123,7 +125,10 @@ class SoidComplex:
             use = ~flagged[dst]
             ref = group_median(src[use], self.r[dst[use]], self.n)
             with np.errstate(invalid="ignore"):
-                now = finite & ~(self.r <= factor * ref)  # no inlier neighbour: isolated
+                # NaN reference (every neighbour flagged): isolated too.
+                now = flagged | (finite & ~(self.r <= factor * ref))
+            if 2 * now.sum() >= self.n:
+                return np.zeros(self.n, dtype=bool)
             if (now == flagged).all():
                 return flagged
             flagged = now

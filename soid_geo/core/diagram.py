@@ -75,6 +75,11 @@ def _validate_points(points):
     return pts
 
 
+#: Points closer than this fraction of the layer's extent are merged even
+#: without ``snap``: below it double precision cannot orient their triangles.
+DUPLICATE_TOLERANCE = 1e-12
+
+
 def _merge(xy, snap):
     """Representatives of groups of coincident (or within ``snap``) points.
 
@@ -92,8 +97,12 @@ def _merge(xy, snap):
         graph = coo_matrix((np.ones(len(pairs), np.int8), (pairs[:, 0], pairs[:, 1])), (n, n))
         _, group = connected_components(graph, directed=False)
     else:
-        order = np.lexsort((xy[:, 1], xy[:, 0]))
-        s = xy[order]
+        # Exact duplicates, and points equal to within DUPLICATE_TOLERANCE of
+        # the extent (same cell of that grid), found by one sort.
+        extent = float(np.abs(xy).max()) or 1.0
+        q = np.round(xy / (DUPLICATE_TOLERANCE * extent)).astype(np.int64)
+        order = np.lexsort((q[:, 1], q[:, 0]))
+        s = q[order]
         new = np.concatenate([[True], (s[1:] != s[:-1]).any(axis=1)])
         group = np.empty(n, dtype=np.int64)
         group[order] = np.cumsum(new) - 1
@@ -213,9 +222,10 @@ class Diagram:
         Planar coordinates (a metric projection for geographic data).
     snap : float, default 0
         Points closer than this (in coordinate units) are merged into one,
-        whose position is the first of them; exact duplicates are always
-        merged.  Merged points share a label.
-    outlier_factor : float or None, default 3.0
+        whose position is the first of them.  Duplicates (equal to within
+        1e-12 of the layer's extent) are always merged.  Merged points share
+        a label.
+    outlier_factor : float or None, default 4.0
         For ``mu="auto"``: a point whose nearest-neighbour radius exceeds this
         many times the median radius of its Delaunay neighbours is an
         outlier; outliers are left out, labelled -1 and reported, so one
@@ -253,6 +263,10 @@ class Diagram:
         self.offset = (pts.min(axis=0) + pts.max(axis=0)) / 2.0
         xy = pts - self.offset
         rep, vertex_of = _merge(xy, self.snap)
+        #: Points closer than about this are one point of the diagram.
+        self.merge_tolerance = max(
+            self.snap, DUPLICATE_TOLERANCE * (float(np.abs(xy).max()) or 1.0)
+        )
         if len(rep) < 3:
             raise DegenerateInputError(
                 f"need at least 3 distinct points to outline a region, got {len(rep)}"
@@ -343,7 +357,13 @@ class Diagram:
                 else:
                     # Outliers change their neighbours' Delaunay faces: the
                     # inliers get a triangulation of their own, once.
-                    sub = SoidComplex(cx.xy[keep], cx.backend)
+                    try:
+                        sub = SoidComplex(cx.xy[keep], cx.backend)
+                    except DegenerateInputError:
+                        # The inliers alone enclose nothing (e.g. collinear):
+                        # no policy can help; keep every point.
+                        self._inliers = full
+                        return full
                     new_of_old = np.full(cx.n, -1, dtype=np.int64)
                     new_of_old[keep] = np.arange(len(keep))
                     self._inliers = _View(
@@ -512,6 +532,16 @@ class Diagram:
         labels = np.full(self.n_points, -1, dtype=np.int64)
         has_v = view.input_vertex >= 0
         labels[has_v] = lab[view.input_vertex[has_v]]
+        if not has_v.all() and rings:
+            # Points left out of the diagram (outliers) that still fall inside
+            # the region belong to the part covering them.
+            out = np.flatnonzero(~has_v)
+            for pid in range(len(rings) - 1, -1, -1):  # lowest id wins
+                part = rings[pid]
+                inside = _points_in_ring(self.points[out], self.points[part[0]])
+                for hole in part[1:]:
+                    inside &= ~_points_in_ring(self.points[out], self.points[hole])
+                labels[out[inside]] = pid
         irr = self._irregularities(view, keep, mu, bd, lab, in_dropped_part)
         kept = vin[cx.tri[kf[ok]]]
         return Reconstruction(self, mu, auto, rings, labels, irr, kept, params)

@@ -32,8 +32,11 @@ AUTO_MIN_HOLE = 8.0
 #: Parts with area below this many r^2 are dropped by ``mu="auto"``.
 AUTO_MIN_PART = 0.0
 #: A point whose nearest-neighbour radius exceeds this many times the median
-#: radius of its Delaunay neighbours is an outlier for ``mu="auto"``.
-DEFAULT_OUTLIER_FACTOR = 3.0
+#: radius of its Delaunay neighbours is an outlier for ``mu="auto"``.  On the
+#: public dot patterns inliers stay below 1.9 and the planted outliers above
+#: 5.5; in uniform random (Poisson) data a point exceeds 4 with probability
+#: about 2**-16, so clean layers lose essentially nothing.
+DEFAULT_OUTLIER_FACTOR = 4.0
 
 
 def first_regular_mu(starts, ends, mu_min=AUTO_MU_MIN):
