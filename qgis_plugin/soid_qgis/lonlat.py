@@ -239,7 +239,7 @@ def lonlat_multipolygon(rings, xy):
     Returns
     -------
     (QgsGeometry, bool)
-        The MultiPolygon and whether anything was split or closed.
+        The valid MultiPolygon and whether anything was split or closed.
     """
     mp = QgsMultiPolygon()
     split = False
@@ -250,9 +250,10 @@ def lonlat_multipolygon(rings, xy):
         for piece in pieces:
             mp.addGeometry(piece.constGet().clone())
     geom = QgsGeometry(mp)
-    if split and not geom.isGeosValid():
-        # pieces of different parts can only meet where the parts did; anything
-        # else is repaired rather than returned invalid
+    if not geom.isGeosValid():
+        # Valid in the conformal plane, but edges drawn straight in lon/lat are
+        # other curves: a sliver can cross, and pieces of different parts can
+        # only meet where the parts did.  Repair rather than return invalid.
         fixed = QgsMultiPolygon()
         for piece in _polygons_of(geom.makeValid()):
             fixed.addGeometry(piece.constGet().clone())

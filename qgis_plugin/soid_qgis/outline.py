@@ -1,5 +1,7 @@
 """``soid:outline``: the region a point layer samples, as MultiPolygons with holes."""
 
+import itertools
+
 import numpy as np
 from qgis.core import (
     QgsFeature,
@@ -40,6 +42,7 @@ from .soid_geo_core import Diagram, schema
 from .soid_geo_core.tuning import AUTO_MIN_HOLE, AUTO_MIN_PART
 
 FAST = QgsFeatureSink.FastInsert
+CHUNK = 10_000  # features per addFeatures call
 
 HELP = """
 <p>Outlines the region(s) a point layer samples with the <b>sphere-of-influence
@@ -298,6 +301,7 @@ class _Run:
             diagram = Diagram(work, **self.dopts)
             result = diagram.reconstruct(**recon)
             if result.n_parts:
+                # the core's rings are valid in its plane; in lon/lat they are checked
                 geom, split = outline_geometry(result.rings, xy, self.lonlat)
         except alg.group_errors() as err:
             status = group_error_status(err)
@@ -352,17 +356,22 @@ class _Run:
         self._add(self.alg.OUTPUT, [(geom, attrs)])
 
     def _add(self, name, rows):
+        """Write ``(geometry, attributes)`` rows, in chunks (bounded memory, cancellable)."""
         sink = self.sinks[name][0]
-        feats = []
-        for geom, attrs in rows:
-            feat = QgsFeature()
-            feat.setGeometry(geom)
-            feat.setAttributes(attrs)
-            feats.append(feat)
-        if not sink.addFeatures(feats, FAST):
-            raise QgsProcessingException(
-                self.alg.writeFeatureError(sink, self.alg._parameters, name)
-            )
+        rows = iter(rows)
+        while not self.feedback.isCanceled():
+            feats = []
+            for geom, attrs in itertools.islice(rows, CHUNK):
+                feat = QgsFeature()
+                feat.setGeometry(geom)
+                feat.setAttributes(attrs)
+                feats.append(feat)
+            if not feats:
+                break
+            if not sink.addFeatures(feats, FAST):
+                raise QgsProcessingException(
+                    self.alg.writeFeatureError(sink, self.alg._parameters, name)
+                )
 
     def _write_labels(self, idx, labels):
         data = self.data

@@ -304,3 +304,15 @@ def test_mu_used_is_the_largest_over_groups(run, make_layer, utm_points):
                                   "OUTPUT": "TEMPORARY_OUTPUT"})  # fmt: skip
     mus = [f["mu"] for f in features(res["OUTPUT"])]
     assert len(set(mus)) == 2 and res["MU_USED"] == max(mus)
+
+
+def test_progress_is_reported_up_to_100(run, make_layer, utm_points):
+    xy, part = utm_points
+    layer = make_layer(xy, fields={"g": [int(k) for k in part]})
+    fb = recording_feedback()
+    seen = []
+    fb.progressChanged.connect(seen.append)
+    run("soid:outline", {"INPUT": layer, "GROUP_FIELD": "g", "OUTPUT": "TEMPORARY_OUTPUT"},
+        feedback=fb)  # fmt: skip
+    assert seen and seen[-1] == pytest.approx(100.0)
+    assert seen == sorted(seen) and len(set(seen)) >= 3
