@@ -3,6 +3,7 @@
 from pathlib import Path
 
 import geopandas as gpd
+import pyogrio
 import pytest
 import shapely
 
@@ -31,3 +32,17 @@ def input_path(request, tmp_path, frame):
     folder = tmp_path / "in"
     folder.mkdir(exist_ok=True)
     return Path(write_frame(frame, folder / f"points{FORMATS[request.param]}"))
+
+
+@pytest.fixture
+def bad_inputs(tmp_path, frame):
+    write_frame(frame, tmp_path / "points.gpkg", layer="pts")
+    two = tmp_path / "two.gpkg"
+    write_frame(frame, two, layer="pts")
+    zones = gpd.GeoDataFrame({"z": [1]}, geometry=[shapely.box(0, 0, 1, 1)], crs=frame.crs)
+    write_frame(zones, two, layer="zones")
+    pyogrio.write_dataframe(frame.iloc[:0], tmp_path / "empty.gpkg", geometry_type="Point")
+    (tmp_path / "junk.gpkg").write_text("this is not a GeoPackage")
+    out = tmp_path / "out"
+    out.mkdir()
+    return tmp_path, out

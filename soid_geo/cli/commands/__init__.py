@@ -1,0 +1,1 @@
+"""The ``soid`` subcommands, one module each."""

@@ -1,0 +1,114 @@
+"""Steps shared by the ``soid`` commands: reading, checking names, provenance."""
+
+from __future__ import annotations
+
+import difflib
+import os
+
+import click
+
+from ... import io
+from ...errors import InvalidParameterError
+
+__all__ = ["read_points", "check_field", "check_not_input", "command_line", "provenance"]
+
+
+def read_points(path, *, layer=None, where=None, engine="pyogrio", s_srs=None):
+    """Read and check the input point layer; ``s_srs`` assigns (or overrides) its CRS."""
+    gdf = io.read_layer(path, layer=layer, where=where, engine=engine)
+    if s_srs is not None:
+        if gdf.crs is not None and gdf.crs != s_srs:
+            from ..util import LOG
+
+            LOG.warning("-s_srs overrides the input CRS %s", gdf.crs.to_string())
+        attrs = dict(gdf.attrs)
+        gdf = gdf.set_crs(s_srs, allow_override=True)
+        gdf.attrs.update(attrs)
+    return gdf
+
+
+def check_field(gdf, field, option="--by"):
+    """Raise :class:`soid_geo.io.FieldNotFoundError` unless ``field`` is a column of ``gdf``."""
+    if field is None:
+        return
+    columns = [c for c in gdf.columns if c != gdf.geometry.name]
+    if field in columns:
+        return
+    close = difflib.get_close_matches(field, columns, n=1) or [
+        c for c in columns if c.lower() == field.lower()]
+    hint = f"; did you mean '{close[0]}'?" if close else ""
+    listing = ", ".join(columns[:20]) + (", ..." if len(columns) > 20 else "")
+    raise io.FieldNotFoundError(
+        f"{option}: no field '{field}' in layer '{gdf.attrs.get('layer')}'{hint} "
+        f"(fields: {listing or 'none'})"
+    )
+
+
+def check_not_input(input_path, output_path):
+    """Refuse an output that is the input file (soid never modifies its input)."""
+    try:
+        same = os.path.samefile(input_path, output_path)
+    except OSError:
+        same = os.path.abspath(input_path) == os.path.abspath(output_path)
+    if same:
+        raise InvalidParameterError(
+            f"output '{output_path}' is the input file; soid never modifies its input "
+            "(write to another file)"
+        )
+
+
+def provenance(frame, *, command, source, layer, where=None):
+    """Provenance for the output layer's metadata: the accessor's plus the command line.
+
+    Returns a flat dict of strings (GeoPackage layer metadata is key/value):
+    the accessor's ``attrs["soid_geo"]`` flattened by
+    :func:`soid_geo.schema.metadata_items` (``soid_version``, ``soid_params``,
+    ``soid_auto_mu_rule``, ...), then ``soid_command``, ``soid_source`` and
+    ``soid_where``.
+    """
+    import soid_geo
+    from soid_geo.schema import metadata_items
+
+    prov = (getattr(frame, "attrs", None) or {}).get("soid_geo")
+    meta = metadata_items({"soid_geo": prov}) if prov else {}
+    meta.setdefault("soid_version", soid_geo.__version__)
+    meta["soid_command"] = command
+    meta["soid_source"] = f"{source}" + (f" (layer {layer})" if layer else "")
+    if where:
+        meta["soid_where"] = where
+    return meta
+
+
+def _text(value):
+    if hasattr(value, "to_string"):  # a pyproj CRS
+        return value.to_string()
+    if isinstance(value, (list, tuple)):
+        return ",".join(_text(v) for v in value)
+    return str(value)
+
+
+def command_line(ctx):
+    """The command as typed, rebuilt from what click parsed (for provenance).
+
+    Only the parameters given on the command line are listed, each under its
+    first spelling, so the line reruns the same command.
+    """
+    import shlex
+
+    from click.core import ParameterSource
+
+    words = ["soid", ctx.info_name]
+    for param in ctx.command.params:
+        if ctx.get_parameter_source(param.name) != ParameterSource.COMMANDLINE:
+            continue
+        value = ctx.params.get(param.name)
+        if isinstance(param, click.Argument):
+            words.append(_text(value))
+        elif getattr(param, "is_flag", False) or getattr(param, "count", False):
+            words += [param.opts[0]] * (int(value) if getattr(param, "count", False) else 1)
+        elif isinstance(value, dict):
+            for key, val in value.items():
+                words += [param.opts[0], f"{key}={val}"]
+        elif value is not None:
+            words += [param.opts[0], _text(value)]
+    return " ".join(shlex.quote(w) for w in words)

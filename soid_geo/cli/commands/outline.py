@@ -1,0 +1,242 @@
+"""``soid outline INPUT OUTPUT``: the outline layer of a point layer.
+
+A thin shell over the ``.soid`` accessor: read (``soid_geo.io``), call
+``gdf.soid.outline`` (and ``labels``/``diagram``/``irregularities`` when
+asked), write safely.  Every output is checked before the input is read,
+and everything is computed before the first byte is written, so a bad
+input never leaves an output file.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import click
+
+from ... import io
+from ..options import (
+    append_opt,
+    by_opt,
+    crs_opt,
+    dsco_opt,
+    engine_opt,
+    explode_opt,
+    format_opt,
+    layer_opt,
+    lco_opt,
+    min_hole_opt,
+    min_part_opt,
+    mu_opt,
+    nln_opt,
+    outlier_factor_opt,
+    overwrite_opt,
+    progress_opt,
+    quiet_opt,
+    s_srs_opt,
+    snap_opt,
+    t_srs_opt,
+    verbose_opt,
+    where_opt,
+)
+from ..util import LOG, CliError, Progress, handle_errors, setup_logging, soid_path
+from .common import (
+    check_field,
+    check_not_input,
+    command_line,
+    provenance,
+    read_points,
+)
+
+EXAMPLES = """\b
+Examples:
+  soid outline sample_data/quartic.gpkg quartic_outline.gpkg
+  soid outline sample_data/countries.gpkg out.gpkg --layer samples --by name --mu auto
+  soid outline points.shp outline.fgb --mu 0.9,1,1.1 -t_srs EPSG:4326
+  soid outline points.gpkg result.gpkg -nln outline --labels result.gpkg -overwrite
+  soid outline points.parquet outline.parquet --mu auto --min-hole 20 -progress
+"""
+
+# Auxiliary outputs: option name -> (accessor method, layer-name suffix)
+_AUX = {"labels": "labels", "diagram": "diagram", "irregularities": "irregularities"}
+
+
+def _same_file(a, b):
+    try:
+        return os.path.samefile(a, b)
+    except OSError:
+        return os.path.abspath(a) == os.path.abspath(b)
+
+
+def _plan_outputs(output, driver, layer_name, aux, if_exists, engine):
+    """Check every output before any work: folder, driver, refusal, clashes."""
+    plans = []
+    main = io.check_output(output, driver=driver, layer=layer_name, if_exists=if_exists,
+                           engine=engine)
+    plans.append(("outline", Path(output), main))
+    for kind, path in aux.items():
+        if path is None:
+            continue
+        same = _same_file(path, output)
+        if same:
+            aux_driver = main["driver"]
+        else:  # its own extension, else -f (an unknown one is reported naming the path)
+            aux_driver = None if io.guess_driver(path) else driver
+        layer = f"{main['layer']}_{kind}" if same else None
+        plan = io.check_output(path, driver=aux_driver, layer=layer, if_exists=if_exists,
+                               engine=engine)
+        plans.append((kind, Path(path), plan))
+    seen = {}
+    for kind, path, plan in plans:
+        key = (os.path.abspath(path), plan["layer"] if plan["driver"] in ("GPKG", "SQLite")
+               else None)
+        if key in seen:
+            raise CliError(f"--{kind} and {seen[key]} would write the same layer of '{path}'",
+                           2, "soid outline")
+        seen[key] = "OUTPUT" if kind == "outline" else f"--{kind}"
+    return plans
+
+
+def _aux_frame(gdf, kind, mus, kwargs):
+    """Labels, diagram or irregularities for each mu (concatenated, with a mu column)."""
+    import geopandas as gpd
+    import pandas as pd
+
+    frames = []
+    for mu in mus if isinstance(mus, list) else [mus]:
+        if kind == "labels":
+            part = gdf.soid.labels(mu, **kwargs)
+            pts = gdf
+            if isinstance(part.index, pd.MultiIndex):  # MultiPoint rows: one row per point
+                pts = gdf.explode(index_parts=True)
+                pts = pts.loc[part.index]
+            frame = pts.copy()
+            frame["part_id"] = part.to_numpy()
+            frame.attrs = dict(part.attrs)
+        elif kind == "diagram":
+            frame = gdf.soid.diagram(mu, **kwargs)
+        else:
+            frame = gdf.soid.irregularities(mu, **kwargs)
+        if isinstance(mus, list):
+            frame = frame.copy()
+            frame["mu"] = mu if "mu" not in frame else frame["mu"]
+        frames.append(frame)
+    if len(frames) == 1:
+        return frames[0]
+    out = pd.concat(frames, ignore_index=True)
+    out = gpd.GeoDataFrame(out, geometry=frames[0].geometry.name, crs=frames[0].crs)
+    attrs = dict(frames[0].attrs)
+    if "soid_geo" in attrs:  # the provenance of the whole list of mu
+        attrs["soid_geo"] = dict(attrs["soid_geo"], params=dict(
+            attrs["soid_geo"].get("params", {}), mu=mus))
+    out.attrs = attrs
+    return out
+
+
+@click.command(short_help="Outline a point layer (INPUT points -> OUTPUT polygons).",
+               epilog=EXAMPLES)
+@click.argument("input_path", metavar="INPUT")
+@click.argument("output", metavar="OUTPUT")
+@mu_opt
+@by_opt
+@min_hole_opt
+@min_part_opt
+@snap_opt
+@outlier_factor_opt
+@crs_opt
+@explode_opt
+@layer_opt
+@where_opt
+@s_srs_opt
+@format_opt
+@nln_opt
+@t_srs_opt
+@lco_opt
+@dsco_opt
+@overwrite_opt
+@append_opt
+@click.option("--labels", "labels_path", metavar="PATH",
+              help="Also write the input points with their part_id (-1: not covered).")
+@click.option("--diagram", "diagram_path", metavar="PATH",
+              help="Also write the kept triangles of the diagram.")
+@click.option("--irregularities", "irregularities_path", metavar="PATH",
+              help="Also write the free edges, non-manifold vertices and uncovered points.")
+@engine_opt
+@progress_opt
+@verbose_opt
+@quiet_opt
+@click.pass_context
+@handle_errors
+def outline(ctx, input_path, output, mu, by, min_hole, min_part, snap, outlier_factor, crs,
+            explode, layer,
+            where, s_srs, driver, layer_name, t_srs, layer_options, dataset_options, overwrite,
+            append, labels_path, diagram_path, irregularities_path, engine, progress, verbose,
+            quiet):
+    """Read the point layer INPUT and write its outline layer to OUTPUT.
+
+    One row per mu (and per --by group) in the output schema shared with
+    the Python accessor and QGIS: n_points, mu, n_parts, n_holes, area_m2,
+    perim_m (geodesic; area/perim in layer units for a layer without CRS),
+    n_free, n_nonman, n_uncov, status.  Formats: any GDAL vector driver
+    (ESRI Shapefile, GPKG, GeoJSON, FlatGeobuf, ...) and GeoParquet.
+
+    An existing output layer is refused unless -overwrite or -append is
+    given (other layers of a GeoPackage are always kept); outputs are
+    written under a temporary name and moved into place.
+    """
+    verbose += (ctx.obj or {}).get("verbose", 0)
+    quiet = quiet or (ctx.obj or {}).get("quiet", False)
+    if overwrite and append:
+        raise CliError("-overwrite and -append exclude each other", 2, soid_path(ctx))
+    if_exists = "overwrite" if overwrite else "append" if append else "fail"
+    aux = {"labels": labels_path, "diagram": diagram_path,
+           "irregularities": irregularities_path}
+    with setup_logging(verbose, quiet):
+        bar = Progress(progress and not quiet)
+        for path in [output] + [p for p in aux.values() if p]:
+            check_not_input(input_path, path)
+        plans = _plan_outputs(output, driver, layer_name, aux, if_exists, engine)
+        bar(0.02)
+        gdf = read_points(input_path, layer=layer, where=where, engine=engine, s_srs=s_srs)
+        check_field(gdf, by)
+        bar(0.2)
+        LOG.info("read %d features from layer '%s' of '%s'", len(gdf), gdf.attrs["layer"],
+                 input_path)
+        # The same options for every accessor call, so labels, diagram and
+        # irregularities match the outline.
+        kwargs = {"by": by, "min_hole": min_hole, "min_part": min_part, "snap": snap,
+                  "crs": crs, "outlier_factor": outlier_factor}
+        frames = {"outline": gdf.soid.outline(mu=mu, explode=explode, **kwargs)}
+        bar(0.6)
+        for i, (kind, _path, _plan) in enumerate(plans[1:]):
+            frames[kind] = _aux_frame(gdf, kind, mu, kwargs)
+            bar(0.6 + 0.15 * (i + 1) / max(1, len(plans) - 1))
+        if t_srs is not None:
+            if gdf.crs is None:
+                raise CliError("-t_srs needs an input CRS; assign one with -s_srs",
+                               2, soid_path(ctx))
+            frames = {k: f.to_crs(t_srs) for k, f in frames.items()}
+        command = command_line(ctx)
+        bar(0.75)
+        for i, (kind, path, plan) in enumerate(plans):
+            frame = frames[kind]
+            meta = provenance(frame, command=command, source=input_path,
+                              layer=gdf.attrs.get("layer"), where=where)
+            io.write_layer(frame, path, driver=plan["driver"], layer=plan["layer"],
+                           if_exists=if_exists, engine=engine,
+                           layer_options=layer_options if kind == "outline" else None,
+                           dataset_options=dataset_options, metadata=meta)
+            LOG.info("wrote %d rows to layer '%s' of '%s'", len(frame), plan["layer"], path)
+            bar(0.75 + 0.25 * (i + 1) / len(plans))
+        _summary(frames["outline"], by)
+        bar.done()
+
+
+def _summary(out, by):
+    keys = [by] if by is not None else []
+    cols = keys + [c for c in ("mu", "n_parts", "n_holes", "n_uncov", "status") if c in out]
+    if not len(out):
+        LOG.info("no outline rows")
+        return
+    for _, row in out[cols].head(20).iterrows():
+        LOG.info("%s", ", ".join(f"{c}={row[c]}" for c in cols))
