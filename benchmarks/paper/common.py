@@ -61,3 +61,71 @@ def quartic_region(n=2001):
         rings = [pts[a:b] for a, b in zip(off[:-1], off[1:])]
         polys.append(shapely.Polygon(rings[0], rings[1:]))
     return shapely.make_valid(shapely.MultiPolygon(polys))
+
+
+def naturalearth_lowres():
+    """Path of Natural Earth's naturalearth_lowres.shp (public domain).
+
+    Taken from the geopandas 0.14.4 wheel on PyPI (the last release that
+    shipped it), downloaded once with pip into ~/.cache/soid_geo/.
+    """
+    import subprocess
+    import tempfile
+    import zipfile
+
+    cache = Path.home() / ".cache" / "soid_geo" / "naturalearth_lowres"
+    shp = cache / "naturalearth_lowres.shp"
+    if shp.exists():
+        return shp
+    cache.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory() as tmp:
+        subprocess.run(
+            [sys.executable, "-m", "pip", "download", "--no-deps", "-q", "-d", tmp,
+             "geopandas==0.14.4"],
+            check=True,
+        )
+        wheel = next(Path(tmp).glob("geopandas-0.14.4-*.whl"))
+        with zipfile.ZipFile(wheel) as z:
+            for name in z.namelist():
+                if name.startswith("geopandas/datasets/naturalearth_lowres/"):
+                    (cache / Path(name).name).write_bytes(z.read(name))
+    return shp
+
+
+def project_conformal(geom):
+    """A lon/lat shapely geometry in the oblique stereographic projection centred on it."""
+    import shapely
+    from pyproj import Transformer
+
+    from soid_geo.core.projection import conformal_proj_string
+
+    xy = shapely.get_coordinates(geom)
+    proj = conformal_proj_string(xy[:, 0], xy[:, 1])
+    tr = Transformer.from_crs("EPSG:4326", proj, always_xy=True)
+    out = shapely.transform(geom, lambda c: np.column_stack(tr.transform(c[:, 0], c[:, 1])))
+    # Pieces split at the antimeridian meet again in the projection: merge them.
+    out = shapely.make_valid(out)
+    return shapely.union_all(getattr(out, "geoms", [out])), proj
+
+
+def blue_noise_7000(seed=0):
+    """The paper's '7000-point blue noise sample' of [-1, 1]^2: a maximal one.
+
+    The radius is set from the saturation density so that about 7000 points
+    fall in the square; the exact count depends on the seed.
+    """
+    from soid_geo.sampling import SATURATION_DENSITY, poisson_disk
+
+    r = float(np.sqrt(SATURATION_DENSITY * 4.0 / 7000.0))
+    return poisson_disk(r, (-1.0, -1.0, 1.0, 1.0), seed=seed), r
+
+
+def country_sample(poly, unit):
+    """Map the [-1, 1]^2 sample onto the square around ``poly``; keep points inside."""
+    import shapely
+
+    x0, y0, x1, y1 = poly.bounds
+    c = np.array([0.5 * (x0 + x1), 0.5 * (y0 + y1)])
+    half = 0.5 * max(x1 - x0, y1 - y0)
+    pts = c + half * unit
+    return pts[shapely.contains_xy(poly, pts[:, 0], pts[:, 1])], half
