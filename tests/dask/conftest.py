@@ -1,0 +1,19 @@
+"""A real ``distributed.LocalCluster`` with worker processes, shared by the dask tests.
+
+Two single-threaded worker processes: partitions really travel between
+processes (pickling, shuffles, broadcasts), as on a cluster.  Started once per
+session; the tests stay small (a few thousand points).
+"""
+
+import pytest
+
+distributed = pytest.importorskip("distributed")
+pytest.importorskip("dask_geopandas")
+
+
+@pytest.fixture(scope="session")
+def client():
+    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                       dashboard_address=":0", memory_limit="3GiB")
+    with cluster, distributed.Client(cluster) as c:
+        yield c
