@@ -113,7 +113,7 @@ _MULTI_LAYER = {"GPKG", "SQLite"}
 # that a reader never sees a new .shp beside old sidecars.
 _SHAPEFILE_PARTS = (
     "shx", "dbf", "prj", "cpg", "qix", "sbn", "sbx", "fbn", "fbx", "ain", "aih",
-    "atx", "ixs", "mxs", "qpj", "shp.xml", "shp",
+    "atx", "ixs", "mxs", "qpj", "qmd", "shp.xml", "shp",
 )
 # Drivers whose layers carry key/value metadata (GDAL layer metadata).
 _KV_METADATA = {"GPKG"}
@@ -353,7 +353,8 @@ def _parquet_where(frame, where):
     return frame.iloc[np.asarray(rows, dtype=np.int64)]
 
 
-def read_layer(path, *, layer=None, where=None, engine="pyogrio", check=True):
+def read_layer(path, *, layer=None, where=None, engine="pyogrio", open_options=None,
+               check=True):
     """Read one vector layer as a GeoDataFrame.
 
     Parameters
@@ -367,6 +368,9 @@ def read_layer(path, *, layer=None, where=None, engine="pyogrio", check=True):
     where : str, optional
         Attribute filter, an SQL WHERE clause as ogr2ogr's ``-where``.
     engine : {"pyogrio", "fiona"}
+    open_options : dict, optional
+        GDAL dataset open options (ogr2ogr's ``-oo``), e.g.
+        ``{"X_POSSIBLE_NAMES": "lon", "Y_POSSIBLE_NAMES": "lat"}`` for a CSV.
     check : bool
         Run :func:`check_points` on the result (a non-empty point layer).
 
@@ -398,6 +402,8 @@ def read_layer(path, *, layer=None, where=None, engine="pyogrio", check=True):
     if is_parquet(path):
         if layer is not None and str(layer) not in (Path(str(path)).stem, "0"):
             raise LayerNotFoundError(f"'{path}' is GeoParquet and has no layer '{layer}'")
+        if open_options:
+            raise InvalidParameterError(f"'{path}' is GeoParquet: GDAL open options do not apply")
         name = Path(str(path)).stem
         try:
             frame = gpd.read_parquet(path)
@@ -407,7 +413,8 @@ def read_layer(path, *, layer=None, where=None, engine="pyogrio", check=True):
             frame = _parquet_where(frame, where)
     else:
         name = _choose_layer(path, layer, engine)
-        kwargs = {"layer": name, "engine": engine}
+        kwargs = {str(k).upper(): str(v) for k, v in (open_options or {}).items()}
+        kwargs.update(layer=name, engine=engine)
         if where:
             kwargs["where"] = where
         try:
@@ -746,7 +753,7 @@ def write_layer(frame, path, *, driver=None, layer=None, if_exists="fail", engin
         JSON document (structured values decoded) in the ``DESCRIPTION`` of
         GeoJSON and FlatGeobuf and under the ``soid`` key of the GeoParquet
         schema metadata.
-        Ignored for Shapefiles and other formats, and when appending.
+        Ignored for other formats, and when appending.
 
     Raises
     ------
@@ -827,6 +834,8 @@ def _write_gdal(frame, staged, *, driver, layer, append, engine, layer_options, 
     if replace_layer and engine == "fiona":
         lco.setdefault("OVERWRITE", "YES")
     kv = metadata if driver in _KV_METADATA else None
+    if metadata and driver == "ESRI Shapefile" and not append:
+        _write_qmd(Path(staged).with_suffix(".qmd"), metadata)
     if engine == "pyogrio":
         import pyogrio
 
@@ -841,3 +850,27 @@ def _write_gdal(frame, staged, *, driver, layer, append, engine, layer_options, 
     if kv:
         with fiona.open(str(staged), "a", layer=layer) as dst:
             dst.update_tags(kv)
+
+
+def _write_qmd(path, metadata):
+    """QGIS layer metadata sidecar: the provenance as abstract lines and keywords.
+
+    QGIS reads ``<stem>.qmd`` next to a Shapefile as the layer's metadata;
+    the layout (abstract ``key: value`` lines, keywords of vocabulary
+    ``soid_geo``) is the one the soid QGIS plugin writes.
+    """
+    import xml.etree.ElementTree as ET
+
+    root = ET.Element("qgis", version="3.22.0")
+    for tag in ("identifier", "parentidentifier", "language"):
+        ET.SubElement(root, tag)
+    ET.SubElement(root, "type").text = "dataset"
+    function = metadata.get("soid_function", "")
+    ET.SubElement(root, "title").text = f"soid_geo {function}".strip()
+    ET.SubElement(root, "abstract").text = "\n".join(f"{k}: {v}" for k, v in metadata.items())
+    words = ET.SubElement(root, "keywords", vocabulary="soid_geo")
+    for key, value in metadata.items():
+        ET.SubElement(words, "keyword").text = f"{key}={value}"
+    body = ET.tostring(root, encoding="unicode")
+    Path(path).write_text("<!DOCTYPE qgis PUBLIC 'http://mrcc.com/qgis.dtd' 'SYSTEM'>\n" + body,
+                          encoding="utf-8")

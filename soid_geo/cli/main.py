@@ -27,8 +27,8 @@ __all__ = ["cli", "SoidGroup"]
 
 EPILOG = """\b
 Examples (on the files in sample_data/):
-  soid outline sample_data/quartic.gpkg outline.gpkg
-  soid outline sample_data/countries.gpkg out.gpkg --layer samples --by name --mu auto
+  soid outline sample_data/quartic.gpkg quartic_outline.gpkg --mu auto
+  soid outline sample_data/helsinki_buildings.gpkg buildings.gpkg --by kind --mu auto
   soid spectrum sample_data/quartic.gpkg --plot spectrum.png
 
 \b

@@ -42,6 +42,7 @@ __all__ = [
     "engine_opt",
     "layer_opt",
     "where_opt",
+    "oo_opt",
     "s_srs_opt",
     "t_srs_opt",
     "crs_opt",
@@ -209,6 +210,11 @@ layer_opt = click.option(
 where_opt = click.option(
     "-where", "--where", "where", metavar="SQL",
     help="Attribute filter on the input, an SQL WHERE clause (as ogr2ogr -where).",
+)
+oo_opt = click.option(
+    "-oo", "--oo", "open_options", metavar="NAME=VALUE", multiple=True,
+    callback=key_value_callback,
+    help="GDAL open option of the input (repeatable), e.g. -oo X_POSSIBLE_NAMES=lon for a CSV.",
 )
 s_srs_opt = click.option(
     "-s_srs", "--s-srs", "s_srs", metavar="CRS", callback=crs_callback,

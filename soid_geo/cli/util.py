@@ -80,7 +80,7 @@ def handle_errors(func):
             return func(ctx, *args, **kwargs)
         except (click.ClickException, click.exceptions.Exit, click.Abort):
             raise
-        except KeyboardInterrupt:
+        except (KeyboardInterrupt, BrokenPipeError):  # click ends these quietly
             raise
         except InvalidParameterError as err:
             raise CliError(_message(err), 2, prefix) from None

@@ -122,7 +122,7 @@ def test_outline_each_output_format(gpkg, outdir, fmt, engine):
 
 
 @pytest.mark.parametrize("engine", ENGINES)
-@pytest.mark.parametrize("ext", [".gpkg", ".fgb", ".geojson", ".parquet"])
+@pytest.mark.parametrize("ext", [".gpkg", ".fgb", ".geojson", ".parquet", ".shp"])
 def test_provenance_in_output_metadata(gpkg, outdir, ext, engine):
     import soid_geo
 
@@ -132,6 +132,11 @@ def test_provenance_in_output_metadata(gpkg, outdir, ext, engine):
         import pyarrow.parquet as pq
 
         meta = json.loads(pq.read_schema(out).metadata[b"soid"])
+    elif ext == ".shp":  # QGIS metadata sidecar
+        import xml.etree.ElementTree as ET
+
+        words = ET.parse(outdir / "o.qmd").getroot().find("keywords")
+        meta = dict(k.text.split("=", 1) for k in words)
     elif ext == ".gpkg":
         meta = pyogrio.read_info(out)["layer_metadata"]
     else:
@@ -195,6 +200,43 @@ def test_s_srs_assigns_a_crs(tmp_path, outdir, frame):
     check_outline(read_out(outdir / "s.gpkg"))
 
 
+@pytest.mark.parametrize("engine", ENGINES)
+def test_csv_input_with_open_options(tmp_path, outdir, frame, engine):
+    table = frame.drop(columns="geometry").assign(px=frame.geometry.x, py=frame.geometry.y)
+    csv = tmp_path / "pts.csv"
+    table.to_csv(csv, index=False)
+    r = run("outline", csv, outdir / "o.gpkg", "-oo", "X_POSSIBLE_NAMES=px", "-oo",
+            "Y_POSSIBLE_NAMES=py", "-s_srs", "EPSG:3857", "--engine", engine)
+    assert r.exit_code == 0, r.output
+    check_outline(read_out(outdir / "o.gpkg"))
+    # without them the CSV has no geometry: a one-line error, no output
+    r = run("outline", csv, outdir / "p.gpkg", "--engine", engine)
+    one_line_error(r, 1, "pts.csv")
+    assert not (outdir / "p.gpkg").exists()
+
+
+def test_examples_in_help_and_docs_parse():
+    """Every `soid ...` example line uses options that exist, with valid values."""
+    import re
+    import shlex
+
+    from .helpers import REPO
+
+    lines = run("--help").stdout.splitlines()
+    for cmd in ("outline", "spectrum"):
+        lines += run(cmd, "--help").stdout.splitlines()
+    lines += (REPO / "docs" / "cli.md").read_text().splitlines()
+    examples = [ln.strip() for ln in lines
+                if re.match(r"^\s*(\$ )?soid (outline|spectrum) ", ln)]
+    assert len(examples) >= 12
+    for line in examples:
+        line = re.sub(r"\s>\s*\S+$", "", line.lstrip("$ ").split(" #")[0])  # redirection
+        words = shlex.split(line)
+        sub = cli.commands[words[1]]
+        with sub.make_context(words[1], words[2:], resilient_parsing=False) as ctx:
+            assert ctx.params["input_path"], line
+
+
 def test_where_layer_nln_lco_format(gpkg, outdir):
     out = outdir / "result.data"
     r = run("outline", gpkg, out, "--layer", "pts", "-where", "site = 'a'", "-f", "GPKG",
@@ -253,6 +295,11 @@ def test_labels_with_mu_list_is_long(gpkg, outdir):
     assert r.exit_code == 0, r.output
     lab = read_out(outdir / "l.gpkg")
     assert len(lab) == 2 * 344 and sorted(lab["mu"].unique()) == [1.0, 1.2]
+    r = run("outline", gpkg, outdir / "o2.gpkg", "--mu", "auto,1.2", "--labels",
+            outdir / "l2.gpkg")
+    assert r.exit_code == 0, r.output
+    lab = read_out(outdir / "l2.gpkg")
+    assert lab["mu"].dtype.kind == "f" and lab["mu"].isna().sum() == 344
 
 
 def test_multipoint_input_labels(tmp_path, outdir, frame):

@@ -2,6 +2,7 @@
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -455,3 +456,41 @@ def test_write_with_fiona_reads_with_pyogrio(tmp_path, fmt):
     out = tmp_path / f"x{FORMATS[fmt]}"
     io.write_layer(small(), out, engine="fiona")
     assert len(pyogrio.read_dataframe(out)) == 5
+
+
+QGIS_READ_QMD = """
+import os, sys
+os.environ["QT_QPA_PLATFORM"] = "offscreen"
+from qgis.core import QgsApplication, QgsVectorLayer
+app = QgsApplication([], False)
+app.initQgis()
+layer = QgsVectorLayer(sys.argv[1], "x", "ogr")
+layer.loadDefaultMetadata()
+md = layer.metadata()
+print(md.title())
+print(md.keywords()["soid_geo"][0])
+"""
+
+
+def test_shapefile_provenance_in_qgis_sidecar(tmp_path):
+    import xml.etree.ElementTree as ET
+
+    out = tmp_path / "o.shp"
+    meta = {"soid_version": "9.9", "soid_function": "outline", "soid_params": '{"mu": 1.5}'}
+    io.write_layer(small(), out, metadata=meta)
+    root = ET.parse(tmp_path / "o.qmd").getroot()
+    assert root.tag == "qgis" and root.find("title").text == "soid_geo outline"
+    assert "soid_params: {\"mu\": 1.5}" in root.find("abstract").text
+    assert [k.text for k in root.find("keywords")][0] == "soid_version=9.9"
+    # appending keeps the provenance of the first write
+    io.write_layer(small(), out, if_exists="append", metadata={"soid_version": "other"})
+    assert "9.9" in (tmp_path / "o.qmd").read_text()
+    qgis_python = shutil.which("python3", path="/usr/bin")
+    probe = qgis_python and subprocess.run([qgis_python, "-c", "import qgis.core"],
+                                           capture_output=True).returncode == 0
+    if not probe:
+        pytest.skip("QGIS (python3-qgis for /usr/bin/python3) not installed")
+    r = subprocess.run([qgis_python, "-c", QGIS_READ_QMD, str(out)], capture_output=True,
+                       text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.splitlines()[:2] == ["soid_geo outline", "soid_version=9.9"]

@@ -61,6 +61,19 @@ def test_spectrum_and_plot(tmp_path, frame):
     assert (tmp_path / "s.svg").read_text().lstrip().startswith("<?xml")
 
 
+def test_closed_pipe_is_quiet(tmp_path, frame):
+    src = write_frame(frame, tmp_path / "pts.gpkg")
+    mus = ",".join(f"{m:.5f}" for m in np.linspace(0.5, 2.0, 3000))  # > a pipe buffer
+    proc = subprocess.Popen([str(SOID), "spectrum", str(src), "--mus", mus],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    first = proc.stdout.readline()  # as `| head -1`
+    proc.stdout.close()
+    err = proc.stderr.read()
+    proc.wait(timeout=120)
+    assert first.startswith("critical mu:")
+    assert "Traceback" not in err and "error" not in err
+
+
 def test_relative_paths_and_cwd(tmp_path, frame):
     write_frame(frame, tmp_path / "pts.fgb")
     r = soid("outline", "pts.fgb", "o.geojson", "--labels", "l.fgb", cwd=tmp_path)

@@ -13,9 +13,11 @@ from ...errors import InvalidParameterError
 __all__ = ["read_points", "check_field", "check_not_input", "command_line", "provenance"]
 
 
-def read_points(path, *, layer=None, where=None, engine="pyogrio", s_srs=None):
+def read_points(path, *, layer=None, where=None, engine="pyogrio", s_srs=None,
+                open_options=None):
     """Read and check the input point layer; ``s_srs`` assigns (or overrides) its CRS."""
-    gdf = io.read_layer(path, layer=layer, where=where, engine=engine)
+    gdf = io.read_layer(path, layer=layer, where=where, engine=engine,
+                        open_options=open_options)
     if s_srs is not None:
         if gdf.crs is not None and gdf.crs != s_srs:
             from ..util import LOG

@@ -29,6 +29,7 @@ from ..options import (
     min_part_opt,
     mu_opt,
     nln_opt,
+    oo_opt,
     outlier_factor_opt,
     overwrite_opt,
     progress_opt,
@@ -50,10 +51,10 @@ from .common import (
 
 EXAMPLES = """\b
 Examples:
-  soid outline sample_data/quartic.gpkg quartic_outline.gpkg
-  soid outline sample_data/countries.gpkg out.gpkg --layer samples --by name --mu auto
-  soid outline points.shp outline.fgb --mu 0.9,1,1.1 -t_srs EPSG:4326
-  soid outline points.gpkg result.gpkg -nln outline --labels result.gpkg -overwrite
+  soid outline sample_data/quartic.gpkg quartic_outline.gpkg --mu auto
+  soid outline sample_data/helsinki_buildings.gpkg buildings.gpkg --by kind --mu auto
+  soid outline sample_data/quartic.gpkg steps.fgb --mu 0.9,1,1.1 --explode
+  soid outline sample_data/quartic.gpkg result.gpkg -nln outline --labels result.gpkg
   soid outline points.parquet outline.parquet --mu auto --min-hole 20 -progress
 """
 
@@ -117,9 +118,11 @@ def _aux_frame(gdf, kind, mus, kwargs):
             frame = gdf.soid.diagram(mu, **kwargs)
         else:
             frame = gdf.soid.irregularities(mu, **kwargs)
-        if isinstance(mus, list):
+        if isinstance(mus, list) and "mu" not in frame:
+            # labels of a mu list: one block per mu, told apart by this column
+            # (NaN for "auto", whose value is per group: see the outline layer)
             frame = frame.copy()
-            frame["mu"] = mu if "mu" not in frame else frame["mu"]
+            frame["mu"] = float("nan") if mu == "auto" else float(mu)
         frames.append(frame)
     if len(frames) == 1:
         return frames[0]
@@ -147,6 +150,7 @@ def _aux_frame(gdf, kind, mus, kwargs):
 @explode_opt
 @layer_opt
 @where_opt
+@oo_opt
 @s_srs_opt
 @format_opt
 @nln_opt
@@ -168,17 +172,17 @@ def _aux_frame(gdf, kind, mus, kwargs):
 @click.pass_context
 @handle_errors
 def outline(ctx, input_path, output, mu, by, min_hole, min_part, snap, outlier_factor, crs,
-            explode, layer,
-            where, s_srs, driver, layer_name, t_srs, layer_options, dataset_options, overwrite,
-            append, labels_path, diagram_path, irregularities_path, engine, progress, verbose,
-            quiet):
+            explode, layer, where, open_options, s_srs, driver, layer_name, t_srs,
+            layer_options, dataset_options, overwrite, append, labels_path, diagram_path,
+            irregularities_path, engine, progress, verbose, quiet):
     """Read the point layer INPUT and write its outline layer to OUTPUT.
 
     One row per mu (and per --by group) in the output schema shared with
-    the Python accessor and QGIS: n_points, mu, n_parts, n_holes, area_m2,
-    perim_m (geodesic; area/perim in layer units for a layer without CRS),
-    n_free, n_nonman, n_uncov, status.  Formats: any GDAL vector driver
-    (ESRI Shapefile, GPKG, GeoJSON, FlatGeobuf, ...) and GeoParquet.
+    the Python accessor and QGIS: the group key, mu, n_points, n_skipped,
+    n_parts, n_holes, area_m2, perim_m (geodesic; planar area/perim in layer
+    units for a layer without CRS), n_free, n_nonman, n_uncov, status.
+    Formats: any GDAL vector driver (ESRI Shapefile, GPKG, GeoJSON,
+    FlatGeobuf, ...) and GeoParquet.
 
     An existing output layer is refused unless -overwrite or -append is
     given (other layers of a GeoPackage are always kept); outputs are
@@ -197,7 +201,8 @@ def outline(ctx, input_path, output, mu, by, min_hole, min_part, snap, outlier_f
             check_not_input(input_path, path)
         plans = _plan_outputs(output, driver, layer_name, aux, if_exists, engine)
         bar(0.02)
-        gdf = read_points(input_path, layer=layer, where=where, engine=engine, s_srs=s_srs)
+        gdf = read_points(input_path, layer=layer, where=where, engine=engine, s_srs=s_srs,
+                          open_options=open_options)
         check_field(gdf, by)
         bar(0.2)
         LOG.info("read %d features from layer '%s' of '%s'", len(gdf), gdf.attrs["layer"],
@@ -228,8 +233,8 @@ def outline(ctx, input_path, output, mu, by, min_hole, min_part, snap, outlier_f
                            dataset_options=dataset_options, metadata=meta)
             LOG.info("wrote %d rows to layer '%s' of '%s'", len(frame), plan["layer"], path)
             bar(0.75 + 0.25 * (i + 1) / len(plans))
-        _summary(frames["outline"], by)
         bar.done()
+        _summary(frames["outline"], by)
 
 
 def _summary(out, by):

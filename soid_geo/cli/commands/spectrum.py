@@ -19,6 +19,7 @@ from ..options import (
     crs_opt,
     engine_opt,
     layer_opt,
+    oo_opt,
     outlier_factor_opt,
     overwrite_opt,
     progress_opt,
@@ -34,7 +35,7 @@ from .common import check_field, read_points
 EXAMPLES = """\b
 Examples:
   soid spectrum sample_data/quartic.gpkg
-  soid spectrum sample_data/countries.gpkg --layer samples --by name --csv > spectrum.csv
+  soid spectrum sample_data/helsinki_buildings.gpkg --by kind --csv > spectrum.csv
   soid spectrum points.shp --plot spectrum.png --mus 0.8,0.9,1,1.1,1.2
 """
 
@@ -166,6 +167,7 @@ def _plot(table, by, path):
 @crs_opt
 @layer_opt
 @where_opt
+@oo_opt
 @s_srs_opt
 @overwrite_opt
 @engine_opt
@@ -175,8 +177,7 @@ def _plot(table, by, path):
 @click.pass_context
 @handle_errors
 def spectrum(ctx, input_path, plot_path, mus, as_csv, by, snap, outlier_factor, crs, layer,
-             where, s_srs,
-             overwrite, engine, progress, verbose, quiet):
+             where, open_options, s_srs, overwrite, engine, progress, verbose, quiet):
     """Print the mu-spectrum of the point layer INPUT.
 
     The critical mu (the smallest mu at which every point is covered), the
@@ -189,7 +190,8 @@ def spectrum(ctx, input_path, plot_path, mus, as_csv, by, snap, outlier_factor, 
         bar = Progress(progress and not quiet)
         if plot_path is not None:
             _check_plot(plot_path, overwrite)
-        gdf = read_points(input_path, layer=layer, where=where, engine=engine, s_srs=s_srs)
+        gdf = read_points(input_path, layer=layer, where=where, engine=engine, s_srs=s_srs,
+                          open_options=open_options)
         check_field(gdf, by)
         bar(0.2)
         table = gdf.soid.spectrum(mus, by=by, snap=snap, crs=crs, outlier_factor=outlier_factor)
