@@ -130,24 +130,45 @@ def extract_boundary(cx, keep):
     succ = pos[succ_he]
     org = cx.he_org[B]
 
-    # Cut rings that visit a vertex twice, one repeated vertex per ring and
-    # round, by swapping the successors of the two incoming half-edges.
+    # Cut rings that visit a vertex more than once into simple loops.  For a
+    # vertex visited at ring positions a1 < ... < ak, the in-half-edge that
+    # ends each piece [a_i, a_i+1) is sent back to the piece's start a_i.
+    # Self-contacts of a planar boundary are laminar (nested or disjoint),
+    # so all cuts can be made in one vectorised round.  Should a round leave
+    # repeats, later rounds cut one pair per ring, which always splits a ring
+    # in two and so ends.
+    rounds = 0
     while True:
+        rounds += 1
         n_cyc, label, rank = _cycles(succ)
-        key = label.astype(np.int64) * cx.n + org
-        order = np.argsort(key, kind="stable")
-        ks = key[order]
-        dup = np.flatnonzero(ks[1:] == ks[:-1])
-        if len(dup) == 0:
+        order = np.lexsort((rank, org, label))
+        lo, vo = label[order], org[order]
+        same = (lo[1:] == lo[:-1]) & (vo[1:] == vo[:-1])
+        if not same.any():
             break
-        # First duplicate pair per ring.
-        _, first = np.unique(label[order[dup]], return_index=True)
-        i = order[dup[first]]
-        j = order[dup[first] + 1]
+        grp_start = np.concatenate([[True], ~same])
+        grp_id = np.cumsum(grp_start) - 1
+        size = np.bincount(grp_id)
+        rep = size[grp_id] > 1
+        members = order[rep]
+        gid = grp_id[rep]
+        if rounds > 2:  # pragma: no cover - fallback; planar input never gets here
+            # First two visits of the first repeated vertex of each ring.
+            first_pos = np.concatenate([[True], gid[1:] != gid[:-1]])
+            ring_of = label[members]
+            _, one = np.unique(ring_of[first_pos], return_index=True)
+            start = np.flatnonzero(first_pos)[one]
+            keep_m = np.zeros(len(members), dtype=bool)
+            keep_m[start] = keep_m[start + 1] = True
+            members, gid = members[keep_m], gid[keep_m]
+        # Next member of the same group, cyclically.
+        nxt = np.roll(members, -1)
+        last = np.concatenate([gid[1:] != gid[:-1], [True]])
+        firsts = members[np.concatenate([[True], gid[1:] != gid[:-1]])]
+        nxt[last] = firsts
         pred = np.empty_like(succ)
         pred[succ] = np.arange(len(succ))
-        pi, pj = pred[i], pred[j]
-        succ[pi], succ[pj] = j, i
+        succ[pred[nxt]] = members
 
     seq = np.lexsort((rank, label))
     counts = np.bincount(label, minlength=n_cyc)

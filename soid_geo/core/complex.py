@@ -67,20 +67,29 @@ class SoidComplex:
         self.he_org = self.tri.ravel()
         self.he_dst = self.tri[:, _NEXT].ravel()
         self.twin = self._twins()
-        d = xy[self.he_dst] - xy[self.he_org]
+        self._thresholds(None)
+
+    def _thresholds(self, dropped):
+        """Radii, edge, face and cover thresholds, ignoring ``dropped`` points."""
+        d = self.xy[self.he_dst] - self.xy[self.he_org]
         length = np.hypot(d[:, 0], d[:, 1])
+        use = slice(None)
+        if dropped is not None:
+            use = ~(dropped[self.he_org] | dropped[self.he_dst])
         # A point's nearest neighbour is a Delaunay neighbour, so r comes
         # from the edges in O(n).  Every edge is the half-edge of some face,
         # and both of its endpoints are updated.  Points Qhull left out of
         # every face keep r = inf and stay uncovered at every mu.
-        r = np.full(n, np.inf)
-        np.minimum.at(r, self.he_org, length)
-        np.minimum.at(r, self.he_dst, length)
+        r = np.full(self.n, np.inf)
+        np.minimum.at(r, self.he_org[use], length[use])
+        np.minimum.at(r, self.he_dst[use], length[use])
         self.r = r
         self.edge_mu = length / (r[self.he_org] + r[self.he_dst])
-        self.face_mu = self.edge_mu.reshape(m, 3).max(axis=1)
+        if dropped is not None:
+            self.edge_mu[~use] = np.inf
+        self.face_mu = self.edge_mu.reshape(self.m, 3).max(axis=1)
         # The mu at which each point first lies on a kept face.
-        cover = np.full(n, np.inf)
+        cover = np.full(self.n, np.inf)
         np.minimum.at(cover, self.tri.ravel(), np.repeat(self.face_mu, 3))
         self.cover_mu = cover
 

@@ -146,6 +146,18 @@ def _points_in_ring(pts, ring_xy):
     return (np.count_nonzero(straddle & (px < xcross), axis=1) % 2) == 1
 
 
+def _points_on_ring(pts, ring_xy, tol):
+    """Whether each point lies within ``tol`` of the ring's edges (vectorised)."""
+    a = ring_xy[None, :, :]
+    ab = np.roll(ring_xy, -1, axis=0)[None, :, :] - a
+    ap = pts[:, None, :] - a
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.clip((ap * ab).sum(axis=2) / (ab * ab).sum(axis=2), 0.0, 1.0)
+    t = np.nan_to_num(t)
+    gap = ap - t[:, :, None] * ab
+    return (np.hypot(gap[:, :, 0], gap[:, :, 1]) <= tol).any(axis=1)
+
+
 class Reconstruction:
     """The region at one mu: rings, labels, irregularities, geometry.
 
@@ -351,24 +363,21 @@ class Diagram:
                 self._inliers = full
             else:
                 bad = cx.isolated_points(self.outlier_factor)
-                keep = np.flatnonzero(~bad)
-                if not bad.any() or len(keep) < 3:
-                    self._inliers = full
-                else:
-                    # Outliers change their neighbours' Delaunay faces: the
-                    # inliers get a triangulation of their own, once.
+                self._inliers = full
+                if bad.any():
+                    # Outliers change their neighbours' Delaunay faces, so the
+                    # inliers get a triangulation of their own, once (cached).
+                    keep = np.flatnonzero(~bad)
                     try:
                         sub = SoidComplex(cx.xy[keep], cx.backend)
                     except DegenerateInputError:
-                        # The inliers alone enclose nothing (e.g. collinear):
-                        # no policy can help; keep every point.
-                        self._inliers = full
-                        return full
-                    new_of_old = np.full(cx.n, -1, dtype=np.int64)
-                    new_of_old[keep] = np.arange(len(keep))
-                    self._inliers = _View(
-                        sub, full.vertex_input[keep], new_of_old[full.input_vertex]
-                    )
+                        sub = None  # the inliers alone enclose nothing: keep all
+                    if sub is not None:
+                        new_of_old = np.full(cx.n, -1, dtype=np.int64)
+                        new_of_old[keep] = np.arange(len(keep))
+                        self._inliers = _View(
+                            sub, full.vertex_input[keep], new_of_old[full.input_vertex]
+                        )
         return self._inliers
 
     # -- automatic mu --------------------------------------------------------
@@ -536,11 +545,15 @@ class Diagram:
             # Points left out of the diagram (outliers) that still fall inside
             # the region belong to the part covering them.
             out = np.flatnonzero(~has_v)
+            q = self.points[out]
+            tol = self.merge_tolerance
             for pid in range(len(rings) - 1, -1, -1):  # lowest id wins
                 part = rings[pid]
-                inside = _points_in_ring(self.points[out], self.points[part[0]])
+                shell = self.points[part[0]]
+                inside = _points_in_ring(q, shell) | _points_on_ring(q, shell, tol)
                 for hole in part[1:]:
-                    inside &= ~_points_in_ring(self.points[out], self.points[hole])
+                    hxy = self.points[hole]
+                    inside &= ~_points_in_ring(q, hxy) | _points_on_ring(q, hxy, tol)
                 labels[out[inside]] = pid
         irr = self._irregularities(view, keep, mu, bd, lab, in_dropped_part)
         kept = vin[cx.tri[kf[ok]]]
