@@ -5,15 +5,18 @@ Run as ``python -m soid_geo.demo --output demo_output``.
 
 import argparse
 import sys
+import warnings
 from pathlib import Path
 
-SAMPLE = Path(__file__).resolve().parents[1] / "sample_data" / "quartic.gpkg"
+SAMPLE = Path(__file__).resolve().parents[1] / "sample_data" / "quartic_samples.gpkg"
+LAYER = "r0_020"
 
 
 def main(argv=None):
-    """Outline ``sample_data/quartic.gpkg`` at the automatic mu; write GPKG + PNG."""
+    """Outline the paper's quartic sample at the automatic mu; write GPKG + PNG."""
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--input", default=str(SAMPLE), help="point layer to outline")
+    parser.add_argument("--layer", default=LAYER, help="layer of the input to outline")
     parser.add_argument("--output", default="demo_output", help="folder for the results")
     args = parser.parse_args(argv)
 
@@ -28,8 +31,12 @@ def main(argv=None):
         return 1
     out = Path(args.output)
     out.mkdir(parents=True, exist_ok=True)
-    points = gpd.read_file(src)
-    layer = points.soid.outline(mu="auto")
+    points = gpd.read_file(src, layer=args.layer)
+    with warnings.catch_warnings():
+        # The quartic sample is planar by design; its small coordinates
+        # merely look like degrees.
+        warnings.filterwarnings("ignore", message=".*look like longitudes")
+        layer = points.soid.outline(mu="auto")
     target = out / "outline.gpkg"
     layer.to_file(target, driver="GPKG")
 
@@ -38,13 +45,19 @@ def main(argv=None):
     r = d.reconstruct("auto")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 2, figsize=(11, 5.5))
-    plot_reconstruction(d, d.reconstruct(1.0), ax=axes[0])
-    plot_reconstruction(d, r, ax=axes[1])
-    fig.suptitle(f"{src.name}: {len(xy)} points, critical mu {d.critical_mu:.3f}")
+    fig, axes = plt.subplots(1, 3, figsize=(13, 5))
+    axes[0].scatter(xy[:, 0], xy[:, 1], s=3, color="#1f3b5a")
+    axes[0].set_title(f"{len(xy)} points", fontsize=9)
+    axes[0].set_aspect("equal")
+    axes[0].set_xticks([])
+    axes[0].set_yticks([])
+    plot_reconstruction(d, d.reconstruct(1.0), ax=axes[1])
+    axes[1].set_title("sphere-of-influence diagram, mu = 1", fontsize=9)
+    plot_reconstruction(d, r, ax=axes[2], show_diagram=False)
+    fig.suptitle(f"{src.name} ({args.layer}): critical mu {d.critical_mu:.3f}")
     fig.tight_layout()
     figure = out / "reconstruction.png"
-    fig.savefig(figure, dpi=110)
+    fig.savefig(figure, dpi=100)
     row = layer.iloc[0]
     print(
         f"{src.name}: {len(xy)} points -> mu {row['mu']:.3f}, {row['n_parts']} part(s), "
