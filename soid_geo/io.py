@@ -836,17 +836,20 @@ def _write_gdal(frame, staged, *, driver, layer, append, engine, layer_options, 
     kv = metadata if driver in _KV_METADATA else None
     if metadata and driver == "ESRI Shapefile" and not append:
         _write_qmd(Path(staged).with_suffix(".qmd"), metadata)
-    if engine == "pyogrio":
-        import pyogrio
+    with warnings.catch_warnings():
+        # a layer without CRS was read without one: no news for the user
+        warnings.filterwarnings("ignore", message="'crs' was not provided")
+        if engine == "pyogrio":
+            import pyogrio
 
-        pyogrio.write_dataframe(frame, str(staged), layer=layer, driver=driver, append=append,
-                                layer_options=lco or None, dataset_options=dsco or None,
-                                layer_metadata=kv or None)
-        return
+            pyogrio.write_dataframe(frame, str(staged), layer=layer, driver=driver,
+                                    append=append, layer_options=lco or None,
+                                    dataset_options=dsco or None, layer_metadata=kv or None)
+            return
+        frame.to_file(str(staged), driver=driver, layer=layer, engine="fiona",
+                      mode="a" if append else "w", **lco, **dsco)
     import fiona
 
-    frame.to_file(str(staged), driver=driver, layer=layer, engine="fiona",
-                  mode="a" if append else "w", **lco, **dsco)
     if kv:
         with fiona.open(str(staged), "a", layer=layer) as dst:
             dst.update_tags(kv)

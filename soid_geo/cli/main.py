@@ -27,9 +27,9 @@ __all__ = ["cli", "SoidGroup"]
 
 EPILOG = """\b
 Examples (on the files in sample_data/):
-  soid outline sample_data/quartic.gpkg quartic_outline.gpkg --mu auto
-  soid outline sample_data/helsinki_buildings.gpkg buildings.gpkg --by kind --mu auto
-  soid spectrum sample_data/quartic.gpkg --plot spectrum.png
+  soid outline sample_data/quartic_samples.gpkg quartic.gpkg --layer r0_010
+  soid outline sample_data/country_samples.gpkg countries.gpkg --by name --mu auto
+  soid spectrum sample_data/quartic_samples.gpkg --layer r0_020 --plot spectrum.png
 
 \b
 Exit status: 0 success, 1 failure (unreadable or unsuitable data, refused

@@ -117,6 +117,8 @@ class _EchoHandler(logging.Handler):
     def emit(self, record):
         try:
             msg = " ".join(record.getMessage().split())
+            if "set_crs" in msg:  # the accessor speaks Python; say it for the terminal
+                msg += " (on the command line: -s_srs EPSG:4326, or the layer's CRS)"
             if record.levelno >= logging.WARNING:
                 msg = f"warning: {msg}"
             _end_progress_line()

@@ -215,8 +215,8 @@ def test_csv_input_with_open_options(tmp_path, outdir, frame, engine):
     assert not (outdir / "p.gpkg").exists()
 
 
-def test_examples_in_help_and_docs_parse():
-    """Every `soid ...` example line uses options that exist, with valid values."""
+def example_lines():
+    """Every `soid ...` example line of the help texts and docs/cli.md, as argument lists."""
     import re
     import shlex
 
@@ -226,15 +226,43 @@ def test_examples_in_help_and_docs_parse():
     for cmd in ("outline", "spectrum"):
         lines += run(cmd, "--help").stdout.splitlines()
     lines += (REPO / "docs" / "cli.md").read_text().splitlines()
-    examples = [ln.strip() for ln in lines
-                if re.match(r"^\s*(\$ )?soid (outline|spectrum) ", ln)]
-    assert len(examples) >= 12
-    for line in examples:
-        line = re.sub(r"\s>\s*\S+$", "", line.lstrip("$ ").split(" #")[0])  # redirection
-        words = shlex.split(line)
-        sub = cli.commands[words[1]]
-        with sub.make_context(words[1], words[2:], resilient_parsing=False) as ctx:
-            assert ctx.params["input_path"], line
+    out = []
+    for line in lines:
+        if not re.match(r"^\s*(\$ )?soid (outline|spectrum) ", line):
+            continue
+        line = re.sub(r"\s>\s*\S+$", "", line.strip().lstrip("$ ").split(" #")[0])
+        out.append(shlex.split(line)[1:])
+    return out
+
+
+def test_examples_in_help_and_docs_parse():
+    """Every example uses options that exist, with valid values."""
+    examples = example_lines()
+    assert len(examples) >= 14
+    for words in examples:
+        sub = cli.commands[words[0]]
+        with sub.make_context(words[0], words[1:]) as ctx:
+            assert ctx.params["input_path"], words
+
+
+def test_docs_one_liners_on_sample_data(tmp_path, monkeypatch):
+    """The one-liners (README, docs/cli.md, --help) that use sample_data/ run as shown."""
+    from .helpers import REPO
+
+    runs = [w for w in example_lines() if w[1].startswith("sample_data/")]
+    assert len(runs) >= 8
+    monkeypatch.chdir(tmp_path)
+    for words in {tuple(w) for w in runs}:
+        args = [str(REPO / a) if a.startswith("sample_data/") else a for a in words]
+        r = run(*args, "-overwrite")
+        assert r.exit_code == 0, (words, r.output)
+        assert "error" not in r.stderr
+    quartic = read_out(tmp_path / "quartic.gpkg")  # the paper: two parts, no hole at mu = 1
+    assert quartic[["mu", "n_parts", "n_holes", "n_uncov"]].values.tolist() == [[1, 2, 0, 0]]
+    countries = read_out(tmp_path / "countries.gpkg")
+    assert sorted(countries["name"]) == ["Cyprus", "Dem. Rep. Congo", "Mexico", "Spain"]
+    assert (countries["status"] == "ok").all() and (countries["area_m2"] > 1e9).all()
+    assert (tmp_path / "spectrum.png").read_bytes()[:4] == b"\x89PNG"
 
 
 def test_where_layer_nln_lco_format(gpkg, outdir):
@@ -434,6 +462,8 @@ def test_warnings_are_one_line_and_quiet_hides_them(tmp_path, outdir, frame):
     assert r.exit_code == 0
     warn = [ln for ln in r.stderr.splitlines() if "warning" in ln]
     assert warn and all(ln.startswith("soid: warning:") for ln in warn)
+    assert any("-s_srs EPSG:4326" in ln for ln in warn)  # the fix, in command-line terms
+    assert not any("'crs' was not provided" in ln for ln in warn)
     r = run("outline", path, outdir / "b.gpkg", "-q")
     assert r.exit_code == 0 and r.stderr == ""
 

@@ -51,10 +51,11 @@ from .common import (
 
 EXAMPLES = """\b
 Examples:
-  soid outline sample_data/quartic.gpkg quartic_outline.gpkg --mu auto
-  soid outline sample_data/helsinki_buildings.gpkg buildings.gpkg --by kind --mu auto
-  soid outline sample_data/quartic.gpkg steps.fgb --mu 0.9,1,1.1 --explode
-  soid outline sample_data/quartic.gpkg result.gpkg -nln outline --labels result.gpkg
+  soid outline sample_data/quartic_samples.gpkg quartic.gpkg --layer r0_010
+  soid outline sample_data/country_samples.shp countries.gpkg --by name --mu auto
+  soid outline sample_data/helsinki_buildings.gpkg buildings.fgb --mu 1,1.5,auto
+  soid outline sample_data/quartic_samples.gpkg result.gpkg -l r0_020 -nln outline
+      --labels result.gpkg --diagram result.gpkg --explode
   soid outline points.parquet outline.parquet --mu auto --min-hole 20 -progress
 """
 

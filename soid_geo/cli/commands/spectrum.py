@@ -34,9 +34,9 @@ from .common import check_field, read_points
 
 EXAMPLES = """\b
 Examples:
-  soid spectrum sample_data/quartic.gpkg
-  soid spectrum sample_data/helsinki_buildings.gpkg --by kind --csv > spectrum.csv
-  soid spectrum points.shp --plot spectrum.png --mus 0.8,0.9,1,1.1,1.2
+  soid spectrum sample_data/quartic_samples.gpkg --layer r0_020
+  soid spectrum sample_data/country_samples.gpkg --by name --csv > spectrum.csv
+  soid spectrum sample_data/helsinki_buildings.gpkg --plot spectrum.png --mus 0.8,1,1.5,2
 """
 
 _COUNTS = [("n_parts", "parts"), ("n_holes", "holes"), ("n_free", "free"),
