@@ -13,7 +13,7 @@ backends plug in through :func:`register_backend`.
 
 import numpy as np
 
-from ..errors import InvalidParameterError
+from ..errors import DegenerateInputError, InvalidParameterError
 
 __all__ = ["triangulate", "register_backend", "available_backends", "neighbours_from_triangles"]
 
@@ -58,6 +58,54 @@ def _scipy_backend(points):
 
 
 register_backend("scipy", _scipy_backend, priority=0)
+
+
+def _has_module(name):
+    from importlib.util import find_spec
+
+    return lambda: find_spec(name) is not None
+
+
+def _shull_backend(points):
+    # shull (Rust sweep-hull, exact predicates) is GPLv3: an optional extra,
+    # never a dependency.  Its neighbours follow scipy's "opposite corner j".
+    import shull
+
+    try:
+        tri = shull.Delaunay(points)
+    except ValueError as err:  # collinear or too few distinct points
+        raise DegenerateInputError(f"the points could not be triangulated: {err}") from None
+    return tri.simplices, tri.neighbors[:, [2, 0, 1]]
+
+
+_shull_backend.available = _has_module("shull")
+
+
+def _cdt_backend(points):
+    # CDT (MPL-2.0, robust predicates).  It rejects duplicates, which the
+    # core merges first; its neighbour k is already across edge k -> k+1,
+    # and after erasing the super-triangle vertex i is input point i.
+    import pythoncdt as cdt
+
+    t = cdt.Triangulation(
+        cdt.VertexInsertionOrder.AUTO, cdt.IntersectingConstraintEdges.NOT_ALLOWED, 0.0
+    )
+    t.insert_vertices(np.ascontiguousarray(points, dtype=np.float64))
+    t.erase_super_triangle()
+    tt = t.triangles_array(copy=False)
+    if len(tt) == 0:
+        raise DegenerateInputError("the points could not be triangulated: all are collinear")
+    # uint32 NO_NEIGHBOR (2**32 - 1) reads as -1 in int32.
+    tri = np.ascontiguousarray(tt["vertices"]).view(np.int32)
+    nb = np.ascontiguousarray(tt["neighbors"]).view(np.int32)
+    return tri, nb
+
+
+_cdt_backend.available = _has_module("pythoncdt")
+
+# "auto" order: measured fastest first (docs/benchmarks.md); scipy always works.
+register_backend("shull", _shull_backend, priority=20)
+register_backend("pythoncdt", _cdt_backend, priority=10)
 
 
 def neighbours_from_triangles(triangles):
