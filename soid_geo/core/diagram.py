@@ -114,6 +114,31 @@ def _merge(xy, snap):
     return rep, index_of_group[group]
 
 
+def _build_complex(xy, backend):
+    """Triangulate distinct points, with a clear error for degenerate input."""
+    if len(xy) < 3:
+        raise DegenerateInputError(
+            f"need at least 3 distinct points to outline a region, got {len(xy)}"
+        )
+    scale = np.abs(xy).max() or 1.0
+    sv = np.linalg.svd((xy - xy.mean(axis=0)) / scale, compute_uv=False)
+    if sv[1] <= 1e-12 * sv[0] * np.sqrt(len(xy)):
+        raise DegenerateInputError(
+            "all points lie on one line: they enclose no region "
+            "(check the coordinate columns, or that the layer is not one road or transect)"
+        )
+    try:
+        return SoidComplex(xy, backend)
+    except DegenerateInputError:
+        raise
+    except Exception as err:  # Qhull's own errors on degenerate input
+        if type(err).__name__ == "QhullError":
+            raise DegenerateInputError(
+                f"the points could not be triangulated (degenerate input): {err}"
+            ) from None
+        raise
+
+
 class _View:
     """A complex plus the maps between its vertices and the input points."""
 
@@ -279,28 +304,7 @@ class Diagram:
         self.merge_tolerance = max(
             self.snap, DUPLICATE_TOLERANCE * (float(np.abs(xy).max()) or 1.0)
         )
-        if len(rep) < 3:
-            raise DegenerateInputError(
-                f"need at least 3 distinct points to outline a region, got {len(rep)}"
-            )
-        sub = xy[rep]
-        scale = np.abs(sub).max()
-        sv = np.linalg.svd((sub - sub.mean(axis=0)) / scale, compute_uv=False)
-        if sv[1] <= 1e-12 * sv[0] * np.sqrt(len(sub)):
-            raise DegenerateInputError(
-                "all points lie on one line: they enclose no region "
-                "(check the coordinate columns, or that the layer is not one road or transect)"
-            )
-        try:
-            cx = SoidComplex(sub, backend)
-        except DegenerateInputError:
-            raise
-        except Exception as err:  # Qhull's own errors on degenerate input
-            if type(err).__name__ == "QhullError":
-                raise DegenerateInputError(
-                    f"the points could not be triangulated (degenerate input): {err}"
-                ) from None
-            raise
+        cx = _build_complex(xy[rep], backend)
         self._full = _View(cx, rep, vertex_of)
         self._inliers = None
         self._auto_mu = {}
@@ -369,7 +373,7 @@ class Diagram:
                     # inliers get a triangulation of their own, once (cached).
                     keep = np.flatnonzero(~bad)
                     try:
-                        sub = SoidComplex(cx.xy[keep], cx.backend)
+                        sub = _build_complex(cx.xy[keep], cx.backend)
                     except DegenerateInputError:
                         sub = None  # the inliers alone enclose nothing: keep all
                     if sub is not None:
