@@ -206,7 +206,11 @@ class Reconstruction:
         ``nonmanifold_vertices``, ``uncovered_points``, ``outliers``,
         ``dropped_points`` (input indices).
     kept_triangles : (k, 3) int array
-        Kept faces as input indices.
+        Kept faces as input indices (counter-clockwise).
+    kept_face_part : (k,) int array
+        Part id of each kept face.
+    kept_face_mu : (k,) float array
+        Threshold of each kept face.
     parameters : dict
         The options in effect (mu, min_hole, min_part, outliers, ...).
     """
@@ -218,7 +222,9 @@ class Reconstruction:
         self.rings = rings
         self.labels = labels
         self.irregularities = irregularities
-        self.kept_triangles = kept
+        self.kept_triangles = kept["triangles"]
+        self.kept_face_part = kept["part"]
+        self.kept_face_mu = kept["mu"]
         self.parameters = parameters
         self._geometry = None
 
@@ -504,6 +510,7 @@ class Diagram:
         # Closed holes: whatever lies inside them (uncovered points, islands)
         # now belongs to the part around the hole.  One pass per closed hole.
         island_drop = np.zeros(bd.n_parts, dtype=bool)
+        merged_into = np.arange(n_keep_parts)
         # A point strictly inside each part: the centroid of one of its faces.
         part_face = np.full(bd.n_parts, -1, dtype=np.int64)
         part_face[bd.face_part[kf]] = kf
@@ -525,6 +532,7 @@ class Diagram:
                 islands = inbox[_points_in_ring(probe[inbox], hxy)]
                 island_drop[islands] = True
                 lab[np.isin(lab, new_id[islands])] = pid
+                merged_into[new_id[islands]] = pid
         lab[lab == big] = -1
 
         # Assemble surviving rings per part, shell first.
@@ -536,6 +544,7 @@ class Diagram:
         vin = view.vertex_input
         alive = ~drop_part & ~island_drop
         rings = [[vin[r] for r in parts[p]] for p in np.flatnonzero(alive)]
+        remap = np.arange(n_keep_parts)
         if island_drop.any():
             # Renumber labels to the surviving parts, order kept.
             remap = np.full(n_keep_parts, -1, dtype=np.int64)
@@ -560,7 +569,12 @@ class Diagram:
                     inside &= ~_points_in_ring(q, hxy) | _points_on_ring(q, hxy, tol)
                 labels[out[inside]] = pid
         irr = self._irregularities(view, keep, mu, bd, lab, in_dropped_part)
-        kept = vin[cx.tri[kf[ok]]]
+        faces = kf[ok]
+        kept = {
+            "triangles": vin[cx.tri[faces]],
+            "part": remap[merged_into[face_new[ok]]],
+            "mu": cx.face_mu[faces],
+        }
         return Reconstruction(self, mu, auto, rings, labels, irr, kept, params)
 
     def _irregularities(self, view, keep, mu, bd, lab, in_dropped_part):

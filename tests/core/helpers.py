@@ -38,6 +38,11 @@ def check_reconstruction(d, r, points):
         scale = max(g.area, 1e-300)
         assert abs(union.area - g.area) <= 1e-9 * scale
         assert shapely.symmetric_difference(union, g).area <= 1e-9 * scale
+    # Each kept face lies in the part it is said to belong to.
+    if len(r.kept_triangles):
+        assert (r.kept_face_mu <= r.mu).all()
+        cen = shapely.points(points[r.kept_triangles].mean(axis=1))
+        assert shapely.covers(np.asarray(g.geoms)[r.kept_face_part], cen).all()
     # Labels: a labelled point lies on its part, an unlabelled one on none.
     lab = r.labels
     assert lab.shape == (len(points),)
