@@ -369,22 +369,25 @@ class _Lists:
         self.row_of[base] = np.arange(len(base))
         ix, iy = g.unflat(base)
         self.rect = sampler._rects(g.x0 + ix * g.s, g.y0 + iy * g.s, g.s)
-        k = len(g.off2)
+        self.count = np.zeros(len(base), dtype=np.int64)
+        # One neighbour offset at a time: ``base`` is sorted, so each gather
+        # streams through memory.  The lists are allocated once their
+        # longest is known (a (rows, 20) array would be mostly padding).
+        x0, y0, x1, y1 = self.rect
+        found = []
+        for off in g.off2:
+            qx, qy = g.fx[base + off], g.fy[base + off]
+            ex = np.maximum(np.maximum(x0 - qx, qx - x1), 0.0)
+            ey = np.maximum(np.maximum(y0 - qy, qy - y1), 0.0)
+            rows = np.flatnonzero(ex * ex + ey * ey < sampler.r2)
+            found.append((rows, self.count[rows], qx[rows], qy[rows]))
+            self.count[rows] += 1
+        k = max(int(self.count.max(initial=0)), 1)
         self.qx = np.full((len(base), k), np.nan)
         self.qy = np.full((len(base), k), np.nan)
-        self.count = np.zeros(len(base), dtype=np.int64)
-        for i in range(0, len(base), _CHUNK):
-            sl = slice(i, i + _CHUNK)
-            idx = base[sl, None] + g.off2[None, :]
-            qx, qy = g.fx[idx], g.fy[idx]
-            meet = self._meet(np.arange(len(base))[sl, None], qx, qy)
-            self.count[sl] = meet.sum(axis=1)
-            order = np.argsort(~meet, axis=1, kind="stable")
-            self.qx[sl] = np.take_along_axis(np.where(meet, qx, np.nan), order, axis=1)
-            self.qy[sl] = np.take_along_axis(np.where(meet, qy, np.nan), order, axis=1)
-        k = max(int(self.count.max(initial=0)), 1)
-        self.qx = np.ascontiguousarray(self.qx[:, :k])
-        self.qy = np.ascontiguousarray(self.qy[:, :k])
+        for rows, col, qx, qy in found:
+            self.qx[rows, col] = qx
+            self.qy[rows, col] = qy
 
     def _meet(self, row, qx, qy):
         x0, y0, x1, y1 = (a[row] for a in self.rect)
@@ -693,7 +696,7 @@ class _Sampler:
 
     # -- driver ------------------------------------------------------------
 
-    def run(self, grid_rounds=4, cheap_levels=3, max_levels=40):
+    def run(self, grid_rounds=3, cheap_levels=5, max_levels=40):
         g = self.g
         inner, border = self.dom.cell_classes(g)
         cand = inner | border
