@@ -125,17 +125,26 @@ class SoidComplex:
         outliers next to each other, whose medians are each other's large
         radii, are found too.  If half the points or more would be flagged,
         the layer has no majority to be measured against: none is flagged.
+        The median is only needed where ``r`` exceeds ``factor`` times the
+        smallest neighbouring radius, so it is taken for those few points.
         """
-        src = np.concatenate([self.he_org, self.he_dst])
-        dst = np.concatenate([self.he_dst, self.he_org])
+        # Each undirected edge once per direction.
+        h = np.flatnonzero((self.twin < 0) | (np.arange(3 * self.m) < self.twin))
+        src = np.concatenate([self.he_org[h], self.he_dst[h]])
+        dst = np.concatenate([self.he_dst[h], self.he_org[h]])
         flagged = np.zeros(self.n, dtype=bool)
         finite = np.isfinite(self.r)
         while True:
             use = ~flagged[dst]
-            ref = group_median(src[use], self.r[dst[use]], self.n)
+            low = np.full(self.n, np.inf)
+            np.minimum.at(low, src[use], self.r[dst[use]])
+            with np.errstate(invalid="ignore"):
+                cand = finite & ~flagged & ~(self.r <= factor * low)
+            sel = use & cand[src]
+            ref = group_median(src[sel], self.r[dst[sel]], self.n)
             with np.errstate(invalid="ignore"):
                 # NaN reference (every neighbour flagged): isolated too.
-                now = flagged | (finite & ~(self.r <= factor * ref))
+                now = flagged | (cand & ~(self.r <= factor * ref))
             if 2 * now.sum() >= self.n:
                 return np.zeros(self.n, dtype=bool)
             if (now == flagged).all():
@@ -182,7 +191,14 @@ class SoidComplex:
             return (g >= 0) & ((t[gg] < t[f]) | ((t[gg] == t[f]) & (gg < f)))
 
         delta = 1 - earlier(g1).astype(np.int8) - earlier(g2).astype(np.int8)
-        order = np.lexsort((f, t[f], v))
+        # Corners that do not change the fan count only split an interval
+        # of constant count in two: leave them out.
+        ch = np.flatnonzero(delta)
+        f, v, delta = f[ch], v[ch], delta[ch]
+        # One integer key: vertex, then the face's rank in (threshold, index).
+        face_rank = np.empty(m, dtype=np.int64)
+        face_rank[np.argsort(t, kind="stable")] = np.arange(m)
+        order = np.argsort(v.astype(np.int64) * m + face_rank[f])
         vs = v[order]
         ts = t[f][order]
         dsorted = delta[order].astype(np.int32)

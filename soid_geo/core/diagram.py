@@ -405,9 +405,12 @@ class Diagram:
         >>> Diagram(g).auto_mu()
         1.0
         """
-        key = float(mu_min)
+        return self._view_auto_mu(self._inlier_view(), mu_min)
+
+    def _view_auto_mu(self, view, mu_min):
+        key = (id(view), float(mu_min))
         if key not in self._auto_mu:
-            self._auto_mu[key] = self._inlier_view().auto_mu(key)
+            self._auto_mu[key] = view.auto_mu(float(mu_min))
         return self._auto_mu[key]
 
     # -- queries -------------------------------------------------------------
@@ -461,7 +464,7 @@ class Diagram:
                 raise InvalidParameterError(f"{name} must be a number >= 0, got {value!r}")
         view = self._inlier_view() if outliers == "exclude" else self._full
         if auto:
-            mu = view.auto_mu(float(mu_min))
+            mu = self._view_auto_mu(view, mu_min)
         params = {
             "mu": mu,
             "auto": auto,
