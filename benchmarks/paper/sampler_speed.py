@@ -1,50 +1,62 @@
 """Speed and memory of the maximal Poisson-disk sampler.
 
-    .venv/bin/python benchmarks/paper/sampler_speed.py [--n 10000 100000 1000000] [--certify]
+    .venv/bin/python benchmarks/paper/sampler_speed.py [--n 10000 100000 1000000]
+        [--polygon] [--certify]
 
-For each target size n, the radius giving about n points in the unit
-square; reports points, seconds, peak memory (tracemalloc, numpy arrays)
-and optionally certifies maximality (a Delaunay triangulation: slow at 1M).
+For each target size n, the radius giving about n points in the unit square
+(or in a disk with a hole, ``--polygon``).  Each size runs in a fresh process:
+wall and CPU seconds of the sampler call and the process's peak resident
+memory.  ``--certify`` also runs :func:`soid_geo.sampling.is_maximal` (a
+Delaunay triangulation: slower than sampling).
 """
 
 import argparse
-import time
-import tracemalloc
+import json
+import subprocess
+import sys
 
+from common import REPO
+
+CHILD = r"""
+import json, resource, sys, time
 import numpy as np
-from common import REPO  # noqa: F401  (puts the repository on sys.path)
-
+import shapely
+sys.path.insert(0, {repo!r})
 from soid_geo.sampling import SATURATION_DENSITY, is_maximal, poisson_disk, poisson_disk_in
+n, polygon, certify = {n}, {polygon}, {certify}
+if polygon:
+    hole = shapely.Point(0.6, 0.5).buffer(0.2, 64)
+    dom = shapely.Point(0.5, 0.5).buffer(0.5, 64).difference(hole)
+    area = dom.area
+else:
+    dom, area = (0.0, 0.0, 1.0, 1.0), 1.0
+r = float(np.sqrt(SATURATION_DENSITY * area / n))
+w, c = time.perf_counter(), time.process_time()
+pts = poisson_disk_in(dom, r, seed=0) if polygon else poisson_disk(r, dom, seed=0)
+w, c = time.perf_counter() - w, time.process_time() - c
+rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+ok = bool(is_maximal(pts, r, dom)) if certify else None
+print(json.dumps(dict(n=n, r=r, points=len(pts), wall=w, cpu=c, rss=rss, maximal=ok)))
+"""
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, nargs="+", default=[10_000, 100_000, 1_000_000])
+    ap.add_argument("--polygon", action="store_true", help="a disk with a hole")
     ap.add_argument("--certify", action="store_true", help="also run is_maximal")
-    ap.add_argument("--polygon", action="store_true", help="a disk with a hole instead")
     args = ap.parse_args()
-    import shapely
-
-    domain = (0.0, 0.0, 1.0, 1.0)
-    if args.polygon:
-        domain = shapely.Point(0.5, 0.5).buffer(0.5, 64).difference(
-            shapely.Point(0.6, 0.5).buffer(0.2, 64))
-    area = 1.0 if not args.polygon else domain.area
-    print("| target n | radius | points | seconds | peak MB | maximal |")
-    print("|---|---|---|---|---|---|")
+    print(f"domain: {'disk with a hole' if args.polygon else 'unit square'}\n")
+    print("| target n | radius | points | wall s | CPU s | peak RSS MB | maximal |")
+    print("|---|---|---|---|---|---|---|")
     for n in args.n:
-        r = float(np.sqrt(SATURATION_DENSITY * area / n))
-        tracemalloc.start()
-        t = time.perf_counter()
-        if args.polygon:
-            pts = poisson_disk_in(domain, r, seed=0)
-        else:
-            pts = poisson_disk(r, domain, seed=0)
-        dt = time.perf_counter() - t
-        peak = tracemalloc.get_traced_memory()[1] / 2**20
-        tracemalloc.stop()
-        ok = is_maximal(pts, r, domain) if args.certify else "not checked"
-        print(f"| {n} | {r:.3g} | {len(pts)} | {dt:.2f} | {peak:.0f} | {ok} |")
+        code = CHILD.format(repo=str(REPO), n=n, polygon=args.polygon, certify=args.certify)
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                             check=True)
+        x = json.loads(out.stdout.strip().splitlines()[-1])
+        ok = "not checked" if x["maximal"] is None else x["maximal"]
+        print(f"| {n} | {x['r']:.3g} | {x['points']} | {x['wall']:.2f} | {x['cpu']:.2f} "
+              f"| {x['rss']:.0f} | {ok} |")
 
 
 if __name__ == "__main__":
