@@ -41,13 +41,24 @@ class Boundary:
         Boundary half-edges.
     """
 
-    def __init__(self, ring_vertices, ring_area, ring_part, part_shell, face_part, boundary_he):
-        self.ring_vertices = ring_vertices
+    def __init__(
+        self, ring_flat, ring_start, ring_area, ring_part, part_shell, face_part, boundary_he
+    ):
+        self._flat = ring_flat
+        self._start = ring_start
+        self._rings = None
         self.ring_area = ring_area
         self.ring_part = ring_part
         self.part_shell = part_shell
         self.face_part = face_part
         self.boundary_he = boundary_he
+
+    @property
+    def ring_vertices(self):
+        """Vertices of each ring in order, as a list of arrays (built on first use)."""
+        if self._rings is None:
+            self._rings = np.split(self._flat, self._start[1:]) if len(self._start) else []
+        return self._rings
 
     @property
     def n_parts(self):
@@ -116,7 +127,7 @@ def extract_boundary(cx, keep):
     B = np.flatnonzero(bnd)
     if len(B) == 0:
         empty = np.zeros(0, dtype=np.int64)
-        return Boundary([], np.zeros(0), empty, empty, np.full(cx.m, -1), empty)
+        return Boundary(empty, empty, np.zeros(0), empty, empty, np.full(cx.m, -1), empty)
 
     # Successor of each boundary half-edge: turn around its end vertex
     # through kept faces until the next boundary half-edge (same fan).
@@ -174,7 +185,6 @@ def extract_boundary(cx, keep):
     counts = np.bincount(label, minlength=n_cyc)
     ring_start = np.cumsum(counts) - counts
     area = _signed_areas(cx.xy, org, cx.he_dst[B], label, org[seq[ring_start]], n_cyc)
-    ring_vertices = np.split(org[seq], ring_start[1:])
 
     # Parts: kept faces joined across shared kept edges.
     kf = np.flatnonzero(keep)
@@ -203,4 +213,4 @@ def extract_boundary(cx, keep):
     ring_part = comp_part[ring_comp]
     face_part = np.full(cx.m, -1, dtype=np.int64)
     face_part[kf] = comp_part[comp]
-    return Boundary(ring_vertices, area, ring_part, part_order, face_part, B)
+    return Boundary(org[seq], ring_start, area, ring_part, part_order, face_part, B)

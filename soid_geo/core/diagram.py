@@ -641,20 +641,37 @@ class Diagram:
             hi = max(self.critical_mu, self.auto_mu())
             mus = np.concatenate([np.geomspace(lo / 2, hi * 2, 40), [lo, hi]])
         mus = np.unique(np.array([validate_mu(m) for m in np.atleast_1d(mus)], dtype=float))
-        cols = {k: [] for k in ("n_parts", "n_holes", "n_free", "n_nonman", "n_uncov", "area")}
-        for mu in mus:
-            r = self._reconstruct_view(self._full, mu, False, 0.0, 0.0, {})
-            cols["n_parts"].append(r.n_parts)
-            cols["n_holes"].append(r.n_holes)
-            for k in ("n_free", "n_nonman", "n_uncov"):
-                cols[k].append(r.irregularities[k])
-            cx = self._full.cx
-            tri = cx.xy[cx.tri[cx.face_mu <= mu]]
-            e1, e2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
-            cols["area"].append(0.5 * float(np.sum(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])))
-        out = {"mu": mus}
-        out.update({k: np.asarray(v) for k, v in cols.items()})
-        return out
+        cx = self._full.cx
+        n_parts = np.zeros(len(mus), dtype=np.int64)
+        n_holes = np.zeros(len(mus), dtype=np.int64)
+        n_nonman = np.zeros(len(mus), dtype=np.int64)
+        area = np.zeros(len(mus))
+        tri = cx.xy[cx.tri]
+        e1, e2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
+        face_area = 0.5 * (e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
+        for i, mu in enumerate(mus):  # one vectorised pass per requested mu
+            keep = cx.face_mu <= mu
+            bd = extract_boundary(cx, keep)
+            n_parts[i], n_holes[i] = bd.n_parts, bd.n_holes
+            out = np.bincount(cx.he_org[bd.boundary_he], minlength=cx.n)
+            n_nonman[i] = np.count_nonzero(out >= 2)
+            area[i] = face_area[keep].sum()
+        # Free edges and uncovered points straight from their intervals.
+        fs, fe = cx.free_edge_intervals()
+        n_free = np.searchsorted(np.sort(fs), mus, side="right") - np.searchsorted(
+            np.sort(fe), mus, side="right"
+        )
+        cover = np.sort(cx.cover_mu[self._full.input_vertex])
+        n_uncov = len(cover) - np.searchsorted(cover, mus, side="right")
+        return {
+            "mu": mus,
+            "n_parts": n_parts,
+            "n_holes": n_holes,
+            "n_free": n_free,
+            "n_nonman": n_nonman,
+            "n_uncov": n_uncov,
+            "area": area,
+        }
 
 
 def outline(points, mu=1.0, **kwargs):
