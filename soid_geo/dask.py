@@ -26,6 +26,8 @@ Examples
 >>> out = soid_geo.dask.outline(ddf, mu=1.0, by="g")
 >>> out[["g", "n_points", "area"]].values.tolist()
 [['e', 200, 171.0], ['w', 200, 171.0]]
+>>> float(soid_geo.dask.outline(ddf, mu=1.0).area.iloc[0])
+361.0
 """
 
 from .core.tuning import DEFAULT_OUTLIER_FACTOR
@@ -67,6 +69,16 @@ def outline(ddf, mu=1.0, *, by=None, min_hole=None, min_part=None, snap=0.0, crs
     InvalidParameterError, InvalidMuError, GeometryTypeError, CRSError, ExtentError
         As the accessor, checked before the bulk of the work where possible.
 
+    Examples
+    --------
+    >>> import numpy as np, geopandas as gpd, dask_geopandas
+    >>> from soid_geo.dask import outline
+    >>> xy = np.mgrid[0:30, 0:30].reshape(2, -1).T.astype(float)
+    >>> ddf = dask_geopandas.from_geopandas(
+    ...     gpd.GeoDataFrame(geometry=gpd.points_from_xy(*xy.T)), npartitions=4)
+    >>> out = outline(ddf, mu=1.0, npartitions=3)
+    >>> out[["n_points", "n_parts", "n_holes", "area", "status"]].values.tolist()
+    [[900, 1, 0, 841.0, 'ok']]
     """
     from .scale.common import check_mus, check_options, frame_info
 
@@ -88,7 +100,6 @@ def outline(ddf, mu=1.0, *, by=None, min_hole=None, min_part=None, snap=0.0, crs
         keys = group_keys(ddf, by, geometry)
         return outline_groups(ddf, geometry, layer_crs, by, keys, mu, options,
                               npartitions=npartitions)
-    from .errors import InvalidParameterError
+    from .scale.layer import outline_layer
 
-    raise InvalidParameterError("soid_geo.dask.outline needs by= for now (one huge point "
-                                "set is being written)")
+    return outline_layer(ddf, geometry, layer_crs, mu, options, npartitions=npartitions)

@@ -9,10 +9,11 @@ from shapely.geometry import Point
 from soid_geo.sampling import poisson_disk_in
 
 
-def blob_layer(seed=0, crs=None, offset=(0.0, 0.0), scale=1.0):
+def blob_layer(seed=0, crs=None, offset=(500.0, 0.0), scale=1.0):
     """Three parts (a disk with a hole, a bar, a ring) sampled with a maximal
-    Poisson-disk sample (radius 1): about 2 500 points, holes and gaps wide
-    enough to stay open at mu = 1."""
+    Poisson-disk sample (radius 1): about 800 points, holes and gaps wide
+    enough to stay open at mu = 1.  The default offset keeps the coordinates
+    from looking like lon/lat."""
     disk = Point(0, 0).buffer(16, 48).difference(Point(3, 2).buffer(5, 32))
     bar = shapely.box(20, -14, 26, 14)
     ring = Point(44, 0).buffer(10, 48).difference(Point(44, 0).buffer(6, 32))

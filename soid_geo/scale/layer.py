@@ -1,0 +1,675 @@
+"""Regime 2, no ``by=``: one point set of any size, in spatial partitions.
+
+The steps (each a dask computation; nothing but small summaries and the
+boundary comes back to the client):
+
+1. explode the geometries into points, each with a global id that follows
+   the input order (partition number, then position), so "smallest id"
+   means "first in the layer" everywhere, as the core's merging of
+   duplicates does;
+2. choose the working frame for the whole layer exactly as the accessor
+   does (the stereographic centre from a sum of unit vectors), and the one
+   global offset, the midpoint of the working bounding box, that the
+   single-machine :class:`~soid_geo.Diagram` subtracts: every length and
+   threshold is then computed from the same floats in every partition;
+3. sort the points along a Hilbert curve (dask-geopandas'
+   ``hilbert_distance``, dask's ``set_index``) into spatial partitions,
+   whatever the input partitioning;
+4. per partition: a spacing sample, the bounding box and the convex hull;
+   on the client the fine grid; per partition its occupied cells; one task
+   builds the occupancy pyramid every partition gets (:mod:`.grid`);
+5. per partition: its region, its halo (the other partitions' points in its
+   region), the local triangulation and its certificates; rounds of queries
+   and repairs until every owned vertex is resolved (:mod:`.local`);
+6. the patches: owned stars with thresholds; ``mu="auto"`` and the outlier
+   policy are computed from them in a few rounds of small messages;
+7. per mu, the boundary half-edges come to the client, which chains the
+   rings once (:mod:`.rings`) and builds the accessor's row.
+"""
+
+import logging
+import math
+
+import dask
+import numpy as np
+import pandas as pd
+import pyproj
+
+from ..core.tuning import AUTO_MIN_HOLE, AUTO_MIN_PART, AUTO_MU_MIN, first_regular_mu
+from ..errors import CRSError, ExtentError, InvalidPointsError
+from .common import attrs, capture, check_mus, outline_params, rewarn
+from .local import (
+    Grid,
+    answer_queries,
+    local_phase,
+    make_patch,
+    make_region,
+    part_cells,
+    part_summary,
+    patch_boundary,
+    patch_intervals,
+    patch_outliers,
+    patch_uncovered_in,
+    repair,
+    select_halo,
+)
+from .rings import assemble
+
+__all__ = ["outline_layer", "Settings"]
+
+#: Points per spatial partition aimed at when ``npartitions`` is not given.
+POINTS_PER_PARTITION = 250_000
+#: Fine grid cell side, in median nearest-neighbour distances.
+CELL_FACTOR = 4.0
+#: Halo width, in the partition's own median nearest-neighbour distances.
+HALO_FACTOR = 8.0
+#: Most repair rounds before giving up (each adds points; a guard, not a limit hit).
+MAX_ROUNDS = 64
+
+_GID_SHIFT = 40  # global id = input partition << 40 | position in it
+
+log = logging.getLogger("soid_geo")
+
+#: What the last whole-layer run did (partitions, halo points, repair rounds,
+#: points fetched by repairs...): for benchmarks and curious users.
+LAST_REPORT = {}
+
+
+class Settings:
+    """Knobs of the spatial regime (module defaults; tests and benchmarks vary them)."""
+
+    cell_factor = CELL_FACTOR
+    halo_factor = HALO_FACTOR
+    points_per_partition = POINTS_PER_PARTITION
+    #: Hilbert distances splitting the spatial partitions (None: quantiles, as
+    #: dask's ``set_index`` picks them); an explicit list may leave some empty.
+    divisions = None
+
+
+# ---------------------------------------------------------------------------
+# 1. points out of the input partitions
+
+
+def _extract(part, geometry, index):
+    import shapely
+
+    from ..accessor import _check_types
+    from .common import as_geoframe
+
+    gdf = as_geoframe(part, geometry, None)
+    geoms = np.asarray(gdf.geometry.values, dtype=object)
+    ids = _check_types(geoms, gdf.index)
+    has_z = bool(shapely.has_z(geoms).any()) if len(geoms) else False
+    xy, row = shapely.get_coordinates(geoms, return_index=True)
+    finite = np.isfinite(xy).all(axis=1)
+    n_bad = int((~finite).sum())
+    xy, row = xy[finite], row[finite]
+    empty = np.ones(len(geoms), dtype=bool)
+    empty[row] = False
+    gid = (np.int64(index) << _GID_SHIFT) + np.arange(len(xy), dtype=np.int64)
+    frame = pd.DataFrame({"gid": gid, "sx": xy[:, 0], "sy": xy[:, 1]})
+    stats = {"n": len(xy), "n_skipped": int(empty.sum()), "n_bad": n_bad, "has_z": has_z,
+             "multi": bool((ids == 4).any()) if len(ids) else False}
+    if len(xy):
+        stats["min"] = xy.min(axis=0)
+        stats["max"] = xy.max(axis=0)
+        ext = np.concatenate([np.argmin(xy, axis=0), np.argmax(xy, axis=0)])
+        step = np.linspace(0, len(xy) - 1, min(len(xy), 256)).astype(int)
+        stats["sample"] = xy[np.unique(np.concatenate([ext, step]))]
+        frac = np.flatnonzero((xy != np.round(xy)).any(axis=1))
+        stats["nonint"] = xy[frac[:1]]
+    return frame, stats
+
+
+def _lonlat_sums(frame, source_crs):
+    if len(frame) == 0:
+        return np.zeros(3), 0.0, 0
+    lonlat = _to_wgs84(frame, source_crs)
+    v = _unit(lonlat)
+    return v.sum(axis=0), float(np.abs(lonlat[:, 1]).max()), len(v)
+
+
+def _to_wgs84(frame, source_crs):
+    t = pyproj.Transformer.from_crs(source_crs, pyproj.CRS.from_epsg(4326), always_xy=True)
+    x, y = t.transform(frame["sx"].to_numpy(), frame["sy"].to_numpy())
+    out = np.column_stack([np.asarray(x, float), np.asarray(y, float)])
+    if not np.all(np.isfinite(out)):
+        bad = int((~np.isfinite(out).all(axis=1)).sum())
+        raise CRSError(
+            f"{bad} point(s) could not be transformed from {source_crs.name!r} to 'WGS 84': "
+            "are they inside the CRS's area of use?")
+    return out
+
+
+def _unit(lonlat):
+    lon = np.radians(lonlat[:, 0])
+    lat = np.radians(lonlat[:, 1])
+    c = np.cos(lat)
+    return np.column_stack([c * np.cos(lon), c * np.sin(lon), np.sin(lat)])
+
+
+def _max_angle(frame, source_crs, centre_vec):
+    if len(frame) == 0:
+        return 0.0
+    v = _unit(_to_wgs84(frame, source_crs))
+    return float(np.degrees(np.arccos(np.clip(v @ centre_vec, -1.0, 1.0))).max())
+
+
+def _to_working(frame, working, keep_source):
+    xy = working.transform(np.column_stack([frame["sx"].to_numpy(), frame["sy"].to_numpy()]))
+    out = pd.DataFrame({"gid": frame["gid"].to_numpy(), "wx": xy[:, 0], "wy": xy[:, 1]})
+    if keep_source:
+        out["sx"] = frame["sx"].to_numpy()
+        out["sy"] = frame["sy"].to_numpy()
+    return out
+
+
+def _bounds(frame):
+    if len(frame) == 0:
+        return None
+    return (frame["wx"].min(), frame["wy"].min(), frame["wx"].max(), frame["wy"].max())
+
+
+def _working_frame(stats, source_crs, crs, exts):
+    """The accessor's working frame for the whole layer, from partition summaries."""
+    from ..crs import WorkingFrame, as_crs, working_frame
+
+    override = as_crs(crs)
+    sample = np.vstack([s["sample"] for s in stats if s["n"]]
+                       + [s["nonint"] for s in stats if s["n"] and len(s["nonint"])])
+    if override is not None or source_crs is None or not source_crs.is_geographic:
+        # working_frame decides from the extremes and (for layers without a CRS) whether
+        # some coordinate is fractional: the sample carries both
+        frame, caught = capture(working_frame, sample, source_crs, crs)
+        return frame, caught
+    sums = dask.compute(*[dask.delayed(_lonlat_sums)(e[0], source_crs) for e in exts])
+    total = sum(s[0] for s in sums)
+    n = sum(s[2] for s in sums)
+    if max(s[1] for s in sums) > 90.0:
+        raise InvalidPointsError(
+            "latitudes beyond +-90 degrees: are the coordinates lon/lat? "
+            "If they are projected, give the layer its real CRS")
+    m = total / n
+    norm = np.linalg.norm(m)
+    if norm < 1e-9:
+        raise ExtentError(
+            "the points are spread evenly over the whole globe: no centre exists; "
+            "split the layer into regional groups (e.g. with by=)")
+    m = m / norm
+    clon = float(np.degrees(np.arctan2(m[1], m[0])))
+    clat = float(np.degrees(np.arcsin(np.clip(m[2], -1.0, 1.0))))
+    clon = (clon + 180.0) % 360.0 - 180.0
+    c = _unit(np.array([[clon, clat]]))[0]
+    spread = max(dask.compute(*[dask.delayed(_max_angle)(e[0], source_crs, c) for e in exts]))
+    if spread > 90.0:
+        raise ExtentError(
+            f"the points spread {spread:.1f} degrees from their centre, more than a "
+            "hemisphere (90): no single conformal projection fits; split the layer into "
+            "regional groups (e.g. with by=) or pass a metric crs=. A polar region can also be "
+            "given in a polar CRS, e.g. gdf.to_crs('EPSG:3413') (north) or "
+            "gdf.to_crs('EPSG:3031') (south)")
+    proj = (f"+proj=sterea +lat_0={clat:.10f} +lon_0={clon:.10f} +k=1 "
+            "+x_0=0 +y_0=0 +datum=WGS84 +units=m +no_defs")
+    return WorkingFrame("conformal", source_crs, pyproj.CRS.from_proj4(proj), proj), []
+
+
+# ---------------------------------------------------------------------------
+# the orchestration
+
+
+def outline_layer(ddf, geometry, crs, mu, options, npartitions=None):
+    """``gdf.soid.outline(mu, **options)`` for one huge point set (no ``by=``)."""
+    import dask.dataframe as dd
+
+    mus = check_mus(mu)
+    source_crs = pyproj.CRS.from_user_input(crs) if crs is not None else None
+    inputs = ddf.to_delayed()
+    done = dask.persist(*[dask.delayed(_extract)(p, geometry, i) for i, p in enumerate(inputs)])
+    exts = [(dask.delayed(_get)(e, 0), e) for e in done]
+    stats = dask.compute(*[dask.delayed(_get)(e, 1) for e in done])
+    n_points = sum(s["n"] for s in stats)
+    n_skipped = sum(s["n_skipped"] for s in stats)
+    notes = []
+    if any(s["has_z"] for s in stats):
+        notes.append("Z coordinates dropped: outlines are 2-D (x, y)")
+    n_bad = sum(s["n_bad"] for s in stats)
+    if n_bad:
+        notes.append(f"{n_bad} point(s) with NaN/infinite coordinates skipped")
+    if n_skipped:
+        notes.append(f"{n_skipped} row(s) with a null or empty geometry skipped")
+    if n_points < 3:
+        return _on_client(ddf, mu, options)
+
+    working, caught = _working_frame(stats, source_crs, options["crs"], exts)
+    rewarn(caught, stacklevel=4)
+    keep_source = working.kind in ("conformal", "override")
+    meta = pd.DataFrame({"gid": np.zeros(0, np.int64), "wx": np.zeros(0), "wy": np.zeros(0)})
+    if keep_source:
+        meta["sx"] = np.zeros(0)
+        meta["sy"] = np.zeros(0)
+    pts = dd.from_delayed([dask.delayed(_to_working)(e[0], working, keep_source) for e in exts],
+                          meta=meta, verify_meta=False)
+    pts = pts.persist()
+    bounds = [b for b in dask.compute(*[dask.delayed(_bounds)(p) for p in pts.to_delayed()])
+              if b is not None]
+    wmin = np.min([b[:2] for b in bounds], axis=0)
+    wmax = np.max([b[2:] for b in bounds], axis=0)
+    offset = (wmin + wmax) / 2.0  # the Diagram's centring, bit for bit
+
+    # 3. Hilbert-sorted spatial partitions
+    n_sp = npartitions or max(ddf.npartitions,
+                              math.ceil(n_points / Settings.points_per_partition))
+    spatial = _spatial_partitions(pts, (*wmin, *wmax), n_sp)
+    parts = spatial.to_delayed()
+    summaries = dask.compute(*[dask.delayed(part_summary)(p, tuple(offset)) for p in parts])
+    hull = _global_hull(summaries)
+    if hull is None:  # collinear or (nearly) so: the core decides, on the client
+        return _on_client(ddf, mu, options)
+    grid, h = _grid(summaries, offset, float(options["snap"]))
+
+    run = _Run(parts, summaries, grid, h, hull)
+    merge = run.snap_merge(float(options["snap"])) if float(options["snap"]) > 0 else None
+    full = run.patches(exclude=None, merge=merge)
+
+    # 6. per mu
+    records, auto_cache = [], {}
+    view_cache = {}
+    for mu_in in mus:
+        auto = mu_in == "auto"
+        min_hole = options["min_hole"]
+        min_part = options["min_part"]
+        if min_hole is None:
+            min_hole = AUTO_MIN_HOLE if auto else 0.0
+        if min_part is None:
+            min_part = AUTO_MIN_PART if auto else 0.0
+        if auto:
+            if "view" not in view_cache:
+                view_cache["view"] = run.inlier_patches(full, options["outlier_factor"], merge)
+            view = view_cache["view"]
+            if "mu" not in auto_cache:
+                auto_cache["mu"] = _auto_mu(view, AUTO_MU_MIN)
+            mu_val = auto_cache["mu"]
+        else:
+            view, mu_val = full, float(mu_in)
+        records.append(_at_mu(view, mu_val, float(min_hole), float(min_part)))
+    critical = _critical(full)
+    out = _frame(records, mus, critical, n_points, n_skipped, crs, working, options)
+    work = {"all": working.description}
+    out.attrs = attrs("outline", outline_params(mu, None, **options), crs, work, notes)
+    global LAST_REPORT
+    LAST_REPORT = run.report()
+    log.info("soid_geo.dask run: %s", LAST_REPORT)
+    return out
+
+
+def _on_client(ddf, mu, options):
+    """Tiny or degenerate layers: the accessor itself, on the gathered points."""
+    from .common import as_geoframe
+
+    part = ddf.compute()
+    gdf = as_geoframe(part, part.geometry.name if hasattr(part, "geometry") else None, ddf.crs)
+    return gdf.soid.outline(mu=mu, **options)
+
+
+def _spatial_partitions(pts, bounds, n_sp):
+    import dask_geopandas
+
+    geo = dask_geopandas.points_from_xy(pts, "wx", "wy")
+    hd = geo.hilbert_distance(total_bounds=bounds, level=16)
+    if Settings.divisions is not None:
+        sp = pts.assign(hd=hd).set_index("hd", divisions=list(Settings.divisions))
+    else:
+        sp = pts.assign(hd=hd).set_index("hd", npartitions=n_sp)
+    return sp.persist()
+
+
+def _global_hull(summaries):
+    from scipy.spatial import ConvexHull, QhullError
+
+    gid = np.concatenate([s["hull_gid"] for s in summaries])
+    xy = np.vstack([s["hull_xy"] for s in summaries if len(s["hull_xy"])])
+    uniq = np.unique(xy, axis=0)
+    if len(uniq) < 3:
+        return None
+    try:
+        hull = ConvexHull(xy)
+    except QhullError:
+        return None
+    ext = np.ptp(xy, axis=0).max()
+    if hull.volume <= 1e-10 * ext * ext:
+        return None
+    v = hull.vertices
+    return gid[v], xy[v]
+
+
+def _grid(summaries, offset, snap):
+    spacing = np.concatenate([s["spacing"] for s in summaries])
+    spacing = spacing[spacing > 0]
+    boxes = np.array([s["bbox"] for s in summaries if s["bbox"] is not None])
+    lo = boxes[:, :2].min(axis=0)
+    hi = boxes[:, 2:].max(axis=0)
+    extent = float(np.max(hi - lo))
+    d = float(np.median(spacing)) if len(spacing) else extent / 1000.0
+    size = max(Settings.cell_factor * d, extent * 1e-7, 1e-300)
+    nx = int(np.floor((hi[0] - lo[0]) / size)) + 1
+    ny = int(np.floor((hi[1] - lo[1]) / size)) + 1
+    grid = Grid(offset=tuple(float(v) for v in offset), origin=(float(lo[0]), float(lo[1])),
+                size=size, nx=nx, ny=ny)
+    h = []
+    for s in summaries:
+        sp = s["spacing"][s["spacing"] > 0]
+        dk = float(np.median(sp)) if len(sp) else d
+        width = max(Settings.halo_factor * dk, snap)
+        h.append(int(min(max(math.ceil(width / size), 1), 64)))
+    return grid, h
+
+
+def _cell_box(summary, grid, h):
+    if summary["bbox"] is None:
+        return None
+    x0, y0, x1, y1 = summary["bbox"]
+    ix0, iy0 = grid.cells(np.array([[x0, y0]]))
+    ix1, iy1 = grid.cells(np.array([[x1, y1]]))
+    return (int(ix0[0]) - h, int(iy0[0]) - h, int(ix1[0]) + h, int(iy1[0]) + h)
+
+
+def _meets(a, b):
+    return a is not None and b is not None and not (
+        a[2] < b[0] or b[2] < a[0] or a[3] < b[1] or b[3] < a[1])
+
+
+def _get(obj, key):
+    return obj[key]
+
+
+def _attr(obj, name):
+    return getattr(obj, name)
+
+
+def _state_info(st):
+    qs = st.queries
+    return {"degenerate": st.degenerate, "queries": qs, "x_gid": getattr(st, "x_gid", None),
+            "stats": st.stats, "n_owned": st.n_owned}
+
+
+def _build_occupancy(grid, *cells):
+    from .grid import Occupancy
+
+    ix = np.concatenate([c[0] for c in cells]) if cells else np.zeros(0, np.int64)
+    iy = np.concatenate([c[1] for c in cells]) if cells else np.zeros(0, np.int64)
+    return Occupancy(grid.origin, grid.size, ix, iy)
+
+
+class _Run:
+    """The spatial partitions, their grid, and the rounds that prove their stars."""
+
+    def __init__(self, parts, summaries, grid, h, hull):
+        self.parts = parts
+        self.summaries = summaries
+        self.grid = grid
+        self.h = list(h)
+        self.hull = hull
+        self.n = len(parts)
+        self.cells = [dask.delayed(part_cells)(p, grid) for p in parts]
+        self.occ = dask.persist(dask.delayed(_build_occupancy)(grid, *self.cells))[0]
+        self.boxes = [_cell_box(s, grid, 0) for s in summaries]
+        self.regions = [None] * self.n
+        self.log = {"rounds": 0, "repaired_partitions": 0, "grown": 0, "added_points": 0,
+                    "suspect_faces": 0, "bad_hull": 0, "nn_queries": 0, "halo_points": 0,
+                    "owned_points": 0, "partitions": self.n}
+
+    def _region(self, k):
+        if self.regions[k] is None:
+            self.regions[k] = dask.persist(
+                dask.delayed(make_region)(self.cells[k], self.grid, self.h[k]))[0]
+        return self.regions[k]
+
+    def _neighbours(self, k):
+        box = _cell_box(self.summaries[k], self.grid, self.h[k])
+        return [j for j in range(self.n) if j != k and _meets(box, self.boxes[j])]
+
+    def _local(self, k, exclude, merge):
+        region = self._region(k)
+        halos = [dask.delayed(select_halo)(self.parts[j], region, self.grid, j)
+                 for j in self._neighbours(k)]
+        return dask.delayed(local_phase)(self.parts[k], halos, k, self.h[k], region, self.occ,
+                                         self.hull, self.grid, exclude, merge)
+
+    def snap_merge(self, snap):
+        """``snap=``: the core's merging (components of pairs within ``snap``), globally."""
+        tasks = []
+        for k in range(self.n):
+            region = self._region(k)
+            halos = [dask.delayed(select_halo)(self.parts[j], region, self.grid, j)
+                     for j in self._neighbours(k)]
+            tasks.append(dask.delayed(_snap_pairs)(self.parts[k], halos, k, self.grid, snap))
+        pairs = [p for p in dask.compute(*tasks) if len(p)]
+        if not pairs:
+            return None
+        from scipy.sparse import coo_matrix
+        from scipy.sparse.csgraph import connected_components
+
+        pairs = np.vstack(pairs)
+        ids, inv = np.unique(pairs, return_inverse=True)
+        inv = inv.reshape(-1, 2)
+        g = coo_matrix((np.ones(len(inv), np.int8), (inv[:, 0], inv[:, 1])), (len(ids),) * 2)
+        _, comp = connected_components(g, directed=False)
+        rep = np.full(comp.max() + 1, np.iinfo(np.int64).max, dtype=np.int64)
+        np.minimum.at(rep, comp, ids)
+        size = np.bincount(comp)
+        drop = np.sort(ids[ids != rep[comp]])
+        order = np.argsort(rep)
+        return drop, rep[order], (size - 1)[order]
+
+    def patches(self, exclude, merge):
+        """Resolve every partition (rounds of queries) and return persisted patches."""
+        states = dask.persist(*[self._local(k, exclude, merge) for k in range(self.n)])
+        states = list(states)
+        for _ in range(MAX_ROUNDS):
+            info = dask.compute(*[dask.delayed(_state_info)(s) for s in states])
+            grow = [k for k, i in enumerate(info) if i["degenerate"]]
+            asking = {k: i for k, i in enumerate(info) if i["queries"] and not i["degenerate"]}
+            for i in info:
+                for key in ("suspect_faces", "bad_hull", "nn_queries"):
+                    self.log[key] += i["stats"].get(key, 0)
+            if not grow and not asking:
+                break
+            self.log["rounds"] += 1
+            for k in grow:  # too few or collinear points around: a wider region
+                self.log["grown"] += 1
+                self.h[k] = self.h[k] * 2 + 1
+                self.regions[k] = None
+                states[k] = self._local(k, exclude, merge)
+            if asking:
+                self.log["repaired_partitions"] += len(asking)
+                states = self._round(states, asking, exclude)
+            states = list(dask.persist(*states))
+        else:  # pragma: no cover - each round adds points, so this is a guard
+            raise RuntimeError("soid_geo.dask: the halo repairs did not settle; please report")
+        patches = dask.persist(*[dask.delayed(make_patch)(s) for s in states])
+        stats = dask.compute(*[dask.delayed(_attr)(p, "stats") for p in patches])
+        self.log["halo_points"] = sum(s.get("n_halo", 0) for s in stats)
+        self.log["added_points"] = sum(s.get("n_added", 0) for s in stats)
+        return list(patches)
+
+    def _round(self, states, asking, exclude):
+        routes = {j: {} for j in range(self.n)}
+        for k, i in asking.items():
+            q = dict(i["queries"])
+            q["x_gid"] = i["x_gid"] if i["x_gid"] is not None else np.zeros(0, np.int64)
+            box = _query_box(q, self.grid)
+            for j in range(self.n):
+                if j == k or self.boxes[j] is None:
+                    continue
+                if box is None or _meets(box, self.boxes[j]):
+                    routes[j][k] = q
+        answers = {}
+        for j, qs in routes.items():
+            if qs:
+                regions = {k: self._region(k) for k in qs}
+                answers[j] = dask.delayed(answer_queries)(self.parts[j], self.grid, qs, regions,
+                                                          exclude)
+        home_of = {j: j for j in range(self.n)}
+        for k in asking:
+            got = [(j, dask.delayed(_get)(answers[j], k)) for j in answers if k in routes[j]]
+            states[k] = dask.delayed(_repair)(states[k], got, self._region(k), self.occ,
+                                              self.hull, self.grid, home_of)
+        return states
+
+    def inlier_patches(self, full, factor, merge):
+        """Patches of the outlier-free view of ``mu="auto"`` (the core's policy)."""
+        if factor is None:
+            return full
+        flagged = np.zeros(0, np.int64)
+        while True:
+            got = dask.compute(*[dask.delayed(patch_outliers)(p, flagged, factor) for p in full])
+            now = np.sort(np.concatenate(got)) if got else np.zeros(0, np.int64)
+            if np.array_equal(now, flagged):
+                break
+            flagged = now
+        if len(flagged) == 0:
+            return full
+        n_distinct = sum(dask.compute(*[dask.delayed(_n_owned_vertices)(p) for p in full]))
+        if n_distinct - len(flagged) < 3:
+            return full
+        self.log["outliers"] = int(len(flagged))
+        return self.patches(exclude=flagged, merge=merge)
+
+    def report(self):
+        """What the run did: rounds, repairs, halo sizes (for benchmarks and docs)."""
+        return dict(self.log)
+
+
+def _n_owned_vertices(p):
+    return int(np.count_nonzero(p.owned))
+
+
+def _repair(st, got, region, occ, hull, grid, home_of):
+    return repair(st, got, region, occ, hull, grid, home_of)
+
+
+def _query_box(q, grid):
+    """Bounding box, in cells, of what a partition asks (None: anywhere)."""
+    if "half" in q:
+        return None
+    xs0, ys0, xs1, ys1 = [], [], [], []
+    if "disk" in q:
+        d = q["disk"]
+        if not np.isfinite(d["rad"]).all():
+            return None
+        xs0.append(d["cx"] - d["rad"])
+        xs1.append(d["cx"] + d["rad"])
+        ys0.append(d["cy"] - d["rad"])
+        ys1.append(d["cy"] + d["rad"])
+    if "nn" in q:
+        n = q["nn"]
+        xs0.append(n["xy"][:, 0] - n["rad"])
+        xs1.append(n["xy"][:, 0] + n["rad"])
+        ys0.append(n["xy"][:, 1] - n["rad"])
+        ys1.append(n["xy"][:, 1] + n["rad"])
+    lo = np.array([np.concatenate(xs0).min(), np.concatenate(ys0).min()])
+    hi = np.array([np.concatenate(xs1).max(), np.concatenate(ys1).max()])
+    s, (ox, oy) = grid.size, grid.origin
+    return (int(np.floor((lo[0] - ox) / s)) - 1, int(np.floor((lo[1] - oy) / s)) - 1,
+            int(np.floor((hi[0] - ox) / s)) + 1, int(np.floor((hi[1] - oy) / s)) + 1)
+
+
+def _snap_pairs(own, halos, k, grid, snap):
+    from scipy.spatial import cKDTree
+
+    frames = [own.assign(home=np.int64(k))] + [h for h in halos if len(h)]
+    pts = pd.concat(frames, ignore_index=True)
+    if len(pts) < 2:
+        return np.zeros((0, 2), np.int64)
+    xy = grid.xy(pts)
+    gid = pts["gid"].to_numpy(dtype=np.int64)
+    home = pts["home"].to_numpy()
+    pairs = cKDTree(xy).query_pairs(snap, output_type="ndarray")
+    if len(pairs) == 0:
+        return np.zeros((0, 2), np.int64)
+    g = gid[pairs]
+    # each pair once: by the home of its smaller id
+    low = np.where(g[:, 0] < g[:, 1], pairs[:, 0], pairs[:, 1])
+    return g[home[low] == k]
+
+
+def _auto_mu(patches, mu_min):
+    got = dask.compute(*[dask.delayed(patch_intervals)(p, mu_min) for p in patches])
+    s = np.concatenate([g[0] for g in got])
+    e = np.concatenate([g[1] for g in got])
+    return first_regular_mu(s, e, mu_min)
+
+
+def _critical(patches):
+    got = dask.compute(*[dask.delayed(patch_intervals)(p, np.inf) for p in patches])
+    vals = [g[2] for g in got if np.isfinite(g[2])]
+    return float(max(vals)) if vals else float("nan")
+
+
+def _at_mu(patches, mu, min_hole, min_part):
+    recs = dask.compute(*[dask.delayed(patch_boundary)(p, mu) for p in patches])
+    rings = assemble(recs, min_hole, min_part)
+    n_uncov = sum(r["n_uncov"] for r in recs)
+    if rings.closed_holes and n_uncov:
+        n_uncov -= sum(dask.compute(*[dask.delayed(patch_uncovered_in)(p, mu, rings.closed_holes)
+                                      for p in patches]))
+    return {"mu": mu, "rings": rings, "n_free": sum(r["n_free"] for r in recs),
+            "n_nonman": sum(r["n_nonman"] for r in recs), "n_uncov": int(n_uncov)}
+
+
+def _frame(records, mus, critical, n_points, n_skipped, crs, working, options):
+    """The accessor's outline frame from the per-mu results."""
+    import geopandas as gpd
+    from shapely.geometry import MultiPolygon
+
+    from .. import schema
+    from ..accessor import _measures, _multipolygon, _part_geometries, _typed
+
+    planar = crs is None
+    explode = bool(options["explode"])
+    if explode:
+        from ..errors import InvalidParameterError
+
+        raise InvalidParameterError("explode=True needs by= on dask for now")
+    cols = [n for n, _ in schema.outline_columns(None, planar=planar, explode=explode)]
+
+    class _Inp:
+        pass
+
+    inp = _Inp()
+    inp.crs = crs
+    rows, geoms = [], []
+    for rec in records:
+        rings = rec["rings"]
+        base = {"mu": rec["mu"], "n_skipped": n_skipped}
+        tail = {"n_free": rec["n_free"], "n_nonman": rec["n_nonman"], "n_uncov": rec["n_uncov"]}
+        if rings.n_parts == 0:
+            reason = (f"no face kept at mu={rec['mu']:.4g} (every point is covered from "
+                      f"mu={critical:.4g})")
+            row = dict(base, n_points=n_points, n_parts=0, n_holes=0, area_m2=np.nan,
+                       perim_m=np.nan, status=schema.status_empty(reason), **tail)
+            if planar:
+                row.update(area=np.nan, perim=np.nan)
+            rows.append(row)
+            geoms.append(MultiPolygon())
+            continue
+
+        class _Grp:
+            pass
+
+        grp = _Grp()
+        grp.xy = rings.src
+        parts = _part_geometries(inp, grp, rings.parts)
+        a_m2, p_m, a_pl, p_pl = _measures(inp, grp, rings.parts)
+        row = dict(base, n_points=n_points, n_parts=rings.n_parts, n_holes=rings.n_holes,
+                   area_m2=float(a_m2.sum()), perim_m=float(p_m.sum()),
+                   status=schema.STATUS_OK, **tail)
+        if planar:
+            row.update(area=float(a_pl.sum()), perim=float(p_pl.sum()))
+        rows.append(row)
+        geoms.append(_multipolygon(parts))
+    frame = pd.DataFrame.from_records(rows, columns=cols)
+    frame = _typed(frame, schema.outline_columns(None, planar=planar, explode=explode),
+                   pd.DataFrame(index=[0]))
+    return gpd.GeoDataFrame(frame, geometry=gpd.GeoSeries(geoms, crs=crs), crs=crs)
+

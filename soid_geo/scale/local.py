@@ -1,0 +1,852 @@
+"""One spatial partition: its halo, its triangulation, certificates and owned stars.
+
+A partition *owns* the points dask put in it (their *home*).  It triangulates
+its owned points together with a *halo*: every point of the layer lying in
+its *region*, the fine grid cells of its owned points grown by ``h`` cells.
+Each face of that local triangulation incident to an owned vertex is then
+*certified* to be a face of the global Delaunay triangulation, or the
+partition asks the other partitions for the points that would change it
+(*queries*), adds them and triangulates again (*repair*).  The rules, all
+proved in ``docs/scale.md``:
+
+* a local face whose closed circumdisk meets no occupied cell outside the
+  region (the broadcast :class:`~soid_geo.scale.grid.Occupancy`) is a global
+  face; otherwise its disk is asked for (points of the layer outside the
+  region inside it): none means it is a global face, some are added;
+* a local hull edge is a global hull edge when no vertex of the global
+  convex hull outside the local set lies strictly beyond it; otherwise the
+  point beyond it that a circle through its ends meets first is asked for;
+* a point's nearest-neighbour radius is the local one when the closed disk
+  of that radius meets no occupied cell outside the region; otherwise the
+  nearest point outside the region within it is asked for;
+* an owned vertex whose faces and hull edges are all certified has its whole
+  global star: certified faces around it form a closed fan (or a fan between
+  its two global hull edges), and global faces do not overlap.
+
+When every owned vertex is resolved, :func:`make_patch` keeps the faces
+incident to owned vertices with their thresholds: a :class:`Patch`.  A face
+is *owned* by the home of its vertex of smallest global id; an undirected
+edge by the home of its end of smallest id; both are counted there only.
+"""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+
+from ..core.complex import group_median
+from ..core.triangulation import neighbours_from_triangles, triangulate
+from .grid import Region, cell_index
+
+__all__ = ["Grid", "Patch", "local_phase", "repair", "make_patch", "select_halo",
+           "answer_queries", "part_summary", "part_cells", "make_region"]
+
+# Relative inflation of every disk tested against the grid or asked for, so
+# rounding in a circumcentre never turns a met cell into a missed one.
+_INFLATE = 1e-9
+# Points an answering partition returns per disk or half-plane query (the
+# deepest first); more come in the next round if needed.
+_ANSWERS = 16
+_NEXT = np.array([1, 2, 0])
+
+
+@dataclass(frozen=True)
+class Grid:
+    """The global frame every task shares.
+
+    Attributes
+    ----------
+    offset : (float, float)
+        Subtracted from working coordinates before anything else: the
+        single-machine Diagram's centring (bounding-box midpoint), so every
+        length and threshold is computed from the same floats everywhere.
+    origin : (float, float)
+        Lower-left corner of fine cell (0, 0), in offset coordinates.
+    size : float
+        Side of a fine cell.
+    nx, ny : int
+        Fine cells along x and y.
+    """
+
+    offset: tuple
+    origin: tuple
+    size: float
+    nx: int
+    ny: int
+
+    def xy(self, frame):
+        """Offset coordinates ``(n, 2)`` of a points frame (columns wx, wy)."""
+        return np.column_stack([frame["wx"].to_numpy() - self.offset[0],
+                                frame["wy"].to_numpy() - self.offset[1]])
+
+    def cells(self, xy):
+        """Fine cell indices of offset coordinates."""
+        ix, iy = cell_index(xy, self.origin, self.size)
+        return np.clip(ix, 0, self.nx - 1), np.clip(iy, 0, self.ny - 1)
+
+
+# ---------------------------------------------------------------------------
+# small tasks on the points
+
+
+def part_summary(frame, grid_offset, sample=512, seed=0):
+    """Bounding box, a nearest-neighbour spacing sample and the convex hull of a partition."""
+    from scipy.spatial import ConvexHull, QhullError, cKDTree
+
+    n = len(frame)
+    out = {"n": n, "bbox": None, "spacing": np.zeros(0), "hull_gid": np.zeros(0, np.int64),
+           "hull_xy": np.zeros((0, 2))}
+    if n == 0:
+        return out
+    xy = np.column_stack([frame["wx"].to_numpy() - grid_offset[0],
+                          frame["wy"].to_numpy() - grid_offset[1]])
+    gid = frame["gid"].to_numpy()
+    out["bbox"] = (*xy.min(axis=0), *xy.max(axis=0))
+    uniq = np.unique(xy, axis=0)
+    if len(uniq) >= 2:
+        rng = np.random.default_rng(seed)
+        pick = rng.choice(len(uniq), size=min(sample, len(uniq)), replace=False)
+        d, _ = cKDTree(uniq).query(uniq[pick], k=2)
+        out["spacing"] = d[:, 1]
+    try:
+        verts = ConvexHull(xy).vertices if len(uniq) >= 3 else np.arange(n)
+    except QhullError:  # collinear: every point may be an extreme one
+        verts = np.arange(n)
+    out["hull_gid"] = gid[verts]
+    out["hull_xy"] = xy[verts]
+    return out
+
+
+def part_cells(frame, grid):
+    """Occupied fine cells of a partition, ``(ix, iy)`` unique."""
+    if len(frame) == 0:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    ix, iy = grid.cells(grid.xy(frame))
+    key = np.unique(ix * grid.ny + iy)
+    return key // grid.ny, key % grid.ny
+
+
+def make_region(cells, grid, dilate):
+    """The region of a partition: its occupied cells grown by ``dilate`` cells."""
+
+    class _Dims:
+        ny = grid.ny
+
+    return Region.from_cells(cells[0], cells[1], _Dims, dilate=dilate)
+
+
+def select_halo(frame, region, grid, home):
+    """The points of partition ``home`` lying in ``region`` (another partition's halo)."""
+    if len(frame) == 0:
+        return frame.assign(home=np.zeros(0, np.int64))
+    ix, iy = grid.cells(grid.xy(frame))
+    inside = region.contains(ix, iy)
+    return frame[inside].assign(home=np.int64(home))
+
+
+# ---------------------------------------------------------------------------
+# geometry helpers
+
+
+def _circumcircles(xy, tri):
+    a, b, c = xy[tri[:, 0]], xy[tri[:, 1]], xy[tri[:, 2]]
+    bx, by = b[:, 0] - a[:, 0], b[:, 1] - a[:, 1]
+    cx, cy = c[:, 0] - a[:, 0], c[:, 1] - a[:, 1]
+    d = 2.0 * (bx * cy - by * cx)
+    b2, c2 = bx * bx + by * by, cx * cx + cy * cy
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ux = (cy * b2 - by * c2) / d
+        uy = (bx * c2 - cx * b2) / d
+    rad = np.hypot(ux, uy)
+    longest = np.sqrt(np.maximum(np.maximum(b2, c2), (bx - cx) ** 2 + (by - cy) ** 2))
+    # a relative margin plus the rounding of the coordinates themselves
+    scale = np.abs(a).max(axis=1)
+    rad = rad * (1.0 + _INFLATE) + _INFLATE * longest + 4e-16 * scale
+    bad = ~np.isfinite(rad)
+    rad[bad] = np.inf
+    return a[:, 0] + ux, a[:, 1] + uy, rad
+
+
+def _face_keys(gids):
+    """Orientation-free key of each face: its sorted global ids as one void scalar."""
+    s = np.ascontiguousarray(np.sort(np.asarray(gids, dtype=np.int64), axis=1))
+    return s.view(np.dtype((np.void, 24))).ravel()
+
+
+def _edge_keys(a, b):
+    e = np.ascontiguousarray(np.column_stack([a, b]).astype(np.int64))
+    return e.view(np.dtype((np.void, 16))).ravel()
+
+
+def _in_sorted(keys, table):
+    if len(table) == 0 or len(keys) == 0:
+        return np.zeros(len(keys), dtype=bool)
+    pos = np.minimum(np.searchsorted(table, keys), len(table) - 1)
+    return table[pos] == keys
+
+
+def _twin_halfedges(tri, nb):
+    """Opposite half-edge of each half-edge (``3 f + k``), -1 where none."""
+    m = len(tri)
+    dst = tri[:, _NEXT].ravel()
+    g = nb.ravel()
+    twin = np.full(3 * m, -1, dtype=np.int64)
+    has = np.flatnonzero(g >= 0)
+    gf = g[has]
+    col = np.argmax(tri[gf] == dst[has, None], axis=1)
+    twin[has] = 3 * gf + col
+    return twin
+
+
+# ---------------------------------------------------------------------------
+# the local phase
+
+
+@dataclass
+class State:
+    """A partition between rounds: its local points and what is proved so far."""
+
+    k: int
+    h: int
+    gid: np.ndarray            # local points: global id (the smallest of merged duplicates)
+    xy: np.ndarray             # offset coordinates
+    src: np.ndarray            # source coordinates (output vertices)
+    home: np.ndarray           # partition owning each point
+    mult: np.ndarray           # input points merged into each one
+    verified_faces: np.ndarray = field(default_factory=lambda: np.zeros(0, "V24"))
+    verified_hull: np.ndarray = field(default_factory=lambda: np.zeros(0, "V16"))
+    nn_gid: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    nn_dist: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    tri: object = None
+    nb: object = None
+    queries: dict = field(default_factory=dict)
+    degenerate: bool = False
+    rounds: int = 0
+    n_halo: int = 0
+    stats: dict = field(default_factory=dict)
+
+    @property
+    def n_owned(self):
+        """Owned (distinct) points."""
+        return int(np.count_nonzero(self.home == self.k))
+
+
+def _vertices(own, halos, k, grid, exclude, merge):
+    frames = [own.assign(home=np.int64(k))] + [h for h in halos if len(h)]
+    pts = pd.concat(frames, ignore_index=True) if len(frames) > 1 else frames[0]
+    gid = pts["gid"].to_numpy(dtype=np.int64)
+    home = pts["home"].to_numpy(dtype=np.int64)
+    xy = grid.xy(pts)
+    # output vertices are input points: their source coordinates travel along
+    # (the working ones when the layer is used in its own CRS)
+    sxc, syc = ("sx", "sy") if "sx" in pts.columns else ("wx", "wy")
+    src = np.column_stack([pts[sxc].to_numpy(), pts[syc].to_numpy()])
+    n = len(gid)
+    # exact duplicates: one point, the smallest global id, at home where that one is
+    order = np.lexsort((gid, xy[:, 1], xy[:, 0]))
+    s = xy[order]
+    new = np.ones(n, dtype=bool)
+    if n > 1:
+        new[1:] = (s[1:] != s[:-1]).any(axis=1)
+    first = order[new]
+    mult = np.diff(np.append(np.flatnonzero(new), n))
+    keep = first
+    mult = mult.astype(np.int64)
+    if merge is not None:
+        # snap= merging decided globally: drop merged-away points, count them on the kept one
+        drop_gid, rep_gid, rep_extra = merge
+        alive = ~_in_sorted(gid[keep], drop_gid)
+        keep, mult = keep[alive], mult[alive]
+        pos = np.searchsorted(rep_gid, gid[keep])
+        pos = np.minimum(pos, max(len(rep_gid) - 1, 0))
+        hit = (len(rep_gid) > 0) & (rep_gid[pos] == gid[keep]) if len(rep_gid) else np.zeros(
+            len(keep), bool)
+        mult = mult + np.where(hit, rep_extra[pos] if len(rep_gid) else 0, 0)
+    if exclude is not None and len(exclude):
+        alive = ~_in_sorted(gid[keep], exclude)
+        keep, mult = keep[alive], mult[alive]
+    return gid[keep], xy[keep], src[keep], home[keep], mult
+
+
+def local_phase(own, halos, k, h, region, occ, hull, grid, exclude=None, merge=None,
+                backend="auto"):
+    """Triangulate a partition with its halo and certify what it can.
+
+    Parameters
+    ----------
+    own : pandas.DataFrame
+        The partition's points (columns gid, wx, wy[, sx, sy]).
+    halos : list of pandas.DataFrame
+        Points of other partitions in the region, with their ``home``.
+    k, h : int
+        Partition number and region growth in cells.
+    region : Region
+    occ : Occupancy
+    hull : (ndarray, ndarray)
+        Global ids and offset coordinates of the global convex hull's vertices.
+    grid : Grid
+    exclude : sorted int64 array, optional
+        Global ids left out (outliers of ``mu="auto"``).
+    merge : tuple, optional
+        ``snap=`` merging: ids merged away, kept ids and how many merged into each.
+
+    Returns
+    -------
+    State
+    """
+    gid, xy, src, home, mult = _vertices(own, halos, k, grid, exclude, merge)
+    st = State(k=k, h=h, gid=gid, xy=xy, src=src, home=home, mult=mult)
+    st.n_halo = int(np.count_nonzero(home != k))
+    return _analyse(st, region, occ, hull, grid, backend, retriangulate=True)
+
+
+def _analyse(st, region, occ, hull, grid, backend, retriangulate):
+    owned = st.home == st.k
+    st.queries = {}
+    if not owned.any():
+        st.tri = np.zeros((0, 3), np.int64)
+        st.nb = np.zeros((0, 3), np.int64)
+        return st
+    if retriangulate or st.tri is None:
+        try:
+            if len(st.gid) < 3:
+                raise ValueError("fewer than 3 points")
+            tri, nb, _ = triangulate(st.xy, backend)
+        except Exception as err:  # QhullError (collinear, too few): grow the region
+            if type(err).__name__ not in ("QhullError", "ValueError", "DegenerateInputError"):
+                raise
+            st.degenerate = True
+            return st
+        st.tri, st.nb = tri, nb
+    st.degenerate = False
+    tri, nb, xy = st.tri, st.nb, st.xy
+    m = len(tri)
+    org = tri.ravel()
+    dst = tri[:, _NEXT].ravel()
+    d = xy[dst] - xy[org]
+    length = np.hypot(d[:, 0], d[:, 1])
+    r_loc = np.full(len(xy), np.inf)
+    np.minimum.at(r_loc, org, length)
+    np.minimum.at(r_loc, dst, length)
+
+    # faces at owned vertices, and their circumdisks against the grid
+    at_owned = owned[tri].any(axis=1)
+    fidx = np.flatnonzero(at_owned)
+    ccx, ccy, rad = _circumcircles(xy, tri[fidx])
+    hk = st.h
+    cix, ciy = grid.cells(xy)
+    inside = np.zeros(len(fidx), dtype=bool)
+    s = grid.size
+    ox, oy = grid.origin
+    with np.errstate(invalid="ignore"):
+        lo_x = np.floor((ccx - rad - ox) / s)
+        hi_x = np.floor((ccx + rad - ox) / s)
+        lo_y = np.floor((ccy - rad - oy) / s)
+        hi_y = np.floor((ccy + rad - oy) / s)
+    for j in range(3):
+        v = tri[fidx, j]
+        ok = owned[v] & (lo_x >= cix[v] - hk) & (hi_x <= cix[v] + hk) & (
+            lo_y >= ciy[v] - hk) & (hi_y <= ciy[v] + hk)
+        inside |= ok
+    rest = np.flatnonzero(~inside)
+    suspect = np.zeros(len(fidx), dtype=bool)
+    if len(rest):
+        suspect[rest] = occ.disks_meet(ccx[rest], ccy[rest], rad[rest], region)
+    if suspect.any() and len(st.verified_faces):
+        sf = np.flatnonzero(suspect)
+        ok = _in_sorted(_face_keys(st.gid[tri[fidx[sf]]]), st.verified_faces)
+        suspect[sf[ok]] = False
+
+    # local hull half-edges at owned vertices, against the global hull
+    hull_gid, hull_xy = hull
+    he = np.flatnonzero((nb.ravel() < 0) & (owned[org] | owned[dst]))
+    bad_hull = np.zeros(len(he), dtype=bool)
+    if len(he):
+        far = ~np.isin(hull_gid, st.gid)
+        hx = hull_xy[far]
+        if len(hx):
+            a, b = xy[org[he]], xy[dst[he]]
+            ex, ey = b[:, 0] - a[:, 0], b[:, 1] - a[:, 1]
+            for c0 in range(0, len(hx), 4096):
+                hc = hx[c0:c0 + 4096]
+                cross = ex[:, None] * (hc[None, :, 1] - a[:, 1, None]) - ey[:, None] * (
+                    hc[None, :, 0] - a[:, 0, None])
+                bad_hull |= (cross < 0).any(axis=1)
+        if bad_hull.any() and len(st.verified_hull):
+            bh = np.flatnonzero(bad_hull)
+            ok = _in_sorted(_edge_keys(st.gid[org[he[bh]]], st.gid[dst[he[bh]]]),
+                            st.verified_hull)
+            bad_hull[bh[ok]] = False
+
+    # nearest-neighbour radii of every vertex of those faces
+    verts = np.unique(tri[fidx].ravel())
+    nrad = r_loc[verts] * (1.0 + _INFLATE) + 4e-16 * np.abs(xy[verts]).max(axis=1)
+    vin = owned[verts] & np.isfinite(nrad)
+    with np.errstate(invalid="ignore"):
+        vin &= (np.floor((xy[verts, 0] - nrad - ox) / s) >= cix[verts] - hk) & (
+            np.floor((xy[verts, 0] + nrad - ox) / s) <= cix[verts] + hk) & (
+            np.floor((xy[verts, 1] - nrad - oy) / s) >= ciy[verts] - hk) & (
+            np.floor((xy[verts, 1] + nrad - oy) / s) <= ciy[verts] + hk)
+    vrest = np.flatnonzero(~vin & np.isfinite(nrad))
+    nn_open = np.zeros(len(verts), dtype=bool)
+    if len(vrest):
+        nn_open[vrest] = occ.disks_meet(xy[verts[vrest], 0], xy[verts[vrest], 1], nrad[vrest],
+                                        region)
+    known = _in_sorted(st.gid[verts], st.nn_gid)
+    nn_open &= ~known
+
+    q = {}
+    sf = np.flatnonzero(suspect)
+    if len(sf):
+        q["disk"] = {"key": _face_keys(st.gid[tri[fidx[sf]]]), "cx": ccx[sf], "cy": ccy[sf],
+                     "rad": rad[sf]}
+    bh = np.flatnonzero(bad_hull)
+    if len(bh):
+        q["half"] = {"a_gid": st.gid[org[he[bh]]], "b_gid": st.gid[dst[he[bh]]],
+                     "a": xy[org[he[bh]]], "b": xy[dst[he[bh]]]}
+    nq = verts[nn_open]
+    if len(nq):
+        q["nn"] = {"gid": st.gid[nq], "xy": xy[nq], "rad": nrad[nn_open]}
+    st.queries = q
+    st.stats = {"faces": int(m), "suspect_faces": int(len(sf)), "bad_hull": int(len(bh)),
+                "nn_queries": int(len(nq)), "grid_tested": int(len(rest))}
+    st.r_loc = r_loc
+    return st
+
+
+def answer_queries(frame, grid, queries, regions, exclude=None):
+    """Answer other partitions' queries from this partition's points.
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        This partition's points.
+    grid : Grid
+    queries : dict
+        ``asker -> queries dict`` (as :attr:`State.queries`, plus ``"x_gid"``:
+        the points the asker already added).
+    regions : dict
+        ``asker -> Region``: points in it are the asker's already.
+    exclude : sorted int64 array, optional
+        Global ids left out of the layer (outliers).
+
+    Returns
+    -------
+    dict
+        ``asker -> {"points": frame of points found, "disk_empty": keys of disks
+        with nothing outside the asker's set, "half_empty": ..., "nn": (gid, dist)}``.
+    """
+    from scipy.spatial import cKDTree
+
+    out = {}
+    if len(frame) == 0:
+        return {k: _empty_answer() for k in queries}
+    xy = grid.xy(frame)
+    gid = frame["gid"].to_numpy(dtype=np.int64)
+    ix, iy = grid.cells(xy)
+    alive = np.ones(len(gid), dtype=bool) if exclude is None else ~_in_sorted(gid, exclude)
+    tree = None
+    for asker, q in queries.items():
+        mine = alive & ~regions[asker].contains(ix, iy)
+        if len(q.get("x_gid", ())):
+            mine &= ~_in_sorted(gid, np.sort(q["x_gid"]))
+        found = []
+        ans = {"nn_gid": np.zeros(0, np.int64), "nn_dist": np.zeros(0)}
+        if "disk" in q or "nn" in q:
+            if tree is None:
+                tree = cKDTree(xy)
+        if "disk" in q:
+            dq = q["disk"]
+            centres = np.column_stack([dq["cx"], dq["cy"]])
+            kk = min(_ANSWERS * 4, len(gid))
+            fin = np.isfinite(dq["rad"])
+            for i in np.flatnonzero(fin):
+                dist, idx = tree.query(centres[i], k=kk, distance_upper_bound=dq["rad"][i])
+                idx = np.atleast_1d(idx)[np.isfinite(np.atleast_1d(dist))]
+                idx = idx[mine[idx]][:_ANSWERS]
+                found.append(idx)
+            if (~fin).any():  # a flat face's disk: any points beyond will do
+                found.append(np.flatnonzero(mine)[:_ANSWERS])
+        if "half" in q:
+            hq = q["half"]
+            cand = np.flatnonzero(mine)
+            for i in range(len(hq["a_gid"])):
+                a, b = hq["a"][i], hq["b"][i]
+                e = b - a
+                p = xy[cand]
+                cross = e[0] * (p[:, 1] - a[1]) - e[1] * (p[:, 0] - a[0])
+                right = cand[cross < 0]
+                if len(right) == 0:
+                    continue
+                mid = 0.5 * (a + b)
+                nrm = np.array([e[1], -e[0]]) / np.hypot(*e)
+                pm = xy[right] - mid
+                tau = (np.einsum("ij,ij->i", pm, pm) - np.dot(a - mid, a - mid)) / (
+                    2.0 * (pm @ nrm))
+                best = right[np.lexsort((gid[right], -tau))][:_ANSWERS]
+                found.append(best)
+        if "nn" in q:
+            nq = q["nn"]
+            kk = min(_ANSWERS, len(gid))
+            res_g, res_d = [], []
+            for i in range(len(nq["gid"])):
+                dist, idx = tree.query(nq["xy"][i], k=kk, distance_upper_bound=nq["rad"][i])
+                idx = np.atleast_1d(idx)[np.isfinite(np.atleast_1d(dist))]
+                idx = idx[mine[idx] & (gid[idx] != nq["gid"][i])]
+                if len(idx):
+                    dd = xy[idx] - nq["xy"][i]
+                    res_g.append(nq["gid"][i])
+                    res_d.append(np.hypot(dd[:, 0], dd[:, 1]).min())
+            ans = {"nn_gid": np.asarray(res_g, np.int64), "nn_dist": np.asarray(res_d, float)}
+        idx = np.unique(np.concatenate(found)) if found else np.zeros(0, np.int64)
+        ans["points"] = frame.iloc[idx]
+        out[asker] = ans
+    return out
+
+
+def _empty_answer():
+    return {"points": None, "nn_gid": np.zeros(0, np.int64), "nn_dist": np.zeros(0)}
+
+
+def repair(st, answers, region, occ, hull, grid, home_of, backend="auto"):
+    """Take the answers to a partition's queries and analyse it again.
+
+    Queries with nothing new are proved (their faces and hull edges are
+    global); new points join the local set (not owned) and the partition is
+    triangulated again.
+    """
+    q = st.queries
+    new = [a["points"].assign(home=home_of[j]) for j, a in answers
+           if a.get("points") is not None and len(a["points"])]
+    nn_g = [a["nn_gid"] for _, a in answers]
+    nn_d = [a["nn_dist"] for _, a in answers]
+    st.rounds += 1
+    # remote nearest neighbours: the smallest distance found anywhere
+    if "nn" in q:
+        g = np.concatenate([q["nn"]["gid"]] + nn_g)
+        dd = np.concatenate([np.full(len(q["nn"]["gid"]), np.inf)] + nn_d)
+        order = np.lexsort((dd, g))
+        g, dd = g[order], dd[order]
+        first = np.concatenate([[True], g[1:] != g[:-1]])
+        allg = np.concatenate([st.nn_gid, g[first]])
+        alld = np.concatenate([st.nn_dist, dd[first]])
+        o = np.argsort(allg, kind="stable")
+        st.nn_gid, st.nn_dist = allg[o], alld[o]
+    added = np.zeros(0, np.int64)
+    if new:
+        pts = pd.concat(new, ignore_index=True).drop_duplicates("gid")
+        pts = pts[~np.isin(pts["gid"].to_numpy(), st.gid)]
+        if len(pts):
+            xy_new = grid.xy(pts)
+            # a new point on top of a local one (a duplicate of a point added in an
+            # earlier round) is that point already
+            both = np.vstack([st.xy, xy_new])
+            order = np.lexsort((np.arange(len(both)), both[:, 1], both[:, 0]))
+            sb = both[order]
+            dup = np.zeros(len(both), dtype=bool)
+            dup[order[1:]] = (sb[1:] == sb[:-1]).all(axis=1)
+            fresh = ~dup[len(st.xy):]
+            pts, xy_new = pts[fresh], xy_new[fresh]
+            added = pts["gid"].to_numpy(dtype=np.int64)
+            st.gid = np.concatenate([st.gid, added])
+            st.xy = np.vstack([st.xy, xy_new])
+            sxc, syc = ("sx", "sy") if "sx" in pts.columns else ("wx", "wy")
+            st.src = np.vstack([st.src, np.column_stack([pts[sxc].to_numpy(),
+                                                         pts[syc].to_numpy()])])
+            st.home = np.concatenate([st.home, pts["home"].to_numpy(dtype=np.int64)])
+            st.mult = np.concatenate([st.mult, np.ones(len(pts), np.int64)])
+    # whatever was asked and brought nothing new is proved
+    if "disk" in q:
+        st.verified_faces = np.unique(np.concatenate([st.verified_faces, q["disk"]["key"]]))
+    if "half" in q:
+        keys = _edge_keys(q["half"]["a_gid"], q["half"]["b_gid"])
+        st.verified_hull = np.unique(np.concatenate([st.verified_hull, keys]))
+    # A face asked about is proved if it survives: each answering partition sent its
+    # deepest points in the disk (or all of them), now local, so none of its other
+    # points is deeper; the same for a hull edge and the points beyond it.
+    st.x_gid = np.concatenate([getattr(st, "x_gid", np.zeros(0, np.int64)), added])
+    return _analyse(st, region, occ, hull, grid, backend, retriangulate=len(added) > 0)
+
+
+# ---------------------------------------------------------------------------
+# the patch: owned stars, and what each mu asks of them
+
+
+@dataclass
+class Patch:
+    """The global faces incident to a partition's owned vertices, with thresholds.
+
+    Vertex arrays are compact (only vertices of these faces); ``tri`` is
+    counter-clockwise; ``twin`` is the opposite half-edge (``3 f + k`` runs
+    from corner k to k + 1) where both faces are here, which is always the case
+    around an owned vertex.
+    """
+
+    k: int
+    gid: np.ndarray
+    xy: np.ndarray
+    src: object
+    mult: np.ndarray
+    r: np.ndarray
+    owned: np.ndarray
+    tri: np.ndarray
+    twin: np.ndarray
+    nb: np.ndarray
+    edge_mu: np.ndarray
+    face_mu: np.ndarray
+    n_owned_points: int
+    stats: dict
+
+
+def make_patch(st):
+    """The :class:`Patch` of a resolved partition."""
+    owned_all = st.home == st.k
+    if st.tri is None or len(st.tri) == 0:
+        tri_all = np.zeros((0, 3), np.int64)
+    else:
+        tri_all = st.tri
+    faces = tri_all[owned_all[tri_all].any(axis=1)] if len(tri_all) else tri_all
+    # owned points in no face (Qhull leaves out none but numerically doubtful ones)
+    # stay as vertices without faces: uncovered at every mu, as in the core
+    lonely = np.setdiff1d(np.flatnonzero(owned_all), faces.ravel())
+    verts = np.union1d(np.unique(faces.ravel()), lonely)
+    remap = np.full(len(st.gid), -1, dtype=np.int64)
+    remap[verts] = np.arange(len(verts))
+    tri = remap[faces] if len(faces) else np.zeros((0, 3), np.int64)
+    xy = st.xy[verts]
+    r = getattr(st, "r_loc", np.full(len(st.gid), np.inf))[verts].copy()
+    if len(st.nn_gid):
+        pos = np.minimum(np.searchsorted(st.nn_gid, st.gid[verts]), len(st.nn_gid) - 1)
+        hit = st.nn_gid[pos] == st.gid[verts]
+        r[hit] = np.minimum(r[hit], st.nn_dist[pos[hit]])
+    nb = neighbours_from_triangles(tri) if len(tri) else np.zeros((0, 3), np.int64)
+    twin = _twin_halfedges(tri, nb) if len(tri) else np.zeros(0, np.int64)
+    org = tri.ravel()
+    dst = tri[:, _NEXT].ravel()
+    d = xy[dst] - xy[org]
+    length = np.hypot(d[:, 0], d[:, 1])
+    edge_mu = length / (r[org] + r[dst])
+    face_mu = edge_mu.reshape(-1, 3).max(axis=1) if len(tri) else np.zeros(0)
+    stats = dict(st.stats, rounds=st.rounds, n_halo=st.n_halo,
+                 n_added=int(len(getattr(st, "x_gid", ()))))
+    return Patch(k=st.k, gid=st.gid[verts], xy=xy,
+                 src=st.src[verts],
+                 mult=st.mult[verts], r=r, owned=owned_all[verts], tri=tri, twin=twin, nb=nb,
+                 edge_mu=edge_mu, face_mu=face_mu,
+                 n_owned_points=int(st.mult[owned_all].sum()), stats=stats)
+
+
+def _canonical_edges(p):
+    """Half-edges standing for the undirected edges this partition owns (each once)."""
+    h = np.arange(3 * len(p.tri))
+    org = p.tri.ravel()
+    dst = p.tri[:, _NEXT].ravel()
+    go, gd = p.gid[org], p.gid[dst]
+    low = np.where(go < gd, org, dst)
+    canon = (p.twin < 0) | (go < gd)
+    return h[canon & p.owned[low]]
+
+
+def _boundary(p, keep):
+    """Boundary half-edges (kept face, twin not kept) and the successor map."""
+    org = p.tri.ravel()
+    dst = p.tri[:, _NEXT].ravel()
+    he_keep = np.repeat(keep, 3)
+    tw = p.twin
+    tw_keep = np.zeros(len(tw), dtype=bool)
+    has = tw >= 0
+    tw_keep[has] = he_keep[tw[has]]
+    bnd = he_keep & ~tw_keep
+    return org, dst, bnd
+
+
+def patch_boundary(p, mu):
+    """What the client needs of this partition at ``mu``.
+
+    Returns
+    -------
+    dict
+        ``org``, ``dst``, ``nxt`` (global ids: boundary half-edge ``org -> dst``
+        whose end this partition owns, followed on its ring by ``dst -> nxt``);
+        ``xy``, ``src``, ``r`` of ``dst``; ``probe``: centroid of the kept face on
+        the half-edge's left; counts ``n_free``, ``n_nonman``, ``n_uncov`` (input
+        points of owned vertices on no kept face).
+    """
+    keep = p.face_mu <= mu
+    org, dst, bnd = _boundary(p, keep)
+    B = np.flatnonzero(bnd & p.owned[dst])
+    succ = B - B % 3 + _NEXT[B % 3]
+    active = np.flatnonzero(~bnd[succ])
+    while len(active):  # turn around the (owned) end vertex through kept faces
+        t = p.twin[succ[active]]
+        succ[active] = t - t % 3 + _NEXT[t % 3]
+        active = active[~bnd[succ[active]]]
+    probe = p.xy[p.tri[B // 3]].mean(axis=1)
+    out_bnd = bnd & p.owned[org]
+    n_nonman = int(np.count_nonzero(np.bincount(org[out_bnd], minlength=len(p.gid)) >= 2))
+    ce = _canonical_edges(p)
+    tw = p.twin[ce]
+    tw_kept = np.where(tw >= 0, keep[np.maximum(tw, 0) // 3], False)
+    n_free = int(np.count_nonzero((p.edge_mu[ce] <= mu) & ~keep[ce // 3] & ~tw_kept))
+    covered = np.zeros(len(p.gid), dtype=bool)
+    covered[p.tri[keep].ravel()] = True
+    unc = p.owned & ~covered
+    return {
+        "org": p.gid[org[B]], "dst": p.gid[dst[B]], "nxt": p.gid[dst[succ]],
+        "xy": p.xy[dst[B]], "src": p.src[dst[B]],
+        "r": p.r[dst[B]], "probe": probe,
+        "n_free": n_free, "n_nonman": n_nonman, "n_uncov": int(p.mult[unc].sum()),
+        "n_kept": int(np.count_nonzero(keep & p.owned[_owner_vertex(p)])),
+    }
+
+
+def _owner_vertex(p):
+    """Local vertex of smallest global id of each face (its owner's vertex)."""
+    if len(p.tri) == 0:
+        return np.zeros(0, np.int64)
+    g = p.gid[p.tri]
+    return p.tri[np.arange(len(p.tri)), np.argmin(g, axis=1)]
+
+
+def patch_uncovered_in(p, mu, holes):
+    """Input points of owned vertices on no kept face lying inside one of ``holes``.
+
+    ``holes``: list of (k, 2) offset-coordinate rings (the holes ``min_hole``
+    closes); the crossing-number test of the core.
+    """
+    keep = p.face_mu <= mu
+    covered = np.zeros(len(p.gid), dtype=bool)
+    covered[p.tri[keep].ravel()] = True
+    cand = np.flatnonzero(p.owned & ~covered)
+    inside = np.zeros(len(cand), dtype=bool)
+    for ring in holes:
+        lo, hi = ring.min(axis=0), ring.max(axis=0)
+        sel = np.flatnonzero(~inside & (p.xy[cand] >= lo).all(axis=1)
+                             & (p.xy[cand] <= hi).all(axis=1))
+        if len(sel):
+            inside[sel] = _points_in_ring(p.xy[cand[sel]], ring)
+    return int(p.mult[cand[inside]].sum())
+
+
+def _points_in_ring(pts, ring_xy):
+    a = ring_xy
+    b = np.roll(ring_xy, -1, axis=0)
+    px = pts[:, None, 0]
+    py = pts[:, None, 1]
+    straddle = (a[None, :, 1] > py) != (b[None, :, 1] > py)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        xcross = a[None, :, 0] + (py - a[None, :, 1]) * (b[None, :, 0] - a[None, :, 0]) / (
+            b[None, :, 1] - a[None, :, 1]
+        )
+    return (np.count_nonzero(straddle & (px < xcross), axis=1) % 2) == 1
+
+
+def _merge_intervals(starts, ends):
+    keep = ends > starts
+    s, e = starts[keep], ends[keep]
+    if len(s) == 0:
+        return s, e
+    order = np.argsort(s, kind="stable")
+    s, e = s[order], e[order]
+    reach = np.maximum.accumulate(e)
+    # a new run starts where an interval begins after everything before has ended
+    new = np.concatenate([[True], s[1:] > reach[:-1]])
+    idx = np.flatnonzero(new)
+    run_end = np.maximum.reduceat(e, idx)
+    return s[idx], run_end
+
+
+def patch_intervals(p, mu_min):
+    """Irregularity intervals of mu this partition owns, merged; and its critical mu.
+
+    Uncovered points on ``[0, cover)``, free edges from their threshold to their
+    first face's, non-manifold vertices while their kept faces form two fans or
+    more (the core's rules, on the owned stars).  Returns ``(starts, ends,
+    critical)``, the intervals merged (only their union matters to
+    :func:`soid_geo.core.tuning.first_regular_mu`).
+    """
+    m = len(p.tri)
+    t = p.face_mu
+    cover = np.full(len(p.gid), np.inf)
+    if m:
+        np.minimum.at(cover, p.tri.ravel(), np.repeat(t, 3))
+    oc = cover[p.owned]
+    critical = float(oc[np.isfinite(oc)].max()) if np.isfinite(oc).any() else -np.inf
+    starts = [np.zeros(np.count_nonzero(np.isfinite(oc)))]
+    ends = [oc[np.isfinite(oc)]]
+    ce = _canonical_edges(p)
+    tw = p.twin[ce]
+    left = t[ce // 3]
+    right = np.where(tw >= 0, t[np.maximum(tw, 0) // 3], np.inf)
+    starts.append(p.edge_mu[ce])
+    ends.append(np.minimum(left, right))
+    if m:
+        f = np.repeat(np.arange(m), 3)
+        k = np.tile(np.arange(3), m)
+        v = p.tri.ravel()
+        sel = p.owned[v]
+        f, k, v = f[sel], k[sel], v[sel]
+        g1 = p.nb[f, k]
+        g2 = p.nb[f, (k + 2) % 3]
+        # ties broken by global face key, the same everywhere
+        fk = _face_order(p)
+
+        def earlier(g):
+            gg = np.maximum(g, 0)
+            return (g >= 0) & ((t[gg] < t[f]) | ((t[gg] == t[f]) & (fk[gg] < fk[f])))
+
+        delta = 1 - earlier(g1).astype(np.int8) - earlier(g2).astype(np.int8)
+        order = np.lexsort((fk[f], t[f], v))
+        vs = v[order]
+        ts = t[f][order]
+        dsorted = delta[order].astype(np.int32)
+        running = np.cumsum(dsorted)
+        group_start = np.concatenate([[True], vs[1:] != vs[:-1]])
+        first = np.maximum.accumulate(np.where(group_start, np.arange(len(vs)), 0))
+        fans = running - (running - dsorted)[first]
+        nxt_t = np.concatenate([ts[1:], [np.inf]])
+        last = np.concatenate([vs[1:] != vs[:-1], [True]])
+        nxt_t[last] = np.inf
+        bad = (fans >= 2) & (nxt_t > ts)
+        starts.append(ts[bad])
+        ends.append(nxt_t[bad])
+    s, e = _merge_intervals(np.concatenate(starts), np.concatenate(ends))
+    keep = e >= mu_min
+    return s[keep], e[keep], critical
+
+
+def _face_order(p):
+    """Rank of each face by its sorted global ids (a tie order all partitions share)."""
+    if len(p.tri) == 0:
+        return np.zeros(0, np.int64)
+    g = np.sort(p.gid[p.tri], axis=1)
+    order = np.lexsort((g[:, 2], g[:, 1], g[:, 0]))
+    rank = np.empty(len(g), dtype=np.int64)
+    rank[order] = np.arange(len(g))
+    return rank
+
+
+def patch_outliers(p, flagged, factor):
+    """One round of the core's outlier fixpoint for the owned vertices.
+
+    ``flagged``: sorted global ids flagged in the previous round.  A vertex is
+    flagged when its radius exceeds ``factor`` times the median radius of its
+    unflagged Delaunay neighbours (each face around it contributing its two
+    other corners, as in :meth:`soid_geo.core.complex.SoidComplex.isolated_points`),
+    or when it has no unflagged neighbour.  Returns the owned flagged ids.
+    """
+    if len(p.tri) == 0:
+        return np.zeros(0, np.int64)
+    org = p.tri.ravel()
+    dst = p.tri[:, _NEXT].ravel()
+    src = np.concatenate([org, dst])
+    nbr = np.concatenate([dst, org])
+    sel = p.owned[src]
+    src, nbr = src[sel], nbr[sel]
+    fl = _in_sorted(p.gid, flagged)
+    use = ~fl[nbr]
+    ref = group_median(src[use], p.r[nbr[use]], len(p.gid))
+    finite = np.isfinite(p.r)
+    with np.errstate(invalid="ignore"):
+        now = finite & ~(p.r <= factor * ref) & p.owned
+    return np.sort(p.gid[now])
