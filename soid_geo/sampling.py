@@ -71,6 +71,8 @@ _MAX_CELLS = 200_000_000
 _PAD = 3
 # Gathers of cell neighbourhoods are done in chunks of this many cells.
 _CHUNK = 16_384
+# Rows of the 2-D (rows, disks) arrays handled at a time.
+_CHUNK2 = 4_096
 
 
 def _offsets(k):
@@ -375,13 +377,20 @@ class _Lists:
         # longest is known (a (rows, 20) array would be mostly padding).
         x0, y0, x1, y1 = self.rect
         found = []
-        for off in g.off2:
-            qx, qy = g.fx[base + off], g.fy[base + off]
-            ex = np.maximum(np.maximum(x0 - qx, qx - x1), 0.0)
-            ey = np.maximum(np.maximum(y0 - qy, qy - y1), 0.0)
-            rows = np.flatnonzero(ex * ex + ey * ey < sampler.r2)
-            found.append((rows, self.count[rows], qx[rows], qy[rows]))
-            self.count[rows] += 1
+        # A chunk of rows at a time, every offset inside: the temporaries
+        # stay in cache (this loop is memory-bound).
+        for i in range(0, len(base), _CHUNK):
+            sl = slice(i, i + _CHUNK)
+            b, ax, ay, bx, by = base[sl], x0[sl], y0[sl], x1[sl], y1[sl]
+            cnt = np.zeros(len(b), dtype=np.int64)
+            for off in g.off2:
+                qx, qy = g.fx[b + off], g.fy[b + off]
+                ex = np.maximum(np.maximum(ax - qx, qx - bx), 0.0)
+                ey = np.maximum(np.maximum(ay - qy, qy - by), 0.0)
+                rows = np.flatnonzero(ex * ex + ey * ey < sampler.r2)
+                found.append((rows + i, cnt[rows], qx[rows], qy[rows]))
+                cnt[rows] += 1
+            self.count[sl] = cnt
         k = max(int(self.count.max(initial=0)), 1)
         self.qx = np.full((len(base), k), np.nan)
         self.qy = np.full((len(base), k), np.nan)
@@ -480,30 +489,41 @@ class _Sampler:
         """Coordinates (m, k) of the samples meeting the rows' base cells (NaN: none)."""
         return self.lists.qx[row], self.lists.qy[row]
 
-    def _dead(self, x0, y0, x1, y1, row):
-        """True for rectangles covered by the disk of a single sample."""
-        dead = np.empty(len(x0), dtype=bool)
-        for i in range(0, len(x0), _CHUNK):
-            sl = slice(i, i + _CHUNK)
-            qx, qy = self._near(row[sl])
-            fx = np.maximum(np.abs(qx - x0[sl, None]), np.abs(qx - x1[sl, None]))
-            fy = np.maximum(np.abs(qy - y0[sl, None]), np.abs(qy - y1[sl, None]))
-            dead[sl] = np.any(fx * fx + fy * fy <= self.r2, axis=1)
-        return dead
+    def _live(self, x0, y0, h, row):
+        """True for squares in an empty base cell not covered by a single disk.
 
-    def _darts(self, x0, y0, x1, y1, test, row):
-        """One dart uniformly in each rectangle; ``test``: check the domain."""
+        Squares of side ``h`` are clipped to the domain's bounding box.
+        """
+        bx1, by1 = self.dom.bounds[2:]
+        live = np.empty(len(x0), dtype=bool)
+        base = self.lists.base
+        for i in range(0, len(x0), _CHUNK2):
+            sl = slice(i, i + _CHUNK2)
+            r = row[sl]
+            ax, ay = x0[sl, None], y0[sl, None]
+            bx, by = np.minimum(ax + h, bx1), np.minimum(ay + h, by1)
+            qx, qy = self.lists.qx[r], self.lists.qy[r]
+            fx = np.maximum(np.abs(qx - ax), np.abs(qx - bx))
+            fy = np.maximum(np.abs(qy - ay), np.abs(qy - by))
+            covered = np.any(fx * fx + fy * fy <= self.r2, axis=1)
+            live[sl] = np.isnan(self.g.fx[base[r]]) & ~covered
+        return live
+
+    def _darts(self, x0, y0, h, test, row):
+        """One dart uniformly in each square (clipped); ``test``: check the domain."""
         m = len(x0)
+        bx1, by1 = self.dom.bounds[2:]
+        x1, y1 = np.minimum(x0 + h, bx1), np.minimum(y0 + h, by1)
         xy = np.column_stack(
             [x0 + (x1 - x0) * self.rng.random(m), y0 + (y1 - y0) * self.rng.random(m)]
         )
-        ok = np.isnan(self.g.fx[self.lists.base[row]])
+        ok = np.ones(m, dtype=bool)
         if np.any(test):
-            ok[test] &= self.dom.contains(xy[test, 0], xy[test, 1])
+            ok[test] = self.dom.contains(xy[test, 0], xy[test, 1])
         # Every sample closer than r to a dart has a disk meeting its cell.
-        for i in range(0, m, _CHUNK):
-            sl = slice(i, i + _CHUNK)
-            qx, qy = self._near(row[sl])
+        for i in range(0, m, _CHUNK2):
+            sl = slice(i, i + _CHUNK2)
+            qx, qy = self.lists.qx[row[sl]], self.lists.qy[row[sl]]
             d2 = (qx - xy[sl, 0, None]) ** 2 + (qy - xy[sl, 1, None]) ** 2
             ok[sl] &= ~np.any(d2 < self.r2, axis=1)
         return self._accept(xy, ok=ok)
@@ -724,8 +744,8 @@ class _Sampler:
             y0 = np.concatenate([y0, y0, y0 + h, y0 + h])
             row = np.tile(row, 4)
             test = np.tile(test, 4)
-            rx0, ry0, rx1, ry1 = self._rects(x0, y0, h)
-            keep = (rx1 > rx0) & (ry1 > ry0)
+            bx1, by1 = self.dom.bounds[2:]
+            keep = (x0 < bx1) & (y0 < by1)
             if np.any(test):
                 keep[test] = self.dom.rects_meet(x0[test], y0[test], h)
             x0, y0, row, test = x0[keep], y0[keep], row[keep], test[keep]
@@ -735,16 +755,14 @@ class _Sampler:
                 keep = ~test
                 x0, y0, row, test = x0[keep], y0[keep], row[keep], test[keep]
             for rnd in range(2):
-                keep = np.isnan(g.fx[self.lists.base[row]])
-                x0, y0, row, test = x0[keep], y0[keep], row[keep], test[keep]
-                keep = ~self._dead(*self._rects(x0, y0, h), row)
+                keep = self._live(x0, y0, h, row)
                 x0, y0, row, test = x0[keep], y0[keep], row[keep], test[keep]
                 if level > cheap_levels and rnd == 0:
                     keep = self._uncovered(*self._rects(x0, y0, h), row)
                     x0, y0, row, test = x0[keep], y0[keep], row[keep], test[keep]
                 if len(x0) == 0:
                     break
-                self._darts(*self._rects(x0, y0, h), test, row)
+                self._darts(x0, y0, h, test, row)
         self.lists = None
         border_base = np.unique(np.concatenate(border_base))
         while True:
