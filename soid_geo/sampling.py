@@ -550,8 +550,9 @@ class _Sampler:
             out[t] = ~self.dom.contains(vx[t], vy[t])
         vx[out] = np.nan
         vy[out] = np.nan
-        # Whole-grid shifts, a block of rows at a time (small temporaries).
-        for rows in g.row_blocks():
+        # Whole-grid shifts, a block of rows at a time (small temporaries);
+        # no sample yet (first round): nothing to conflict with.
+        for rows in g.row_blocks() if not np.all(np.isnan(g.px)) else ():
             bx, by = g.view(dx, rows=rows), g.view(dy, rows=rows)
             hit = np.zeros(bx.shape, dtype=bool)
             for sy, sx in g.shift2:
