@@ -1,0 +1,384 @@
+"""Where the topology changes along mu: counts at every event, and jumps between them.
+
+The region at mu is the set of faces with threshold <= mu, so the counts of a
+reconstruction (``n_parts``, ``n_holes``, ``n_free``, ``n_nonman``,
+``n_uncov``, as in :meth:`Diagram.profile`, no hole or part filter) only
+change at *events*: face thresholds, and edge thresholds where an edge
+enters before its faces (a free edge).  :class:`TopologyEvents` gets the
+counts at any event or mu from sorted threshold arrays, without tracing a
+single ring:
+
+* ``n_uncov``, ``n_free`` and ``n_nonman`` count intervals of mu (a point is
+  uncovered before its first face, an edge is free from its threshold to its
+  first face's, a vertex is non-manifold while its kept faces form two fans
+  or more);
+* ``n_parts`` = kept faces - merges, where the merges are the edges of a
+  minimum spanning forest of the face adjacency graph weighted by the later
+  face of each pair (Kruskal: the forest's edges of weight <= mu span the
+  kept faces' components), one scipy call;
+* ``n_holes`` from the Euler characteristic: a part (faces joined through
+  edges) is a planar region with ``1 - V + E - F`` holes, so summed over
+  parts ``n_holes = E_kept - merges - sum_v comps(v)``, where ``comps(v)`` is
+  the number of parts meeting at vertex v.  That is 1 at a covered manifold
+  vertex and the number of fans or fewer at a non-manifold one: the fans
+  counted here, and the few fans joined elsewhere (a C whose tips touch)
+  found from one connected-components pass at that mu, only where a
+  non-manifold vertex exists and the parts or fans just changed.
+
+A jump to the next (previous) change scans the events from the current mu
+in growing vectorised batches and stops at the first whose counts differ:
+on a million points it touches a few batches of searchsorted, never one
+reconstruction per event.
+
+Examples
+--------
+>>> import numpy as np
+>>> from soid_geo.core import Diagram
+>>> g = np.mgrid[0:6, 0:6].reshape(2, -1).T.astype(float)
+>>> ev = TopologyEvents(Diagram(g))
+>>> ev.counts([0.5, 1.0])["n_parts"].tolist()
+[0, 1]
+>>> round(ev.next_change(0.5), 4), ev.prev_change(0.5)
+(0.7071, None)
+"""
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components, minimum_spanning_tree
+
+__all__ = ["COUNTS", "TopologyEvents"]
+
+#: The counts whose change is a change of topology, in this order.
+COUNTS = ("n_parts", "n_holes", "n_free", "n_nonman", "n_uncov")
+
+_FIRST_BATCH = 64
+_MAX_BATCH = 1 << 16
+
+
+def _fan_rows(cx):
+    """Spans of mu on which a vertex has two fans or more, with the number of fans.
+
+    As :meth:`SoidComplex.nonmanifold_intervals` (the same running fan count
+    over each vertex's faces sorted by threshold), also returning the fans.
+    """
+    m = cx.m
+    t = cx.face_mu
+    f = np.repeat(np.arange(m), 3)
+    k = np.tile(np.arange(3), m)
+    v = cx.tri.ravel()
+    g1 = cx.nb[f, k]
+    g2 = cx.nb[f, (k + 2) % 3]
+
+    def earlier(g):
+        gg = np.maximum(g, 0)
+        return (g >= 0) & ((t[gg] < t[f]) | ((t[gg] == t[f]) & (gg < f)))
+
+    delta = (1 - earlier(g1).astype(np.int8) - earlier(g2).astype(np.int8)).astype(np.int32)
+    # one integer key (vertex, rank of the face by threshold then index):
+    # a single argsort, faster than a three-key lexsort on millions of corners
+    rank = np.empty(m, dtype=np.int64)
+    rank[np.argsort(t, kind="stable")] = np.arange(m)
+    order = np.argsort(v.astype(np.int64) * m + rank[f])
+    vs, ts, ds = v[order], t[f][order], delta[order]
+    running = np.cumsum(ds)
+    start = np.concatenate([[True], vs[1:] != vs[:-1]])
+    first = np.maximum.accumulate(np.where(start, np.arange(len(vs)), 0))
+    fans = running - (running - ds)[first]
+    nxt = np.concatenate([ts[1:], [np.inf]])
+    last = np.concatenate([vs[1:] != vs[:-1], [True]])
+    nxt[last] = np.inf
+    bad = (fans >= 2) & (nxt > ts)
+    return ts[bad], nxt[bad], vs[bad], fans[bad]
+
+
+def step_down(idx):
+    """Whether an index batch runs downwards."""
+    return len(idx) > 1 and idx[1] < idx[0]
+
+
+def _count(sorted_values, t):
+    """How many of ``sorted_values`` are <= each t."""
+    return np.searchsorted(sorted_values, t, side="right")
+
+
+class TopologyEvents:
+    """Counts of a :class:`~soid_geo.core.Diagram` at every mu, and the mu where they change.
+
+    Built once per diagram (sorting the thresholds and one minimum spanning
+    forest: about as long as building the diagram); each query after that is
+    a few searchsorted calls, plus one connected-components pass at mus
+    where a non-manifold vertex makes the hole count depend on parts joined
+    elsewhere.  The counts are those of ``diagram.profile`` (all points, no
+    hole or part filter).
+
+    Parameters
+    ----------
+    diagram : Diagram
+        The diagram (its full triangulation: outliers are kept, as for a
+        numeric mu).
+
+    Attributes
+    ----------
+    events : (k,) float array
+        Sorted distinct mus at which something enters: face thresholds and
+        the thresholds of edges entering before their faces.  The counts are
+        constant on ``[events[i], events[i + 1])``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from soid_geo.core import Diagram
+    >>> rng = np.random.default_rng(1)
+    >>> d = Diagram(rng.uniform(0, 10, (300, 2)))
+    >>> ev = TopologyEvents(d)
+    >>> mu = ev.next_change(1.0)
+    >>> c = ev.counts([1.0, mu])
+    >>> [k for k in COUNTS if c[k][0] != c[k][1]] != []
+    True
+    >>> p = d.profile([mu])
+    >>> all(int(p[k][0]) == int(c[k][1]) for k in COUNTS)
+    True
+    """
+
+    def __init__(self, diagram):
+        view = diagram._full
+        cx = view.cx
+        self._cx = cx
+        self.n_points = diagram.n_points
+        m = cx.m
+        fmu = cx.face_mu
+        h = np.arange(3 * m)
+        tw = cx.twin
+        und = np.flatnonzero((tw < 0) | (h < tw))
+        inner = und[tw[und] >= 0]
+        left = fmu[und // 3]
+        right = np.where(tw[und] >= 0, fmu[np.maximum(tw[und], 0) // 3], np.inf)
+        first_face = np.minimum(left, right)
+        estart = cx.edge_mu[und]
+        free = first_face > estart
+        self._free_start = np.sort(estart[free])
+        self._free_end = np.sort(first_face[free])
+        self._edge_in = np.sort(first_face)
+        self._face_in = np.sort(fmu)
+        self._cover_v = np.sort(cx.cover_mu)
+        self._cover_in = np.sort(cx.cover_mu[view.input_vertex])
+        # Non-manifold spans, and the fans beyond the first that they add.
+        ts, te, vs, fans = _fan_rows(cx)
+        self._nm = (ts, te, vs, fans)
+        by_s, by_e = np.argsort(ts, kind="stable"), np.argsort(te, kind="stable")
+        self._nm_start, self._nm_end = ts[by_s], te[by_e]
+        extra = (fans - 1).astype(np.int64)
+        self._nm_wstart = np.concatenate([[0], np.cumsum(extra[by_s])])
+        self._nm_wend = np.concatenate([[0], np.cumsum(extra[by_e])])
+        # Face adjacency weighted by the later face of each pair.
+        self._pair_a = (inner // 3).astype(np.int64)
+        self._pair_b = (tw[inner] // 3).astype(np.int64)
+        self._pair_w = np.maximum(fmu[self._pair_a], fmu[self._pair_b])
+        ok = np.isfinite(self._pair_w)
+        graph = coo_matrix(
+            (self._pair_w[ok], (self._pair_a[ok], self._pair_b[ok])), shape=(m, m)
+        ).tocsr()
+        self._merge = np.sort(minimum_spanning_tree(graph).data)
+        ev = np.unique(np.concatenate([fmu, estart[free]]))
+        self.events = ev[np.isfinite(ev)]
+        self._excess_cache = {}
+
+    # -- counts ------------------------------------------------------------
+    def _partial(self, t):
+        """Counts at each t with the holes of fans joined elsewhere not yet added.
+
+        Returns a (5, len(t)) int64 array in :data:`COUNTS` order and the
+        number of non-manifold vertices (spans) active at each t.
+        """
+        t = np.asarray(t, dtype=float)
+        faces = _count(self._face_in, t)
+        merges = _count(self._merge, t)
+        edges = _count(self._edge_in, t)
+        ns, ne = _count(self._nm_start, t), _count(self._nm_end, t)
+        extra = self._nm_wstart[ns] - self._nm_wend[ne]
+        out = np.empty((5, len(t)), dtype=np.int64)
+        out[0] = faces - merges
+        out[1] = edges - merges - _count(self._cover_v, t) - extra
+        out[2] = _count(self._free_start, t) - _count(self._free_end, t)
+        out[3] = ns - ne
+        out[4] = self.n_points - _count(self._cover_in, t)
+        return out
+
+    def _excess(self, t):
+        """Holes added by fans of one vertex that belong to the same part, at mu ``t``.
+
+        Zero unless a non-manifold vertex exists at ``t``; then one
+        connected-components pass over the kept faces.
+        """
+        t = float(t)
+        if t in self._excess_cache:
+            return self._excess_cache[t]
+        ts, te, vs, fans = self._nm
+        act = (ts <= t) & (te > t)
+        if not act.any():
+            return 0
+        cx = self._cx
+        sel = self._pair_w <= t
+        graph = coo_matrix(
+            (np.ones(int(sel.sum()), dtype=np.int8), (self._pair_a[sel], self._pair_b[sel])),
+            shape=(cx.m, cx.m),
+        )
+        _, label = connected_components(graph, directed=False)
+        nm = np.zeros(cx.n, dtype=bool)
+        nm[vs[act]] = True
+        corner_v = cx.tri.ravel()
+        corner_f = np.repeat(np.arange(cx.m), 3)
+        use = nm[corner_v] & (cx.face_mu[corner_f] <= t)
+        key = corner_v[use].astype(np.int64) * cx.m + label[corner_f[use]]
+        value = int(fans[act].sum()) - len(np.unique(key))
+        if len(self._excess_cache) > 256:
+            self._excess_cache.clear()
+        self._excess_cache[t] = value
+        return value
+
+    def counts(self, mus):
+        """The counts at each mu, exactly as :meth:`Diagram.profile` gives them.
+
+        Parameters
+        ----------
+        mus : array_like of float
+
+        Returns
+        -------
+        dict of int arrays
+            ``mu`` (float, as given) and the :data:`COUNTS`.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from soid_geo.core import Diagram
+        >>> g = np.mgrid[0:6, 0:6].reshape(2, -1).T.astype(float)
+        >>> c = TopologyEvents(Diagram(g)).counts([0.4, 1.0])
+        >>> c["n_parts"].tolist(), c["n_uncov"].tolist()
+        ([0, 1], [36, 0])
+        """
+        mus = np.atleast_1d(np.asarray(mus, dtype=float))
+        out = self._partial(mus)
+        for i in np.flatnonzero(out[3] > 0):
+            out[1, i] += self._excess(mus[i])
+        res = {"mu": mus}
+        res.update({k: out[j] for j, k in enumerate(COUNTS)})
+        return res
+
+    def state(self, mu):
+        """The counts at one mu, as a dict of ints."""
+        c = self.counts([mu])
+        return {k: int(c[k][0]) for k in COUNTS}
+
+    # -- jumps ---------------------------------------------------------------
+    def _index(self, mu):
+        """Index of the last event <= mu (-1 before the first)."""
+        return int(np.searchsorted(self.events, float(mu), side="right")) - 1
+
+    def _tuple_at(self, i):
+        if i < 0:
+            return np.array([0, 0, 0, 0, self.n_points], dtype=np.int64)
+        t = self.events[i]
+        out = self._partial([t])[:, 0]
+        if out[3] > 0:
+            out[1] += self._excess(t)
+        return out
+
+    def _scan(self, i0, step):
+        """First event index from ``i0`` in direction ``step`` (+1/-1) with other counts.
+
+        Returns the index (-1 stands for "before the first event", reached
+        only going down) or None when the counts never change that way.
+        """
+        base = self._tuple_at(i0)
+        n_ev = len(self.events)
+        pos = i0 + step
+        size = _FIRST_BATCH
+        while (0 <= pos < n_ev) if step > 0 else (pos >= -1):
+            if step > 0:
+                idx = np.arange(pos, min(pos + size, n_ev))
+            else:
+                idx = np.arange(pos, max(pos - size, -2), -1)
+            found = self._first_change(idx, base)
+            if found is not None:
+                return found
+            pos = int(idx[-1]) + step
+            size = min(2 * size, _MAX_BATCH)
+        return None
+
+    def _first_change(self, idx, base):
+        """First index of ``idx`` (in its order) whose counts differ from ``base``."""
+        real = idx >= 0
+        t = self.events[np.maximum(idx, 0)]
+        part = self._partial(t)
+        part[:, ~real] = self._tuple_at(-1)[:, None]
+        hard = (part[[0, 2, 3, 4]] != base[[0, 2, 3, 4], None]).any(axis=0)
+        stop = int(np.argmax(hard)) if hard.any() else len(idx)
+        # Before ``stop`` only the holes can differ, by the fans joined
+        # elsewhere (zero where no vertex is non-manifold): constant over
+        # stretches of events where neither parts nor fans change, so it is
+        # evaluated once per stretch, in scan order, until a count differs.
+        holes = part[1, :stop]
+        active = part[3, :stop] > 0
+        plain = (holes != base[1]) & ~active
+        limit = int(np.argmax(plain)) if plain.any() else stop
+        starts = self._stretches(t[:stop], active, descending=step_down(idx))
+        ends = np.append(starts[1:], stop)
+        for a, b in zip(starts, ends):
+            if a >= limit:
+                break
+            if not active[a]:
+                continue
+            b = min(b, limit)
+            d = holes[a:b] + self._excess(t[a]) != base[1]
+            if d.any():
+                return int(idx[a + int(np.argmax(d))])
+        return int(idx[limit]) if limit < len(idx) else None
+
+    def _stretches(self, t, active, descending):
+        """Positions (in scan order) where the fans joined elsewhere may change.
+
+        Between events k - 1 and k they may change only if parts merge or a
+        non-manifold vertex gains a face at event k.
+        """
+        if len(t) == 0:
+            return np.zeros(0, dtype=np.int64)
+        moved = np.zeros(len(t), dtype=bool)
+        for arr in (self._merge, self._nm_start, self._nm_end):
+            moved |= np.searchsorted(arr, t, side="right") > np.searchsorted(arr, t, side="left")
+        # scanning down, what event k brings separates positions of k and k - 1
+        change = moved[:-1] if descending else moved[1:]
+        start = np.concatenate([[True], change | (active[1:] != active[:-1])])
+        return np.flatnonzero(start)
+
+    def next_change(self, mu):
+        """The smallest event above ``mu`` whose counts differ from those at ``mu``.
+
+        Returns
+        -------
+        float or None
+            None when nothing changes above ``mu`` (the whole triangulation
+            is kept).
+        """
+        i = self._scan(self._index(mu), +1)
+        return None if i is None else float(self.events[i])
+
+    def prev_change(self, mu):
+        """Where the counts before those at ``mu`` begin: the previous topology, going down.
+
+        The counts at ``mu`` hold on some range ``[a, b)`` of events; the
+        counts just below ``a`` hold on ``[c, a)``: this returns ``c``, so
+        ``next_change(prev_change(mu))`` is ``a``.
+
+        Returns
+        -------
+        float or None
+            None when the counts below ``a`` are those of the empty diagram
+            (no face or edge kept), or when nothing changes below ``mu``.
+        """
+        k = self._scan(self._index(mu), -1)
+        if k is None or k < 0:
+            return None
+        j = self._scan(k, -1)
+        start = 0 if j is None else j + 1
+        return float(self.events[start])
