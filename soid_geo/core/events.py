@@ -363,22 +363,36 @@ class TopologyEvents:
         i = self._scan(self._index(mu), +1)
         return None if i is None else float(self.events[i])
 
+    def last_change(self, mu, *, strict=False):
+        """The largest event <= ``mu`` (< ``mu`` with ``strict``) where the counts change.
+
+        That is where the counts in force at ``mu`` (just below ``mu``) begin.
+
+        Returns
+        -------
+        float or None
+            None below the first event (the empty diagram: nothing changed yet).
+        """
+        side = "left" if strict else "right"
+        i = int(np.searchsorted(self.events, float(mu), side=side)) - 1
+        if i < 0:
+            return None
+        k = self._scan(i, -1)
+        return None if k is None else float(self.events[k + 1])
+
     def prev_change(self, mu):
-        """Where the counts before those at ``mu`` begin: the previous topology, going down.
+        """Where the previous topology begins, going down from ``mu``.
 
         The counts at ``mu`` hold on some range ``[a, b)`` of events; the
         counts just below ``a`` hold on ``[c, a)``: this returns ``c``, so
-        ``next_change(prev_change(mu))`` is ``a``.
+        ``next_change(prev_change(mu))`` is ``a``.  With
+        :meth:`last_change`: ``last_change(last_change(mu), strict=True)``.
 
         Returns
         -------
         float or None
             None when the counts below ``a`` are those of the empty diagram
-            (no face or edge kept), or when nothing changes below ``mu``.
+            (no face or edge kept).
         """
-        k = self._scan(self._index(mu), -1)
-        if k is None or k < 0:
-            return None
-        j = self._scan(k, -1)
-        start = 0 if j is None else j + 1
-        return float(self.events[start])
+        a = self.last_change(mu)
+        return None if a is None else self.last_change(a, strict=True)

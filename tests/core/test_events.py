@@ -132,3 +132,16 @@ def test_docstring_examples_run():
 
     result = doctest.testmod(events)
     assert result.attempted >= 5 and result.failed == 0
+
+
+def test_last_change_is_where_the_current_counts_begin():
+    rng = np.random.default_rng(5)
+    d = Diagram(rng.uniform(0, 10, (120, 2)))
+    ev = TopologyEvents(d)
+    for mu in (0.7, 1.0, 1.4):
+        a = ev.last_change(mu)
+        assert a <= mu and ev.state(a) == ev.state(mu)
+        below = ev.events[ev.events < a]
+        assert len(below) == 0 or ev.state(below[-1]) != ev.state(mu)
+        assert ev.last_change(a, strict=True) == ev.prev_change(mu)
+    assert ev.last_change(ev.events[0] / 2) is None
