@@ -3,6 +3,8 @@
 import numpy as np
 import pytest
 import shapely
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.spatial import cKDTree
 
 from soid_geo.errors import (
@@ -173,3 +175,48 @@ def test_bad_points_for_certificate():
         is_maximal([[0.0, 0.0, 0.0]], 0.1, (0, 0, 1, 1))
     with pytest.raises(InvalidPointsError):
         is_maximal([[0.0, np.nan]], 0.1, (0, 0, 1, 1))
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    x0=st.floats(-1e4, 1e4),
+    y0=st.floats(-1e4, 1e4),
+    w=st.floats(0.01, 100.0),
+    aspect=st.floats(0.05, 20.0),
+    rel=st.floats(0.02, 3.0),
+    seed=st.integers(0, 2**32 - 1),
+)
+def test_any_box_any_radius_is_maximal(x0, y0, w, aspect, rel, seed):
+    h = w * aspect
+    r = rel * min(w, h)
+    bounds = (x0, y0, x0 + w, y0 + h)
+    pts = poisson_disk(r, bounds, seed=seed)
+    assert len(pts) >= 1
+    if len(pts) > 1:
+        assert _min_sep(pts) >= r
+    assert is_maximal(pts, r, bounds)
+
+
+@settings(max_examples=15, deadline=None)
+@given(
+    n=st.integers(3, 12),
+    rel=st.floats(0.03, 0.5),
+    hole=st.booleans(),
+    seed=st.integers(0, 2**32 - 1),
+)
+def test_random_star_polygons_are_filled_maximally(n, rel, hole, seed):
+    rng = np.random.default_rng(seed)
+    t = np.sort(rng.uniform(0, 2 * np.pi, n))
+    rho = rng.uniform(0.3, 1.0, n)
+    poly = shapely.Polygon(np.column_stack([rho * np.cos(t), rho * np.sin(t)]))
+    if not poly.is_valid or poly.area < 1e-3:
+        return
+    if hole:
+        poly = poly.difference(shapely.Point(0, 0).buffer(0.1)) if poly.contains(
+            shapely.Point(0, 0).buffer(0.12)) else poly
+    r = rel * np.sqrt(poly.area)
+    pts = poisson_disk_in(poly, r, seed=seed)
+    assert shapely.contains_xy(poly, pts[:, 0], pts[:, 1]).all()
+    if len(pts) > 1:
+        assert _min_sep(pts) >= r
+    assert is_maximal(pts, r, poly)
