@@ -9,21 +9,28 @@ edges at most ``2 r``, and every nearest-neighbour radius is at least ``r``.
 Dart-throwing samplers that stop early (``scipy.stats.qmc.PoissonDisk``,
 jittered grids) leave gaps, and gaps show up as false holes.
 
-The sampler works on a grid of square cells of side just under
-``r / sqrt(2)`` (a cell holds at most one sample):
+The sampler works on a grid of half-open square cells of side ``r / sqrt(2)``
+(a cell holds at most one sample), in numpy and scipy only:
 
-1. dart throwing in rounds, one dart per empty cell per round, so darts fall
-   uniformly on the part of the domain not yet covered; darts that conflict
-   with each other in the same round are settled by random priority;
+1. dart throwing in rounds on the whole grid, one dart per empty cell per
+   round, so darts fall uniformly on the part of the domain not yet covered;
+   darts that conflict with each other in the same round are settled by
+   random priority;
 2. cells covered by a single disk are dropped; the others are split into
-   quarters, covered quarters dropped, and darts thrown into the rest, a few
-   levels deep (as in Ebeida et al., *Efficient maximal Poisson-disk
-   sampling*, SIGGRAPH 2011);
-3. an exact finish: the Delaunay triangulation of the samples around the
-   cells still not certified covered gives the largest empty circles; a point
-   is inserted in each one of radius above ``r`` whose centre lies in the
-   domain, and the domain boundary is checked segment by segment for
-   stretches farther than ``r`` from every sample; until nothing is left.
+   quarters, covered quarters dropped, and darts thrown into the rest, level
+   after level (as in Ebeida et al., *Efficient maximal Poisson-disk
+   sampling*, SIGGRAPH 2011).  Each live cell keeps the short list of disks
+   that meet it.  From level 6 on, a square is also dropped when it is
+   covered by several disks together: its uncovered part, if any, has a
+   corner that is a square corner, a circle-edge crossing or a circle-circle
+   crossing lying in no other disk, and those few points are tested exactly;
+   the levels go on until no square is left;
+3. next to a polygon's boundary (where the square test does not apply) the
+   finish is exact in another way: the Delaunay triangulation of the samples
+   around the remaining cells gives the largest empty circles, a point is
+   inserted in each one of radius above ``r`` centred in the domain, and the
+   boundary is checked segment by segment for stretches farther than ``r``
+   from every sample; until nothing is left.
 
 The same two tests certify any sample: :func:`is_maximal`.  Why they
 suffice: the distance to the nearest sample, restricted to the domain, takes
