@@ -15,7 +15,13 @@ import numpy as np
 
 from ..errors import DegenerateInputError, InvalidParameterError
 
-__all__ = ["triangulate", "register_backend", "available_backends", "neighbours_from_triangles"]
+__all__ = [
+    "triangulate",
+    "register_backend",
+    "available_backends",
+    "neighbours_from_triangles",
+    "spatial_order",
+]
 
 _BACKENDS = {}
 
@@ -146,12 +152,12 @@ def neighbours_from_triangles(triangles):
 
 
 def _orient_ccw(points, triangles, neighbours):
-    p0 = points[triangles[:, 0]]
-    p1 = points[triangles[:, 1]]
-    p2 = points[triangles[:, 2]]
-    cross = (p1[:, 0] - p0[:, 0]) * (p2[:, 1] - p0[:, 1]) - (p1[:, 1] - p0[:, 1]) * (
-        p2[:, 0] - p0[:, 0]
-    )
+    # 1-D takes of each coordinate: much faster than 2-D fancy indexing.
+    x = np.ascontiguousarray(points[:, 0])
+    y = np.ascontiguousarray(points[:, 1])
+    x0, x1, x2 = (x.take(triangles[:, k]) for k in range(3))
+    y0, y1, y2 = (y.take(triangles[:, k]) for k in range(3))
+    cross = (x1 - x0) * (y2 - y0) - (y1 - y0) * (x2 - x0)
     flip = cross < 0
     if flip.any():
         triangles = triangles.copy()
@@ -162,6 +168,40 @@ def _orient_ccw(points, triangles, neighbours):
             neighbours = neighbours.copy()
             neighbours[flip] = neighbours[flip][:, [2, 1, 0]]
     return triangles, neighbours, cross
+
+
+def spatial_order(points):
+    """A permutation of ``points`` along a Z-order (Morton) curve.
+
+    Numbering points in this order before triangulating makes every later
+    gather (coordinates, radii of the corners of each face) nearly sequential
+    in memory: several times faster at a million points, and the
+    triangulators themselves run faster on it.  Ties are broken by index, so
+    the order does not depend on the sorting algorithm.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> spatial_order(np.array([[1.0, 1.0], [0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]))
+    array([1, 2, 3, 0])
+    """
+    n = len(points)
+    lo = points.min(axis=0)
+    span = float((points.max(axis=0) - lo).max()) or 1.0
+    q = ((points - lo) * (65535.0 / span)).astype(np.uint64)
+
+    def spread(v):  # 16 bits to the even bits of 32
+        v = (v | (v << np.uint64(8))) & np.uint64(0x00FF00FF)
+        v = (v | (v << np.uint64(4))) & np.uint64(0x0F0F0F0F)
+        v = (v | (v << np.uint64(2))) & np.uint64(0x33333333)
+        return (v | (v << np.uint64(1))) & np.uint64(0x55555555)
+
+    key = spread(q[:, 0]) | (spread(q[:, 1]) << np.uint64(1))
+    if n >= 2**32:  # pragma: no cover - beyond any sample that fits in memory
+        return np.argsort(key, kind="stable")
+    # Unique keys (code, index): a plain sort of values, no argsort needed.
+    key = np.sort((key << np.uint64(32)) | np.arange(n, dtype=np.uint64))
+    return (key & np.uint64(0xFFFFFFFF)).astype(np.int64)
 
 
 def triangulate(points, backend="auto"):
@@ -176,9 +216,9 @@ def triangulate(points, backend="auto"):
 
     Returns
     -------
-    triangles : (m, 3) int64 array
+    triangles : (m, 3) int32 or int64 array
         Counter-clockwise triangles; zero-area faces are dropped.
-    neighbours : (m, 3) int64 array
+    neighbours : (m, 3) int array of the same type
         Face across each half-edge (corner k to k+1), -1 where none.
     backend : str
         The backend used.
@@ -209,13 +249,15 @@ def triangulate(points, backend="auto"):
         break
     else:
         raise InvalidParameterError(f"triangulation backend {backend!r} unavailable: {last_error}")
-    triangles = np.asarray(triangles, dtype=np.int64)
+    # Keep the backend's int32 where it has it: half the memory of int64.
+    idt = np.int32 if np.asarray(triangles).dtype == np.int32 else np.int64
+    triangles = np.asarray(triangles, dtype=idt)
     if neighbours is not None:
-        neighbours = np.asarray(neighbours, dtype=np.int64)
+        neighbours = np.asarray(neighbours, dtype=idt)
     triangles, neighbours, cross = _orient_ccw(points, triangles, neighbours)
     flat = cross == 0
     if flat.any() or neighbours is None:
         # A zero-area face is no region; drop it and rebuild adjacency.
         triangles = triangles[~flat]
-        neighbours = neighbours_from_triangles(triangles)
+        neighbours = neighbours_from_triangles(triangles).astype(triangles.dtype)
     return triangles, neighbours, name
