@@ -647,20 +647,36 @@ class _Sampler:
         A circle centred in a cell and empty of samples has a radius of at
         most G = (distance from the cell centre to the nearest sample) + half
         the cell diagonal, so its samples lie within G + half the diagonal of
-        the cell centre.
+        the cell centre.  The 7x7 cells around a cell hold every sample within
+        3.5 cells of its centre: enough almost always; a k-d tree of all the
+        samples serves the rare cells that need more.
         """
         g = self.g
-        pts = g.points()
-        if len(pts) == 0 or len(base) == 0:
-            return pts[:0]
+        if len(base) == 0:
+            return np.empty((0, 2))
         ix, iy = g.unflat(base)
-        c = np.column_stack([g.x0 + (ix + 0.5) * g.s, g.y0 + (iy + 0.5) * g.s])
-        tree = cKDTree(pts)
-        d = tree.query(c)[0]
+        cx, cy = g.x0 + (ix + 0.5) * g.s, g.y0 + (iy + 0.5) * g.s
         half = g.s / math.sqrt(2.0)
-        lists = tree.query_ball_point(c, (d + 2.0 * half) * (1.0 + 1e-9) + 1e-300)
+        idx = base[:, None] + np.concatenate([[0], g.off3])[None, :]
+        qx, qy = g.fx[idx], g.fy[idx]
+        d2 = (qx - cx[:, None]) ** 2 + (qy - cy[:, None]) ** 2
+        with np.errstate(invalid="ignore"):
+            d = np.sqrt(np.min(np.where(np.isnan(d2), np.inf, d2), axis=1))
+        near = d + 2.0 * half <= 3.5 * g.s * (1.0 - 1e-9)
+        cells = idx[near].ravel()
+        cells = np.unique(cells[~np.isnan(g.fx[cells])])
+        pts = np.column_stack([g.fx[cells], g.fy[cells]])
+        if np.all(near):
+            return pts
+        allp = g.points()
+        if len(allp) == 0:
+            return allp
+        tree = cKDTree(allp)
+        c = np.column_stack([cx[~near], cy[~near]])
+        dd = tree.query(c)[0]
+        lists = tree.query_ball_point(c, (dd + 2.0 * half) * (1.0 + 1e-9) + 1e-300)
         ids = np.unique(np.concatenate([np.asarray(x, dtype=np.int64) for x in lists]))
-        return pts[ids]
+        return np.unique(np.concatenate([pts, allp[ids]]), axis=0)
 
     def _voids(self, base):
         """Fill empty circles of radius > r centred in the given base cells."""
