@@ -103,6 +103,7 @@ def main():
     print()
     print("| sampler (r = 0.005) | n | correct at mu = 1 | parts | holes | free | non-manifold |")
     print("|---|---|---|---|---|---|---|")
+    compared = []
     for name, unit in [
         ("maximal (soid_geo.sampling)", poisson_disk(0.005, seed=0)),
         ("scipy.stats.qmc.PoissonDisk (Bridson)",
@@ -111,6 +112,7 @@ def main():
         pts = to_square(unit)
         pts = pts[quartic(pts[:, 0], pts[:, 1]) <= 0]
         j = judge(pts, region)
+        compared.append((name, pts, j))
         print(f"| {name} | {j['n']} | {j['correct']} | {j['parts']} | {j['holes']} "
               f"| {j['free']} | {j['nonman']} |")
 
@@ -145,6 +147,26 @@ def main():
     out = IMG / "paper_fig7.png"
     fig.savefig(out, dpi=90)
     print(f"\nwrote {out.relative_to(IMG.parents[1])}")
+
+    # Maximal against Bridson: the holes at mu = 1 in red.
+    fig, axes = plt.subplots(1, 2, figsize=(11, 6))
+    for ax, (name, pts, j) in zip(axes, compared):
+        for poly in j["rec"].geometry.geoms:
+            ax.fill(*poly.exterior.xy, color="#9ecae1", lw=0)
+            for h in poly.interiors:
+                ax.fill(*h.xy, color="#cb181d", lw=0)
+                ax.plot(*h.xy, color="#cb181d", lw=3)
+        ax.plot(pts[:, 0], pts[:, 1], ".", ms=0.6, color="#08306b")
+        ax.set_title(f"{name}\nn = {j['n']}, {j['holes']} holes at mu = 1 (red)", fontsize=10)
+        ax.set_aspect("equal")
+        ax.set_xlim(-1.3, 1.55)
+        ax.set_ylim(-1.65, 2.45)
+        ax.set_xticks([])
+        ax.set_yticks([])
+    fig.tight_layout()
+    out = IMG / "paper_bridson.png"
+    fig.savefig(out, dpi=90)
+    print(f"wrote {out.relative_to(IMG.parents[1])}")
 
 
 if __name__ == "__main__":
