@@ -1,0 +1,303 @@
+"""The explorer's state without widgets: diagrams built once, reconstructions per mu.
+
+:class:`Session` holds what the dock works on: the points of one layer (and
+group field), one :class:`Diagram` and one :class:`TopologyEvents` per
+group, built once (in a background task, see :mod:`.tasks`).  Every mu after
+that is a threshold query on them: :meth:`Session.compute` reconstructs each
+group at that mu and builds its output geometry, never a new triangulation.
+Nothing here touches a widget, so it runs in a worker thread.
+"""
+
+import numpy as np
+from qgis.core import QgsCoordinateReferenceSystem, QgsCsException, QgsFeedback
+
+from ..common import (
+    group_error_status,
+    group_label,
+    outline_geometry,
+    read_points,
+    working_coordinates,
+)
+from ..soid_geo_core import Diagram
+from ..soid_geo_core.errors import CRSError, InvalidPointsError, SoidError
+from ..soid_geo_core.events import COUNTS, TopologyEvents
+
+__all__ = ["COUNTS", "Group", "Result", "Session", "LayerSource"]
+
+#: Errors that leave one group without a diagram instead of stopping the build.
+GROUP_ERRORS = (InvalidPointsError, CRSError, QgsCsException)
+
+
+class LayerSource:
+    """What :func:`read_points` needs of a layer, usable from a worker thread.
+
+    A QgsVectorLayerFeatureSource is a snapshot of the layer's provider that
+    a background thread may iterate; the count, fields, geometry type and
+    CRS are read here, in the main thread, once.
+
+    Parameters
+    ----------
+    layer : QgsVectorLayer
+        A point layer.
+    selected_only : bool
+        Read only the selected features (as Processing's "Selected features
+        only").
+    """
+
+    def __init__(self, layer, selected_only=False):
+        from qgis.core import QgsVectorLayerFeatureSource
+
+        self._source = QgsVectorLayerFeatureSource(layer)
+        self._fields = layer.fields()
+        self._wkb = layer.wkbType()
+        self._ids = list(layer.selectedFeatureIds()) if selected_only else None
+        self._count = len(self._ids) if selected_only else layer.featureCount()
+        self.crs = QgsCoordinateReferenceSystem(layer.crs())
+        self.layer_id = layer.id()
+        self.name = layer.name()
+        self.selected_only = bool(selected_only)
+
+    def fields(self):
+        """Return the layer's fields."""
+        return self._fields
+
+    def wkbType(self):  # noqa: N802 - the QGIS name read_points calls
+        """Return the layer's geometry type."""
+        return self._wkb
+
+    def featureCount(self):  # noqa: N802
+        """Return the number of features read (the selection's with ``selected_only``)."""
+        return self._count
+
+    def getFeatures(self, request):  # noqa: N802
+        """Iterate the features (only the selected ones with ``selected_only``)."""
+        if self._ids is not None:
+            request.setFilterFids(self._ids)
+        return self._source.getFeatures(request)
+
+
+class _Context:
+    """The part of a QgsProcessingContext that working_coordinates uses."""
+
+    def __init__(self, transform_context):
+        self._tc = transform_context
+
+    def transformContext(self):  # noqa: N802
+        return self._tc
+
+
+class Group:
+    """One group of points and its diagram (None with ``error`` when it has none)."""
+
+    def __init__(self, key, label, index, xy):
+        self.key = key
+        self.label = label
+        self.index = index
+        self.xy = xy
+        self.diagram = None
+        self.events = None
+        self.error = None
+
+
+class Result:
+    """Reconstructions of every group at one mu, with output geometry and totals.
+
+    Attributes
+    ----------
+    mu : float
+    rows : list of (group key, QgsGeometry, dict of counts, status)
+    totals : dict
+        Sum of each count in :data:`COUNTS` over the groups.
+    reconstructions : list
+        The core's :class:`Reconstruction` per group (None for a group
+        without diagram).
+    """
+
+    def __init__(self, mu, rows, reconstructions):
+        self.mu = mu
+        self.rows = rows
+        self.reconstructions = reconstructions
+        self.totals = {k: sum(r[2].get(k, 0) for r in rows) for k in COUNTS}
+
+
+class Session:
+    """Points of one layer, split by an optional group field, and their diagrams.
+
+    Parameters
+    ----------
+    source : LayerSource
+    group_field : str or None
+    transform_context : QgsCoordinateTransformContext
+        For lon/lat layers (worked in the core's conformal projection).
+    diagram_options : dict, optional
+        Keyword options of :class:`Diagram` (``snap``, ``outlier_factor``).
+
+    Attributes
+    ----------
+    n_built : int
+        How many Diagrams this session has constructed: one per group, once.
+    """
+
+    def __init__(self, source, group_field, transform_context, diagram_options=None):
+        self.source = source
+        self.group_field = group_field or None
+        self.crs = source.crs
+        self.lonlat = self.crs.isValid() and self.crs.isGeographic()
+        self.context = _Context(transform_context)
+        self.diagram_options = dict(diagram_options or {})
+        self.groups = []
+        self.n_points = 0
+        self.n_skipped = 0
+        self.n_built = 0
+
+    # -- building (once) ------------------------------------------------------
+    def build(self, feedback=None):
+        """Read the points and build each group's Diagram and events.
+
+        Parameters
+        ----------
+        feedback : QgsFeedback, optional
+            Progress (0-100) and cancellation.
+
+        Returns
+        -------
+        bool
+            False when cancelled.
+
+        Raises
+        ------
+        QgsProcessingException
+            When the layer is not a point layer, is empty, or the group field
+            is unknown (the message says which).
+        """
+        feedback = feedback or QgsFeedback()
+        data = read_points(self.source, self.group_field, feedback, span=(0.0, 40.0))
+        if data is None:
+            return False
+        self.n_points = len(data.xy)
+        self.n_skipped = data.n_skipped
+        done, total = 0, max(len(data.xy), 1)
+        for key, idx, _ in data.groups():
+            if feedback.isCanceled():
+                return False
+            grp = Group(key, group_label(key, self.group_field), idx, data.xy[idx])
+            try:
+                work, _ = working_coordinates(grp.xy, self.crs, self.context)
+                self.n_built += 1
+                grp.diagram = Diagram(work, **self.diagram_options)
+                grp.events = TopologyEvents(grp.diagram)
+                grp.auto_mu = grp.diagram.auto_mu()
+            except GROUP_ERRORS as err:
+                grp.error = group_error_status(err)
+            self.groups.append(grp)
+            done += len(idx)
+            feedback.setProgress(40.0 + 60.0 * done / total)
+        return True
+
+    @property
+    def working(self):
+        """The groups that have a diagram."""
+        return [g for g in self.groups if g.diagram is not None]
+
+    def marks(self):
+        """``(critical mu, auto mu)``: the largest over the groups (None without diagram)."""
+        work = self.working
+        if not work:
+            return None, None
+        return (max(g.diagram.critical_mu for g in work), max(g.auto_mu for g in work))
+
+    def slider_range(self):
+        """The mu range the slider spans: around 1 and the critical and auto mu."""
+        crit, auto = self.marks()
+        if crit is None:
+            return 0.5, 2.0
+        lo = min(0.5, 0.5 * min(crit, auto))
+        hi = max(2.0, 1.5 * max(crit, auto))
+        return lo, hi
+
+    # -- every mu -------------------------------------------------------------
+    def compute(self, mu, feedback=None):
+        """Reconstruct every group at ``mu``: a threshold query on the built diagrams.
+
+        Returns
+        -------
+        Result or None
+            None when cancelled.
+        """
+        from ..common import multipolygon
+
+        rows, recs = [], []
+        for grp in self.groups:
+            if feedback is not None and feedback.isCanceled():
+                return None
+            if grp.diagram is None:
+                rows.append((grp.key, multipolygon([], grp.xy), {}, grp.error))
+                recs.append(None)
+                continue
+            try:
+                r = grp.diagram.reconstruct(float(mu))
+                geom = (outline_geometry(r.rings, grp.xy, self.lonlat)[0] if r.n_parts
+                        else multipolygon([], grp.xy))  # fmt: skip
+            except (SoidError, QgsCsException) as err:
+                rows.append((grp.key, multipolygon([], grp.xy), {}, group_error_status(err)))
+                recs.append(None)
+                continue
+            irr = r.irregularities
+            counts = {"n_parts": r.n_parts, "n_holes": r.n_holes, "n_free": irr["n_free"],
+                      "n_nonman": irr["n_nonman"], "n_uncov": irr["n_uncov"]}  # fmt: skip
+            rows.append((grp.key, geom, counts, "ok"))
+            recs.append(r)
+        return Result(float(mu), rows, recs)
+
+    def next_change(self, mu):
+        """The nearest mu above ``mu`` where some group's topology changes (None: none)."""
+        found = [g.events.next_change(mu) for g in self.working]
+        found = [f for f in found if f is not None]
+        return min(found) if found else None
+
+    def prev_change(self, mu):
+        """Where the previous topology (of all groups together) begins, below ``mu``.
+
+        The current counts of all groups hold from ``a``, the latest change at
+        or below ``mu`` over the groups; the previous ones from the latest
+        change below ``a``.  None when below ``a`` nothing is kept.
+        """
+        work = self.working
+        starts = [g.events.last_change(mu) for g in work]
+        starts = [s for s in starts if s is not None]
+        if not starts:
+            return None
+        a = max(starts)
+        before = [g.events.last_change(a, strict=True) for g in work]
+        before = [b for b in before if b is not None]
+        return max(before) if before else None
+
+    def counts(self, mu):
+        """Totals over the groups of the counts at ``mu``, from the events (no rings)."""
+        out = dict.fromkeys(COUNTS, 0)
+        for g in self.working:
+            for k, v in g.events.state(mu).items():
+                out[k] += v
+        return out
+
+    def parameters(self, mu, output):
+        """The ``soid:outline`` parameters that give the outline shown at ``mu``."""
+        from qgis.core import QgsProcessingFeatureSourceDefinition
+
+        src = self.source
+        inp = (QgsProcessingFeatureSourceDefinition(src.layer_id, True) if src.selected_only
+               else src.layer_id)  # fmt: skip
+        params = {"INPUT": inp, "MU": float(mu), "AUTO_MU": False, "OUTPUT": output}
+        if self.group_field:
+            params["GROUP_FIELD"] = self.group_field
+        if "snap" in self.diagram_options:
+            params["SNAP"] = self.diagram_options["snap"]
+        return params
+
+
+def stack_rows(result):
+    """Return (keys, geometries, counts array) of a :class:`Result` (for tests and layers)."""
+    keys = [r[0] for r in result.rows]
+    geoms = [r[1] for r in result.rows]
+    counts = np.array([[r[2].get(k, 0) for k in COUNTS] for r in result.rows], dtype=np.int64)
+    return keys, geoms, counts
