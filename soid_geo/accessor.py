@@ -704,6 +704,28 @@ class SoidAccessor:
             "snap": snap, "crs": crs, "outlier_factor": outlier_factor})
         return frame
 
+    # -- explore -------------------------------------------------------------
+    def explore(self, mu=1.0, *, by=None, snap=0.0, crs=None, widgets=True):
+        """Explore mu interactively: a slider, jumps between topology changes, the spectrum.
+
+        Delegates to :class:`soid_geo.explore.Explorer` (see there): each
+        group's Diagram is built once, every new mu is a threshold query.  In
+        Jupyter the returned object shows itself as an ipywidgets panel
+        (``pip install soid_geo[explore]``); ``widgets=False`` gives the
+        object alone.
+
+        Examples
+        --------
+        >>> import numpy as np, geopandas as gpd, soid_geo
+        >>> xy = np.mgrid[0:6, 0:6].reshape(2, -1).T.astype(float)
+        >>> ex = gpd.GeoSeries(gpd.points_from_xy(*xy.T)).soid.explore(0.6, widgets=False)
+        >>> ex.next_change(), ex.counts["n_parts"]
+        (0.7071067811865476, 1)
+        """
+        from .explore import Explorer
+
+        return Explorer(self._obj, mu, by=by, snap=snap, crs=crs, widgets=widgets)
+
 
 def _typed(frame, spec, key_frame):
     """Cast columns to the schema dtypes; keys keep the input's dtype."""
