@@ -29,6 +29,7 @@ boundary comes back to the client):
 
 import logging
 import math
+import time
 
 import dask
 import numpy as np
@@ -40,6 +41,7 @@ from ..errors import CRSError, ExtentError, InvalidPointsError
 from .common import attrs, capture, check_mus, outline_params, rewarn
 from .local import (
     Grid,
+    PointIndex,
     answer_queries,
     local_phase,
     make_patch,
@@ -47,6 +49,7 @@ from .local import (
     part_cells,
     part_summary,
     patch_boundary,
+    patch_critical,
     patch_intervals,
     patch_outliers,
     patch_uncovered_in,
@@ -222,6 +225,7 @@ def outline_layer(ddf, geometry, crs, mu, options, npartitions=None):
     import dask.dataframe as dd
 
     mus = check_mus(mu)
+    clock = _Clock()
     source_crs = pyproj.CRS.from_user_input(crs) if crs is not None else None
     inputs = ddf.to_delayed()
     done = dask.persist(*[dask.delayed(_extract)(p, geometry, i) for i, p in enumerate(inputs)])
@@ -239,6 +243,7 @@ def outline_layer(ddf, geometry, crs, mu, options, npartitions=None):
         notes.append(f"{n_skipped} row(s) with a null or empty geometry skipped")
     if n_points < 3:
         return _on_client(ddf, mu, options)
+    clock("seconds_read")
 
     working, caught = _working_frame(stats, source_crs, options["crs"], exts)
     rewarn(caught, stacklevel=4)
@@ -255,6 +260,7 @@ def outline_layer(ddf, geometry, crs, mu, options, npartitions=None):
     wmin = np.min([b[:2] for b in bounds], axis=0)
     wmax = np.max([b[2:] for b in bounds], axis=0)
     offset = (wmin + wmax) / 2.0  # the Diagram's centring, bit for bit
+    clock("seconds_frame")
 
     # 3. Hilbert-sorted spatial partitions
     n_sp = npartitions or max(ddf.npartitions,
@@ -266,10 +272,12 @@ def outline_layer(ddf, geometry, crs, mu, options, npartitions=None):
     if hull is None:  # collinear or (nearly) so: the core decides, on the client
         return _on_client(ddf, mu, options)
     grid, h = _grid(summaries, offset, float(options["snap"]))
+    clock("seconds_spatial")
 
     run = _Run(parts, summaries, grid, h, hull)
     merge = run.snap_merge(float(options["snap"])) if float(options["snap"]) > 0 else None
     full = run.patches(exclude=None, merge=merge)
+    clock("seconds_proofs")
 
     # 6. per mu
     records, auto_cache = [], {}
@@ -293,13 +301,27 @@ def outline_layer(ddf, geometry, crs, mu, options, npartitions=None):
             view, mu_val = full, float(mu_in)
         records.append(_at_mu(view, mu_val, float(min_hole), float(min_part)))
     critical = _critical(full)
+    clock("seconds_mu")
     out = _frame(records, mus, critical, n_points, n_skipped, crs, working, options)
+    clock("seconds_output")
     work = {"all": working.description}
     out.attrs = attrs("outline", outline_params(mu, None, **options), crs, work, notes)
     global LAST_REPORT
-    LAST_REPORT = run.report()
+    LAST_REPORT = dict(run.report(), n_points=n_points, cell=grid.size,
+                       halo_cells=[int(v) for v in run.h], **clock.laps)
     log.info("soid_geo.dask run: %s", LAST_REPORT)
     return out
+
+
+class _Clock:
+    def __init__(self):
+        self.t = time.perf_counter()
+        self.laps = {}
+
+    def __call__(self, name):
+        now = time.perf_counter()
+        self.laps[name] = round(now - self.t, 3)
+        self.t = now
 
 
 def _on_client(ddf, mu, options):
@@ -311,11 +333,28 @@ def _on_client(ddf, mu, options):
     return gdf.soid.outline(mu=mu, **options)
 
 
-def _spatial_partitions(pts, bounds, n_sp):
-    import dask_geopandas
+def _hilbert(frame, bounds, level=16):
+    """dask-geopandas' Hilbert distance of points, from their coordinates.
 
-    geo = dask_geopandas.points_from_xy(pts, "wx", "wy")
-    hd = geo.hilbert_distance(total_bounds=bounds, level=16)
+    The same numbers ``GeoSeries.hilbert_distance(total_bounds, level)`` gives
+    for points (their envelope midpoints are themselves), without building
+    millions of shapely points first.
+    """
+    try:
+        from geopandas.tools.hilbert_curve import _continuous_to_discrete, _encode
+    except ImportError:  # pragma: no cover - geopandas moved its helpers
+        import geopandas as gpd
+
+        pts = gpd.GeoSeries(gpd.points_from_xy(frame["wx"], frame["wy"]), index=frame.index)
+        return pts.hilbert_distance(total_bounds=bounds, level=level)
+    side = (2**level) - 1
+    x = _continuous_to_discrete(frame["wx"].to_numpy(), (bounds[0], bounds[2]), side)
+    y = _continuous_to_discrete(frame["wy"].to_numpy(), (bounds[1], bounds[3]), side)
+    return pd.Series(_encode(level, x, y), index=frame.index, name="hilbert_distance")
+
+
+def _spatial_partitions(pts, bounds, n_sp):
+    hd = pts.map_partitions(_hilbert, bounds, meta=("hilbert_distance", "uint32"))
     if Settings.divisions is not None:
         sp = pts.assign(hd=hd).set_index("hd", divisions=list(Settings.divisions))
     else:
@@ -414,15 +453,19 @@ class _Run:
         self.occ = dask.persist(dask.delayed(_build_occupancy)(grid, *self.cells))[0]
         self.boxes = [_cell_box(s, grid, 0) for s in summaries]
         self.regions = [None] * self.n
-        self.log = {"rounds": 0, "repaired_partitions": 0, "grown": 0, "added_points": 0,
-                    "suspect_faces": 0, "bad_hull": 0, "nn_queries": 0, "halo_points": 0,
-                    "owned_points": 0, "partitions": self.n}
+        self.index = [None] * self.n
+        self.log = {"partitions": self.n, "rounds": 0, "repaired_partitions": 0, "grown": 0}
 
     def _region(self, k):
         if self.regions[k] is None:
             self.regions[k] = dask.persist(
                 dask.delayed(make_region)(self.cells[k], self.grid, self.h[k]))[0]
         return self.regions[k]
+
+    def _index(self, j):
+        if self.index[j] is None:
+            self.index[j] = dask.persist(dask.delayed(PointIndex)(self.parts[j], self.grid))[0]
+        return self.index[j]
 
     def _neighbours(self, k):
         box = _cell_box(self.summaries[k], self.grid, self.h[k])
@@ -463,15 +506,16 @@ class _Run:
 
     def patches(self, exclude, merge):
         """Resolve every partition (rounds of queries) and return persisted patches."""
+        t0 = time.perf_counter()
         states = dask.persist(*[self._local(k, exclude, merge) for k in range(self.n)])
         states = list(states)
         for _ in range(MAX_ROUNDS):
             info = dask.compute(*[dask.delayed(_state_info)(s) for s in states])
+            now = time.perf_counter()
+            self.log["seconds_rounds" if self.log["rounds"] or "seconds_local" in self.log
+                     else "seconds_local"] = round(now - t0, 3)
             grow = [k for k, i in enumerate(info) if i["degenerate"]]
             asking = {k: i for k, i in enumerate(info) if i["queries"] and not i["degenerate"]}
-            for i in info:
-                for key in ("suspect_faces", "bad_hull", "nn_queries"):
-                    self.log[key] += i["stats"].get(key, 0)
             if not grow and not asking:
                 break
             self.log["rounds"] += 1
@@ -488,8 +532,14 @@ class _Run:
             raise RuntimeError("soid_geo.dask: the halo repairs did not settle; please report")
         patches = dask.persist(*[dask.delayed(make_patch)(s) for s in states])
         stats = dask.compute(*[dask.delayed(_attr)(p, "stats") for p in patches])
-        self.log["halo_points"] = sum(s.get("n_halo", 0) for s in stats)
-        self.log["added_points"] = sum(s.get("n_added", 0) for s in stats)
+        for key, name in (("n_halo", "halo_points"), ("n_added", "added_points"),
+                          ("suspect_faces", "suspect_faces"), ("bad_hull", "bad_hull"),
+                          ("nn_queries", "nn_queries"), ("windows", "windows"),
+                          ("window_points", "window_points")):
+            self.log[name] = sum(st.get(key, 0) for st in stats)
+        self.log["owned_points"] = sum(p_n for p_n in dask.compute(
+            *[dask.delayed(_attr)(p, "n_owned_points") for p in patches]))
+        self.log["seconds_patches"] = round(time.perf_counter() - t0, 3)
         return list(patches)
 
     def _round(self, states, asking, exclude):
@@ -507,8 +557,8 @@ class _Run:
         for j, qs in routes.items():
             if qs:
                 regions = {k: self._region(k) for k in qs}
-                answers[j] = dask.delayed(answer_queries)(self.parts[j], self.grid, qs, regions,
-                                                          exclude)
+                answers[j] = dask.delayed(answer_queries)(self._index(j), self.grid, qs,
+                                                          regions, exclude)
         home_of = {j: j for j in range(self.n)}
         for k in asking:
             got = [(j, dask.delayed(_get)(answers[j], k)) for j in answers if k in routes[j]]
@@ -601,8 +651,8 @@ def _auto_mu(patches, mu_min):
 
 
 def _critical(patches):
-    got = dask.compute(*[dask.delayed(patch_intervals)(p, np.inf) for p in patches])
-    vals = [g[2] for g in got if np.isfinite(g[2])]
+    got = dask.compute(*[dask.delayed(patch_critical)(p) for p in patches])
+    vals = [g for g in got if np.isfinite(g)]
     return float(max(vals)) if vals else float("nan")
 
 

@@ -39,7 +39,9 @@ from ..core.triangulation import neighbours_from_triangles, triangulate
 from .grid import Region, cell_index
 
 __all__ = ["Grid", "Patch", "local_phase", "repair", "make_patch", "select_halo",
-           "answer_queries", "part_summary", "part_cells", "make_region"]
+           "answer_queries", "PointIndex", "part_summary", "part_cells", "make_region",
+           "incircle_sign", "patch_boundary", "patch_intervals", "patch_critical",
+           "patch_outliers", "patch_uncovered_in"]
 
 # Relative inflation of every disk tested against the grid or asked for, so
 # rounding in a circumcentre never turns a met cell into a missed one.
@@ -102,14 +104,13 @@ def part_summary(frame, grid_offset, sample=512, seed=0):
                           frame["wy"].to_numpy() - grid_offset[1]])
     gid = frame["gid"].to_numpy()
     out["bbox"] = (*xy.min(axis=0), *xy.max(axis=0))
-    uniq = np.unique(xy, axis=0)
-    if len(uniq) >= 2:
+    if n >= 2:
         rng = np.random.default_rng(seed)
-        pick = rng.choice(len(uniq), size=min(sample, len(uniq)), replace=False)
-        d, _ = cKDTree(uniq).query(uniq[pick], k=2)
-        out["spacing"] = d[:, 1]
+        pick = rng.choice(n, size=min(sample, n), replace=False)
+        d, _ = cKDTree(xy).query(xy[pick], k=2)
+        out["spacing"] = d[:, 1]  # duplicates give 0, left out later
     try:
-        verts = ConvexHull(xy).vertices if len(uniq) >= 3 else np.arange(n)
+        verts = ConvexHull(xy).vertices if n >= 3 else np.arange(n)
     except QhullError:  # collinear: every point may be an extreme one
         verts = np.arange(n)
     out["hull_gid"] = gid[verts]
@@ -167,6 +168,17 @@ def _circumcircles(xy, tri):
     return a[:, 0] + ux, a[:, 1] + uy, rad
 
 
+def _first_of_each(gids):
+    """Rows of the first occurrence of each face (sorted global id triple), in order."""
+    g = np.sort(np.asarray(gids, dtype=np.int64), axis=1)
+    order = np.lexsort((g[:, 2], g[:, 1], g[:, 0]))
+    gs = g[order]
+    new = np.ones(len(g), dtype=bool)
+    new[1:] = (gs[1:] != gs[:-1]).any(axis=1)
+    # among equal faces the first row in the input order (lexsort is stable)
+    return np.sort(order[new])
+
+
 def _face_keys(gids):
     """Orientation-free key of each face: its sorted global ids as one void scalar."""
     s = np.ascontiguousarray(np.sort(np.asarray(gids, dtype=np.int64), axis=1))
@@ -176,6 +188,13 @@ def _face_keys(gids):
 def _edge_keys(a, b):
     e = np.ascontiguousarray(np.column_stack([a, b]).astype(np.int64))
     return e.view(np.dtype((np.void, 16))).ravel()
+
+
+def _sorted_gid(st):
+    """The local global ids, sorted (cached until points are added)."""
+    if getattr(st, "_sgid", None) is None:
+        st._sgid = np.sort(st.gid)
+    return st._sgid
 
 
 def _in_sorted(keys, table):
@@ -204,7 +223,13 @@ def _twin_halfedges(tri, nb):
 
 @dataclass
 class State:
-    """A partition between rounds: its local points and what is proved so far."""
+    """A partition between rounds: its local points and what is proved so far.
+
+    ``final`` holds the faces proved global around owned vertices already
+    resolved; ``unresolved`` the owned vertices still open; ``sub``, ``tri``,
+    ``nb`` the current triangulation (of all local points at first, of a window
+    around the open vertices in repairs), in local point indices.
+    """
 
     k: int
     h: int
@@ -213,6 +238,9 @@ class State:
     src: np.ndarray            # source coordinates (output vertices)
     home: np.ndarray           # partition owning each point
     mult: np.ndarray           # input points merged into each one
+    r_v: object = None         # nearest-neighbour distance among the local points
+    unresolved: object = None
+    final: list = field(default_factory=list)
     verified_faces: np.ndarray = field(default_factory=lambda: np.zeros(0, "V24"))
     verified_hull: np.ndarray = field(default_factory=lambda: np.zeros(0, "V16"))
     nn_gid: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
@@ -223,6 +251,7 @@ class State:
     degenerate: bool = False
     rounds: int = 0
     n_halo: int = 0
+    x_gid: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     stats: dict = field(default_factory=dict)
 
     @property
@@ -297,42 +326,63 @@ def local_phase(own, halos, k, h, region, occ, hull, grid, exclude=None, merge=N
     gid, xy, src, home, mult = _vertices(own, halos, k, grid, exclude, merge)
     st = State(k=k, h=h, gid=gid, xy=xy, src=src, home=home, mult=mult)
     st.n_halo = int(np.count_nonzero(home != k))
-    return _analyse(st, region, occ, hull, grid, backend, retriangulate=True)
-
-
-def _analyse(st, region, occ, hull, grid, backend, retriangulate):
-    owned = st.home == st.k
-    st.queries = {}
-    if not owned.any():
+    st.unresolved = np.flatnonzero(home == k)
+    if len(st.unresolved) == 0:
         st.tri = np.zeros((0, 3), np.int64)
         st.nb = np.zeros((0, 3), np.int64)
+        st.r_v = np.full(len(gid), np.inf)
         return st
-    if retriangulate or st.tri is None:
-        try:
-            if len(st.gid) < 3:
-                raise ValueError("fewer than 3 points")
-            tri, nb, _ = triangulate(st.xy, backend)
-        except Exception as err:  # QhullError (collinear, too few): grow the region
-            if type(err).__name__ not in ("QhullError", "ValueError", "DegenerateInputError"):
-                raise
-            st.degenerate = True
-            return st
-        st.tri, st.nb = tri, nb
-    st.degenerate = False
-    tri, nb, xy = st.tri, st.nb, st.xy
-    m = len(tri)
-    org = tri.ravel()
-    dst = tri[:, _NEXT].ravel()
+    if not _triangulate(st, np.arange(len(gid)), backend):
+        return st
+    org = st.tri.ravel()
+    dst = st.tri[:, _NEXT].ravel()
     d = xy[dst] - xy[org]
     length = np.hypot(d[:, 0], d[:, 1])
-    r_loc = np.full(len(xy), np.inf)
-    np.minimum.at(r_loc, org, length)
-    np.minimum.at(r_loc, dst, length)
+    # the nearest neighbour is a Delaunay neighbour: r from the edges, as the core
+    st.r_v = np.full(len(gid), np.inf)
+    np.minimum.at(st.r_v, org, length)
+    np.minimum.at(st.r_v, dst, length)
+    return _analyse(st, region, occ, hull, grid, backend)
 
-    # faces at owned vertices, and their circumdisks against the grid
-    at_owned = owned[tri].any(axis=1)
-    fidx = np.flatnonzero(at_owned)
+
+def _triangulate(st, sub, backend):
+    """Delaunay triangulation of the local points ``sub`` (local indices kept)."""
+    try:
+        if len(sub) < 3:
+            raise ValueError("fewer than 3 points")
+        tri, nb, _ = triangulate(st.xy[sub], backend)
+    except Exception as err:  # QhullError (collinear, too few): grow the region
+        if type(err).__name__ not in ("QhullError", "ValueError", "DegenerateInputError"):
+            raise
+        st.degenerate = True
+        return False
+    st.degenerate = False
+    st.tri, st.nb = sub[tri], nb
+    return True
+
+
+def _analyse(st, region, occ, hull, grid, backend, window=False):
+    """Certify the faces and hull edges at the unresolved owned vertices.
+
+    With ``window`` the triangulation covers only some local points: its faces
+    must also hold no other local point in their circumdisks (checked on a
+    kd-tree of all local points), and its hull edges none beyond them; points
+    that fail this join the window, until none does (or the window is all).
+    """
+    tri, nb, xy = st.tri, st.nb, st.xy
+    target = np.zeros(len(xy), dtype=bool)
+    target[st.unresolved] = True
+    fidx = np.flatnonzero(target[tri].any(axis=1))
     ccx, ccy, rad = _circumcircles(xy, tri[fidx])
+    org = tri.ravel()
+    dst = tri[:, _NEXT].ravel()
+    he = np.flatnonzero((nb.ravel() < 0) & (target[org] | target[dst]))
+
+    if window:
+        extra = _window_misses(st, fidx, ccx, ccy, rad, he)
+        if len(extra):
+            return extra  # the caller widens the window
+
     hk = st.h
     cix, ciy = grid.cells(xy)
     inside = np.zeros(len(fidx), dtype=bool)
@@ -343,6 +393,7 @@ def _analyse(st, region, occ, hull, grid, backend, retriangulate):
         hi_x = np.floor((ccx + rad - ox) / s)
         lo_y = np.floor((ccy - rad - oy) / s)
         hi_y = np.floor((ccy + rad - oy) / s)
+    owned = st.home == st.k
     for j in range(3):
         v = tri[fidx, j]
         ok = owned[v] & (lo_x >= cix[v] - hk) & (hi_x <= cix[v] + hk) & (
@@ -357,12 +408,11 @@ def _analyse(st, region, occ, hull, grid, backend, retriangulate):
         ok = _in_sorted(_face_keys(st.gid[tri[fidx[sf]]]), st.verified_faces)
         suspect[sf[ok]] = False
 
-    # local hull half-edges at owned vertices, against the global hull
+    # local hull half-edges at open vertices, against the global hull
     hull_gid, hull_xy = hull
-    he = np.flatnonzero((nb.ravel() < 0) & (owned[org] | owned[dst]))
     bad_hull = np.zeros(len(he), dtype=bool)
     if len(he):
-        far = ~np.isin(hull_gid, st.gid)
+        far = ~_in_sorted(hull_gid, _sorted_gid(st))
         hx = hull_xy[far]
         if len(hx):
             a, b = xy[org[he]], xy[dst[he]]
@@ -378,9 +428,24 @@ def _analyse(st, region, occ, hull, grid, backend, retriangulate):
                             st.verified_hull)
             bad_hull[bh[ok]] = False
 
-    # nearest-neighbour radii of every vertex of those faces
-    verts = np.unique(tri[fidx].ravel())
-    nrad = r_loc[verts] * (1.0 + _INFLATE) + 4e-16 * np.abs(xy[verts]).max(axis=1)
+    # open vertices whose faces and hull edges are all proved are resolved
+    still = np.zeros(len(xy), dtype=bool)
+    still[tri[fidx[suspect]].ravel()] = True
+    still[org[he[bad_hull]]] = True
+    still[dst[he[bad_hull]]] = True
+    still &= target
+    done = target & ~still
+    fin = fidx[done[tri[fidx]].any(axis=1)]
+    if len(fin):
+        st.final.append(tri[fin])
+    st.unresolved = np.flatnonzero(still)
+
+    # nearest-neighbour radii of every vertex of the faces at open vertices
+    used = np.zeros(len(xy), dtype=bool)
+    used[tri[fidx].ravel()] = True
+    verts = np.flatnonzero(used)
+    r_v = st.r_v
+    nrad = r_v[verts] * (1.0 + _INFLATE) + 4e-16 * np.abs(xy[verts]).max(axis=1)
     vin = owned[verts] & np.isfinite(nrad)
     with np.errstate(invalid="ignore"):
         vin &= (np.floor((xy[verts, 0] - nrad - ox) / s) >= cix[verts] - hk) & (
@@ -399,7 +464,7 @@ def _analyse(st, region, occ, hull, grid, backend, retriangulate):
     sf = np.flatnonzero(suspect)
     if len(sf):
         q["disk"] = {"key": _face_keys(st.gid[tri[fidx[sf]]]), "cx": ccx[sf], "cy": ccy[sf],
-                     "rad": rad[sf]}
+                     "rad": rad[sf], "abc": xy[tri[fidx[sf]]]}
     bh = np.flatnonzero(bad_hull)
     if len(bh):
         q["half"] = {"a_gid": st.gid[org[he[bh]]], "b_gid": st.gid[dst[he[bh]]],
@@ -408,18 +473,129 @@ def _analyse(st, region, occ, hull, grid, backend, retriangulate):
     if len(nq):
         q["nn"] = {"gid": st.gid[nq], "xy": xy[nq], "rad": nrad[nn_open]}
     st.queries = q
-    st.stats = {"faces": int(m), "suspect_faces": int(len(sf)), "bad_hull": int(len(bh)),
-                "nn_queries": int(len(nq)), "grid_tested": int(len(rest))}
-    st.r_loc = r_loc
+    prev = st.stats
+    st.stats = {"faces": int(len(tri)) + prev.get("faces", 0),
+                "suspect_faces": int(len(sf)) + prev.get("suspect_faces", 0),
+                "bad_hull": int(len(bh)) + prev.get("bad_hull", 0),
+                "nn_queries": int(len(nq)) + prev.get("nn_queries", 0),
+                "grid_tested": int(len(rest)) + prev.get("grid_tested", 0),
+                "windows": prev.get("windows", 0) + int(window),
+                "window_points": prev.get("window_points", 0) + (
+                    int(np.count_nonzero(np.bincount(tri.ravel(), minlength=len(xy))))
+                    if window else 0)}
     return st
 
 
-def answer_queries(frame, grid, queries, regions, exclude=None):
+def _window_misses(st, fidx, ccx, ccy, rad, he):
+    """Local points outside the window that break its faces or hull edges at open vertices."""
+    from scipy.spatial import cKDTree
+
+    tri, xy = st.tri, st.xy
+    inwin = np.zeros(len(xy), dtype=bool)
+    inwin[tri.ravel()] = True
+    miss = []
+    if len(fidx):
+        tree = st._tree if getattr(st, "_tree", None) is not None else cKDTree(xy)
+        st._tree = tree
+        fin = np.isfinite(rad)
+        kk = min(_ANSWERS, len(xy))
+        dist, idx = tree.query(np.column_stack([ccx[fin], ccy[fin]]), k=kk)
+        idx = idx.reshape(-1, kk)
+        dist = dist.reshape(-1, kk)
+        rows = np.repeat(np.flatnonzero(fin), kk)
+        cand = idx.ravel()
+        ok = (dist.ravel() <= rad[rows]) & ~inwin[cand]
+        rows, cand = rows[ok], cand[ok]
+        if len(cand):
+            abc = xy[tri[fidx[rows]]]
+            bad = incircle_sign(abc[:, 0], abc[:, 1], abc[:, 2], xy[cand]) >= 0
+            miss.append(cand[bad])
+        if (~fin).any():
+            return np.flatnonzero(~inwin)
+    if len(he):
+        out = np.flatnonzero(~inwin)
+        org = tri.ravel()[he]
+        dst = tri[:, _NEXT].ravel()[he]
+        for a_i, b_i in zip(org, dst):
+            a, b = xy[a_i], xy[b_i]
+            e = b - a
+            p = xy[out]
+            cross = e[0] * (p[:, 1] - a[1]) - e[1] * (p[:, 0] - a[0])
+            right = out[cross < 0]
+            if len(right):
+                mid = 0.5 * (a + b)
+                nrm = np.array([e[1], -e[0]]) / np.hypot(*e)
+                pm = xy[right] - mid
+                tau = (np.einsum("ij,ij->i", pm, pm) - np.dot(a - mid, a - mid)) / (
+                    2.0 * (pm @ nrm))
+                miss.append(right[np.argsort(-tau)[:_ANSWERS]])
+    return np.unique(np.concatenate(miss)) if miss else np.zeros(0, np.int64)
+
+
+def incircle_sign(a, b, c, d):
+    """Sign of the incircle determinant: +1 where ``d`` is inside the circle of CCW ``abc``.
+
+    Floating point with Shewchuk's error bound; the few undecided cases are
+    evaluated exactly on integers (the floats scaled to a common power of two),
+    so cocircular points get 0, exactly.
+
+    Examples
+    --------
+    >>> a, b, c = np.array([[0., 0]]), np.array([[1., 0]]), np.array([[0., 1]])
+    >>> incircle_sign(a, b, c, np.array([[1., 1]])), incircle_sign(a, b, c, np.array([[.5, .5]]))
+    (array([0]), array([1]))
+    """
+    a, b, c, d = (np.asarray(v, dtype=np.float64).reshape(-1, 2) for v in (a, b, c, d))
+    adx, ady = a[:, 0] - d[:, 0], a[:, 1] - d[:, 1]
+    bdx, bdy = b[:, 0] - d[:, 0], b[:, 1] - d[:, 1]
+    cdx, cdy = c[:, 0] - d[:, 0], c[:, 1] - d[:, 1]
+    alift, blift, clift = adx * adx + ady * ady, bdx * bdx + bdy * bdy, cdx * cdx + cdy * cdy
+    det = (alift * (bdx * cdy - cdx * bdy) + blift * (cdx * ady - adx * cdy)
+           + clift * (adx * bdy - bdx * ady))
+    perm = (alift * (np.abs(bdx * cdy) + np.abs(cdx * bdy))
+            + blift * (np.abs(cdx * ady) + np.abs(adx * cdy))
+            + clift * (np.abs(adx * bdy) + np.abs(bdx * ady)))
+    eps = np.finfo(np.float64).eps / 2
+    sign = np.sign(det).astype(np.int64)
+    unsure = ~(np.abs(det) > (10.0 + 96.0 * eps) * eps * perm)
+    for i in np.flatnonzero(unsure):
+        sign[i] = _incircle_exact(a[i], b[i], c[i], d[i])
+    return sign
+
+
+def _incircle_exact(a, b, c, d):
+    from fractions import Fraction
+
+    ax, ay, bx, by, cx, cy, dx, dy = (Fraction(float(v)) for v in (*a, *b, *c, *d))
+    adx, ady, bdx, bdy, cdx, cdy = ax - dx, ay - dy, bx - dx, by - dy, cx - dx, cy - dy
+    det = ((adx * adx + ady * ady) * (bdx * cdy - cdx * bdy)
+           + (bdx * bdx + bdy * bdy) * (cdx * ady - adx * cdy)
+           + (cdx * cdx + cdy * cdy) * (adx * bdy - bdx * ady))
+    return (det > 0) - (det < 0)
+
+
+class PointIndex:
+    """A partition's points ready to answer queries: coordinates, cells, a kd-tree.
+
+    Built once per partition (and kept in the cluster) the first time it answers.
+    """
+
+    def __init__(self, frame, grid):
+        from scipy.spatial import cKDTree
+
+        self.frame = frame
+        self.xy = grid.xy(frame) if len(frame) else np.zeros((0, 2))
+        self.gid = frame["gid"].to_numpy(dtype=np.int64)
+        self.ix, self.iy = grid.cells(self.xy) if len(frame) else (np.zeros(0, np.int64),) * 2
+        self.tree = cKDTree(self.xy) if len(frame) else None
+
+
+def answer_queries(index, grid, queries, regions, exclude=None):
     """Answer other partitions' queries from this partition's points.
 
     Parameters
     ----------
-    frame : pandas.DataFrame
+    index : PointIndex
         This partition's points.
     grid : Grid
     queries : dict
@@ -436,35 +612,40 @@ def answer_queries(frame, grid, queries, regions, exclude=None):
         ``asker -> {"points": frame of points found, "disk_empty": keys of disks
         with nothing outside the asker's set, "half_empty": ..., "nn": (gid, dist)}``.
     """
-    from scipy.spatial import cKDTree
-
     out = {}
+    frame = index.frame
     if len(frame) == 0:
         return {k: _empty_answer() for k in queries}
-    xy = grid.xy(frame)
-    gid = frame["gid"].to_numpy(dtype=np.int64)
-    ix, iy = grid.cells(xy)
+    xy, gid, ix, iy, tree = index.xy, index.gid, index.ix, index.iy, index.tree
     alive = np.ones(len(gid), dtype=bool) if exclude is None else ~_in_sorted(gid, exclude)
-    tree = None
     for asker, q in queries.items():
         mine = alive & ~regions[asker].contains(ix, iy)
         if len(q.get("x_gid", ())):
             mine &= ~_in_sorted(gid, np.sort(q["x_gid"]))
         found = []
         ans = {"nn_gid": np.zeros(0, np.int64), "nn_dist": np.zeros(0)}
-        if "disk" in q or "nn" in q:
-            if tree is None:
-                tree = cKDTree(xy)
         if "disk" in q:
+            # The points of this partition nearest to the disk's centre come first: if
+            # the nearest is not inside the circle, none is.  Points inside (or on) the
+            # circle are outside the asker's set (its face is Delaunay there), so each is
+            # a real conflict; at most the deepest _ANSWERS are sent per disk.
             dq = q["disk"]
             centres = np.column_stack([dq["cx"], dq["cy"]])
-            kk = min(_ANSWERS * 4, len(gid))
+            kk = min(_ANSWERS, len(gid))
             fin = np.isfinite(dq["rad"])
-            for i in np.flatnonzero(fin):
-                dist, idx = tree.query(centres[i], k=kk, distance_upper_bound=dq["rad"][i])
-                idx = np.atleast_1d(idx)[np.isfinite(np.atleast_1d(dist))]
-                idx = idx[mine[idx]][:_ANSWERS]
-                found.append(idx)
+            dist, idx = tree.query(centres[fin], k=kk, distance_upper_bound=np.inf)
+            dist = dist.reshape(-1, kk)
+            idx = idx.reshape(-1, kk)
+            rows = np.repeat(np.flatnonzero(fin), kk)
+            cand = idx.ravel()
+            ok = np.isfinite(dist.ravel()) & (dist.ravel() <= dq["rad"][rows])
+            rows, cand = rows[ok], cand[ok]
+            ok = mine[cand]
+            rows, cand = rows[ok], cand[ok]
+            if len(cand):
+                abc = dq["abc"][rows]
+                inside = incircle_sign(abc[:, 0], abc[:, 1], abc[:, 2], xy[cand]) >= 0
+                found.append(cand[inside])
             if (~fin).any():  # a flat face's disk: any points beyond will do
                 found.append(np.flatnonzero(mine)[:_ANSWERS])
         if "half" in q:
@@ -509,11 +690,15 @@ def _empty_answer():
 
 
 def repair(st, answers, region, occ, hull, grid, home_of, backend="auto"):
-    """Take the answers to a partition's queries and analyse it again.
+    """Take the answers to a partition's queries and analyse its open vertices again.
 
-    Queries with nothing new are proved (their faces and hull edges are
-    global); new points join the local set (not owned) and the partition is
-    triangulated again.
+    A face or hull edge asked about is proved if it survives the new points:
+    each answering partition sent the points of its own inside the disk,
+    deepest first (its nearest to the centre is either inside or shows that
+    none is), now local; the same for the points beyond a hull edge.  New
+    points join the local set (not owned); only a window around the open
+    vertices is triangulated again, grown until no local point outside it
+    breaks one of its faces there.
     """
     q = st.queries
     new = [a["points"].assign(home=home_of[j]) for j, a in answers
@@ -532,40 +717,128 @@ def repair(st, answers, region, occ, hull, grid, home_of, backend="auto"):
         alld = np.concatenate([st.nn_dist, dd[first]])
         o = np.argsort(allg, kind="stable")
         st.nn_gid, st.nn_dist = allg[o], alld[o]
-    added = np.zeros(0, np.int64)
-    if new:
-        pts = pd.concat(new, ignore_index=True).drop_duplicates("gid")
-        pts = pts[~np.isin(pts["gid"].to_numpy(), st.gid)]
-        if len(pts):
-            xy_new = grid.xy(pts)
-            # a new point on top of a local one (a duplicate of a point added in an
-            # earlier round) is that point already
-            both = np.vstack([st.xy, xy_new])
-            order = np.lexsort((np.arange(len(both)), both[:, 1], both[:, 0]))
-            sb = both[order]
-            dup = np.zeros(len(both), dtype=bool)
-            dup[order[1:]] = (sb[1:] == sb[:-1]).all(axis=1)
-            fresh = ~dup[len(st.xy):]
-            pts, xy_new = pts[fresh], xy_new[fresh]
-            added = pts["gid"].to_numpy(dtype=np.int64)
-            st.gid = np.concatenate([st.gid, added])
-            st.xy = np.vstack([st.xy, xy_new])
-            sxc, syc = ("sx", "sy") if "sx" in pts.columns else ("wx", "wy")
-            st.src = np.vstack([st.src, np.column_stack([pts[sxc].to_numpy(),
-                                                         pts[syc].to_numpy()])])
-            st.home = np.concatenate([st.home, pts["home"].to_numpy(dtype=np.int64)])
-            st.mult = np.concatenate([st.mult, np.ones(len(pts), np.int64)])
-    # whatever was asked and brought nothing new is proved
     if "disk" in q:
         st.verified_faces = np.unique(np.concatenate([st.verified_faces, q["disk"]["key"]]))
     if "half" in q:
         keys = _edge_keys(q["half"]["a_gid"], q["half"]["b_gid"])
         st.verified_hull = np.unique(np.concatenate([st.verified_hull, keys]))
-    # A face asked about is proved if it survives: each answering partition sent its
-    # deepest points in the disk (or all of them), now local, so none of its other
-    # points is deeper; the same for a hull edge and the points beyond it.
-    st.x_gid = np.concatenate([getattr(st, "x_gid", np.zeros(0, np.int64)), added])
-    return _analyse(st, region, occ, hull, grid, backend, retriangulate=len(added) > 0)
+    added = _add_points(st, new, grid)
+    if len(added) == 0:
+        # nothing new: the same triangulation, its open faces now proved (or asked again)
+        st._tree = None
+        return _analyse(st, region, occ, hull, grid, backend)
+    win = _window(st, added, grid)
+    for _ in range(8):
+        if not _triangulate(st, win, backend):
+            win = np.arange(len(st.gid))
+            if not _triangulate(st, win, backend):
+                return st
+        full = len(win) == len(st.gid)
+        got = _analyse(st, region, occ, hull, grid, backend, window=not full)
+        if isinstance(got, State):
+            st._tree = None
+            return got
+        win = np.union1d(win, got)
+    st._tree = None
+    _triangulate(st, np.arange(len(st.gid)), backend)
+    return _analyse(st, region, occ, hull, grid, backend)
+
+
+def _add_points(st, new, grid):
+    """Append answered points to the local set; returns their local indices."""
+    from scipy.spatial import cKDTree
+
+    if not new:
+        return np.zeros(0, np.int64)
+    pts = pd.concat(new, ignore_index=True).drop_duplicates("gid")
+    pts = pts[~_in_sorted(pts["gid"].to_numpy(dtype=np.int64), _sorted_gid(st))]
+    if len(pts) == 0:
+        return np.zeros(0, np.int64)
+    xy_new = grid.xy(pts)
+    # a new point on top of a local one (a duplicate of a point added in an
+    # earlier round), or of another new one, is that point already
+    _, first = np.unique(xy_new, axis=0, return_index=True)
+    keep = np.zeros(len(xy_new), dtype=bool)
+    keep[first] = True
+    tree_old = getattr(st, "_tree", None)
+    if tree_old is None:
+        tree_old = cKDTree(st.xy)
+    d0, _ = tree_old.query(xy_new, k=1, distance_upper_bound=1e-300)
+    keep &= ~np.isfinite(d0)
+    pts, xy_new = pts[keep], xy_new[keep]
+    if len(pts) == 0:
+        return np.zeros(0, np.int64)
+    n0 = len(st.gid)
+    added = pts["gid"].to_numpy(dtype=np.int64)
+    st.gid = np.concatenate([st.gid, added])
+    st.xy = np.vstack([st.xy, xy_new])
+    sxc, syc = ("sx", "sy") if "sx" in pts.columns else ("wx", "wy")
+    st.src = np.vstack([st.src, np.column_stack([pts[sxc].to_numpy(), pts[syc].to_numpy()])])
+    st.home = np.concatenate([st.home, pts["home"].to_numpy(dtype=np.int64)])
+    st.mult = np.concatenate([st.mult, np.ones(len(pts), np.int64)])
+    st.x_gid = np.concatenate([st.x_gid, added])
+    st._sgid = None
+    # nearest-neighbour distances among the local points, with the newcomers
+    idx_new = np.arange(n0, len(st.gid))
+    r_old = st.r_v
+    tree_new = cKDTree(xy_new)
+    fin = r_old[np.isfinite(r_old)]
+    bound = float(fin.max()) * (1 + 1e-9) if len(fin) and len(fin) == len(r_old) else np.inf
+    d, j = tree_new.query(st.xy[:n0], k=1, distance_upper_bound=bound)
+    near = np.isfinite(d) & (d <= r_old * (1 + 1e-9))
+    r = np.concatenate([r_old, np.full(len(idx_new), np.inf)])
+    if near.any():
+        dd = st.xy[idx_new[j[near]]] - st.xy[np.flatnonzero(near)]
+        r[np.flatnonzero(near)] = np.minimum(r[np.flatnonzero(near)], np.hypot(dd[:, 0], dd[:, 1]))
+    tree_all = cKDTree(st.xy)
+    kk = min(8, len(st.xy))
+    _, jj = tree_all.query(xy_new, k=kk)
+    jj = jj.reshape(len(xy_new), kk)
+    for c in range(kk):
+        other = jj[:, c]
+        ok = other != idx_new
+        dd = st.xy[other[ok]] - st.xy[idx_new[ok]]
+        r[idx_new[ok]] = np.minimum(r[idx_new[ok]], np.hypot(dd[:, 0], dd[:, 1]))
+    st.r_v = r
+    st._tree = tree_all  # the kd-tree of the grown local set, for the window checks
+    return idx_new
+
+
+def _window(st, added, grid):
+    """Local points around the open vertices and the new points: the cells of their boxes."""
+    tri, xy = st.tri, st.xy
+    open_ = st.unresolved
+    boxes = []
+    if len(open_):
+        at = np.zeros(len(xy), dtype=bool)
+        at[open_] = True
+        f = tri[at[tri].any(axis=1)]
+        for j in range(3):
+            boxes.append(np.column_stack([xy[f[:, j]], xy[f[:, j]]]))
+    if len(added):
+        from scipy.spatial import cKDTree
+
+        anchors = open_ if len(open_) else np.flatnonzero(st.home == st.k)
+        _, nearest = cKDTree(xy[anchors]).query(xy[added])
+        a, b = xy[added], xy[anchors[nearest]]
+        boxes.append(np.column_stack([np.minimum(a, b), np.maximum(a, b)]))
+    box = np.vstack(boxes)
+    margin = (st.h + 1) * grid.size
+    lo = grid.cells(box[:, :2] - margin)
+    hi = grid.cells(box[:, 2:] + margin)
+    n_cells = ((hi[0] - lo[0] + 1) * (hi[1] - lo[1] + 1)).sum()
+    if n_cells > 4 * len(xy) + 10_000:  # a window as big as the partition: all of it
+        return np.arange(len(xy))
+    keys = []
+    ny = grid.ny
+    for x0, y0, x1, y1 in zip(lo[0], lo[1], hi[0], hi[1]):
+        gx, gy = np.meshgrid(np.arange(x0, x1 + 1), np.arange(y0, y1 + 1))
+        keys.append((gx * ny + gy).ravel())
+    keys = np.unique(np.concatenate(keys))
+    cx, cy = grid.cells(xy)
+    inside = _in_sorted(cx * ny + cy, keys)
+    inside[added] = True
+    return np.flatnonzero(inside)
 
 
 # ---------------------------------------------------------------------------
@@ -599,22 +872,21 @@ class Patch:
 
 
 def make_patch(st):
-    """The :class:`Patch` of a resolved partition."""
+    """The :class:`Patch` of a resolved partition: its proved faces, thresholds and radii."""
     owned_all = st.home == st.k
-    if st.tri is None or len(st.tri) == 0:
-        tri_all = np.zeros((0, 3), np.int64)
-    else:
-        tri_all = st.tri
-    faces = tri_all[owned_all[tri_all].any(axis=1)] if len(tri_all) else tri_all
+    faces = np.vstack(st.final) if st.final else np.zeros((0, 3), np.int64)
+    if len(faces):
+        faces = faces[_first_of_each(st.gid[faces])]
     # owned points in no face (Qhull leaves out none but numerically doubtful ones)
     # stay as vertices without faces: uncovered at every mu, as in the core
-    lonely = np.setdiff1d(np.flatnonzero(owned_all), faces.ravel())
-    verts = np.union1d(np.unique(faces.ravel()), lonely)
+    used = np.zeros(len(st.gid), dtype=bool)
+    used[faces.ravel()] = True
+    verts = np.flatnonzero(used | owned_all)
     remap = np.full(len(st.gid), -1, dtype=np.int64)
     remap[verts] = np.arange(len(verts))
     tri = remap[faces] if len(faces) else np.zeros((0, 3), np.int64)
     xy = st.xy[verts]
-    r = getattr(st, "r_loc", np.full(len(st.gid), np.inf))[verts].copy()
+    r = (st.r_v if st.r_v is not None else np.full(len(st.gid), np.inf))[verts].copy()
     if len(st.nn_gid):
         pos = np.minimum(np.searchsorted(st.nn_gid, st.gid[verts]), len(st.nn_gid) - 1)
         hit = st.nn_gid[pos] == st.gid[verts]
@@ -627,13 +899,10 @@ def make_patch(st):
     length = np.hypot(d[:, 0], d[:, 1])
     edge_mu = length / (r[org] + r[dst])
     face_mu = edge_mu.reshape(-1, 3).max(axis=1) if len(tri) else np.zeros(0)
-    stats = dict(st.stats, rounds=st.rounds, n_halo=st.n_halo,
-                 n_added=int(len(getattr(st, "x_gid", ()))))
-    return Patch(k=st.k, gid=st.gid[verts], xy=xy,
-                 src=st.src[verts],
-                 mult=st.mult[verts], r=r, owned=owned_all[verts], tri=tri, twin=twin, nb=nb,
-                 edge_mu=edge_mu, face_mu=face_mu,
-                 n_owned_points=int(st.mult[owned_all].sum()), stats=stats)
+    stats = dict(st.stats, rounds=st.rounds, n_halo=st.n_halo, n_added=int(len(st.x_gid)))
+    return Patch(k=st.k, gid=st.gid[verts], xy=xy, src=st.src[verts], mult=st.mult[verts],
+                 r=r, owned=owned_all[verts], tri=tri, twin=twin, nb=nb, edge_mu=edge_mu,
+                 face_mu=face_mu, n_owned_points=int(st.mult[owned_all].sum()), stats=stats)
 
 
 def _canonical_edges(p):
@@ -813,6 +1082,16 @@ def patch_intervals(p, mu_min):
     s, e = _merge_intervals(np.concatenate(starts), np.concatenate(ends))
     keep = e >= mu_min
     return s[keep], e[keep], critical
+
+
+def patch_critical(p):
+    """Largest cover mu of the owned vertices (the core's critical mu is the maximum)."""
+    cover = np.full(len(p.gid), np.inf)
+    if len(p.tri):
+        np.minimum.at(cover, p.tri.ravel(), np.repeat(p.face_mu, 3))
+    oc = cover[p.owned]
+    oc = oc[np.isfinite(oc)]
+    return float(oc.max()) if len(oc) else -np.inf
 
 
 def _face_order(p):
