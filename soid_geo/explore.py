@@ -13,7 +13,7 @@ irregularities against mu, the critical, automatic and current mu marked).
 The widgets are ipywidgets (``pip install soid_geo[explore]``); the same
 object works without a browser: set ``explorer.mu``, call
 :meth:`Explorer.next_change`, read :attr:`Explorer.outline` and
-:attr:`Explorer.counts`.  Without a notebook, ``soid spectrum INPUT --plot``
+:attr:`Explorer.counts`.  Without a notebook, ``soid spectrum INPUT --plot spectrum.png``
 is the static version.
 
 Examples

@@ -157,6 +157,7 @@ class ExploreDock(QgsDockWidget):
         self.output_layer = None
         self.message = ""
         self._build_job = None
+        self._auto_job = None
         self._job = None
         self._wanted = None
         self._generation = 0
@@ -348,18 +349,40 @@ class ExploreDock(QgsDockWidget):
         self.session = session
         lo, hi = session.slider_range()
         self._range = (lo, hi)
-        crit, auto = session.marks()
-        self.slider.set_marks({"critical": self._position(crit), "auto": self._position(auto)})
-        self.marks_label.setText(tr(f"critical μ = {crit:.4g}, auto μ = {auto:.4g}"))
+        self._show_marks()
         bad = [g for g in session.groups if g.diagram is None]
         note = tr(f" ({len(bad)} group(s) without diagram)") if bad else ""
         self._say(tr(f"{session.n_points} points in {len(session.groups)} group(s){note}."))
         self._set_ready(True)
+        self.auto_button.setEnabled(False)
         self.built.emit(True)
         self.set_mu(self.mu)
 
+        # the automatic mu can take as long as the diagram: find it afterwards
+        def auto_done(job):
+            if generation == self._generation:
+                self._auto_job = None
+                if not (job.error or job.cancelled):
+                    self._show_marks()
+                    self.auto_button.setEnabled(True)
+
+        self._auto_job = Job(tr("soid: automatic mu"), session.compute_auto, auto_done).start()
+
+    def _show_marks(self):
+        crit, auto = self.session.marks()
+        marks = {"critical": self._position(crit)}
+        text = tr(f"critical μ = {crit:.4g}")
+        if auto is not None:
+            marks["auto"] = self._position(auto)
+            text += tr(f", auto μ = {auto:.4g}")
+        self.slider.set_marks(marks)
+        self.marks_label.setText(text)
+
     def cancel(self):
         """Cancel the running build (the slider's own work is only ever one short job)."""
+        if self._auto_job is not None:
+            self._auto_job.cancel()
+            self._auto_job = None
         if self._build_job is not None:
             self._build_job.cancel()
             self._build_job = None
@@ -571,7 +594,7 @@ class ExploreDock(QgsDockWidget):
     # -- scripts and tests --------------------------------------------------------
     def busy(self):
         """Whether a build, a reconstruction or a save is running."""
-        return bool(self._build_job or self._job or self._save_tasks)
+        return bool(self._build_job or self._auto_job or self._job or self._save_tasks)
 
     def wait(self, timeout=600.0):
         """Process Qt events until no work is running (for scripts and tests).

@@ -96,6 +96,7 @@ class Group:
         self.xy = xy
         self.diagram = None
         self.events = None
+        self.auto_mu = None
         self.error = None
 
 
@@ -186,12 +187,26 @@ class Session:
                 self.n_built += 1
                 grp.diagram = Diagram(work, **self.diagram_options)
                 grp.events = TopologyEvents(grp.diagram)
-                grp.auto_mu = grp.diagram.auto_mu()
             except GROUP_ERRORS as err:
                 grp.error = group_error_status(err)
             self.groups.append(grp)
             done += len(idx)
             feedback.setProgress(40.0 + 60.0 * done / total)
+        return True
+
+    def compute_auto(self, feedback=None):
+        """Find each group's automatic mu (slow where outliers need a triangulation of their own).
+
+        Kept out of :meth:`build` so the slider is usable first.  Returns
+        False when cancelled.
+        """
+        work = self.working
+        for i, grp in enumerate(work):
+            if feedback is not None:
+                if feedback.isCanceled():
+                    return False
+                feedback.setProgress(100.0 * i / len(work))
+            grp.auto_mu = grp.diagram.auto_mu()
         return True
 
     @property
@@ -200,20 +215,27 @@ class Session:
         return [g for g in self.groups if g.diagram is not None]
 
     def marks(self):
-        """``(critical mu, auto mu)``: the largest over the groups (None without diagram)."""
+        """``(critical mu, auto mu)``: the largest over the groups.
+
+        None without diagram; the auto mu is None until :meth:`compute_auto`.
+        """
         work = self.working
         if not work:
             return None, None
-        return (max(g.diagram.critical_mu for g in work), max(g.auto_mu for g in work))
+        autos = [g.auto_mu for g in work]
+        auto = None if any(a is None for a in autos) else max(autos)
+        return max(g.diagram.critical_mu for g in work), auto
 
     def slider_range(self):
-        """The mu range the slider spans: around 1 and the critical and auto mu."""
-        crit, auto = self.marks()
+        """The mu range the slider spans: from below 1 and the critical mu to twice it.
+
+        The automatic mu is at most a little above the critical mu on clean
+        data; where it is beyond, the box takes any value.
+        """
+        crit, _ = self.marks()
         if crit is None:
             return 0.5, 2.0
-        lo = min(0.5, 0.5 * min(crit, auto))
-        hi = max(2.0, 1.5 * max(crit, auto))
-        return lo, hi
+        return min(0.5, 0.5 * crit), max(2.0, 2.0 * crit)
 
     # -- every mu -------------------------------------------------------------
     def compute(self, mu, feedback=None):
@@ -236,8 +258,12 @@ class Session:
                 continue
             try:
                 r = grp.diagram.reconstruct(float(mu))
-                geom = (outline_geometry(r.rings, grp.xy, self.lonlat)[0] if r.n_parts
-                        else multipolygon([], grp.xy))  # fmt: skip
+                if not r.n_parts:
+                    geom = multipolygon([], grp.xy)
+                elif self.lonlat:  # split at the antimeridian, closed at a pole, as saved
+                    geom = outline_geometry(r.rings, grp.xy, True)[0]
+                else:
+                    geom = fast_multipolygon(r.rings, grp.xy)
             except (SoidError, QgsCsException) as err:
                 rows.append((grp.key, multipolygon([], grp.xy), {}, group_error_status(err)))
                 recs.append(None)
@@ -293,6 +319,67 @@ class Session:
         if "snap" in self.diagram_options:
             params["SNAP"] = self.diagram_options["snap"]
         return params
+
+
+def multipolygon_wkb(rings, xy):
+    """Return the MultiPolygon of core rings over ``xy`` as WKB, built in one vectorised pass.
+
+    The same geometry as :func:`soid_qgis.common.multipolygon` (rings closed
+    on their first vertex, vertices the source points by index), without a
+    Python call per ring: on a million points with 100 000 parts it is
+    about ten times faster, which is what keeps each slider move short.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> sq = np.array([[0.0, 0], [1, 0], [1, 1], [0, 1]])
+    >>> len(multipolygon_wkb([[np.arange(4)]], sq))  # 9 + 9 + 4 + 5 * 16
+    102
+    """
+    flat = [r for part in rings for r in part]
+    n_parts = len(rings)
+    per_part = np.array([len(p) for p in rings], dtype=np.int64)
+    lengths = np.array([len(r) for r in flat], dtype=np.int64) + 1  # closed
+    cat = np.concatenate(flat) if flat else np.zeros(0, dtype=np.int64)
+    ends = np.cumsum(lengths - 1)
+    idx = np.insert(cat, ends, cat[ends - (lengths - 1)]) if flat else cat
+    coords = np.ascontiguousarray(xy[idx], dtype="<f8")
+    ring_bytes = 4 + 16 * lengths
+    part_of_ring = np.repeat(np.arange(n_parts), per_part)
+    before = np.cumsum(ring_bytes) - ring_bytes
+    ring_at = 9 + 9 * (part_of_ring + 1) + before  # each ring's point count
+    first_ring = np.cumsum(per_part) - per_part
+    part_at = 9 + 9 * np.arange(n_parts) + np.concatenate([[0], np.cumsum(ring_bytes)])[first_ring]
+    total = 9 + 9 * n_parts + int(ring_bytes.sum())
+    buf = np.zeros(total, dtype=np.uint8)
+    is_header = np.zeros(total, dtype=bool)
+    head = np.zeros(9, dtype=np.uint8)
+    head[0] = 1
+    head[1:5] = np.array([6], dtype="<u4").view(np.uint8)
+    head[5:9] = np.array([n_parts], dtype="<u4").view(np.uint8)
+    buf[:9] = head
+    is_header[:9] = True
+    ph = np.zeros((n_parts, 9), dtype=np.uint8)
+    ph[:, 0] = 1
+    ph[:, 1:5] = np.array([3], dtype="<u4").view(np.uint8)
+    ph[:, 5:9] = per_part.astype("<u4").view(np.uint8).reshape(-1, 4)
+    at = part_at[:, None] + np.arange(9)
+    buf[at] = ph
+    is_header[at] = True
+    at = ring_at[:, None] + np.arange(4)
+    buf[at] = lengths.astype("<u4").view(np.uint8).reshape(-1, 4)
+    is_header[at] = True
+    buf[~is_header] = coords.view(np.uint8).ravel()  # the rest, in ring order
+    return buf.tobytes()
+
+
+def fast_multipolygon(rings, xy):
+    """Return the QgsGeometry of :func:`multipolygon_wkb`."""
+    from qgis.core import QgsGeometry
+
+    geom = QgsGeometry()
+    geom.fromWkb(multipolygon_wkb(rings, xy))
+    return geom
 
 
 def stack_rows(result):
