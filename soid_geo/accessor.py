@@ -6,6 +6,7 @@ Importing :mod:`soid_geo` (with geopandas installed) registers it::
     out = gdf.soid.outline(mu=1.0)             # one row, a MultiPolygon
     out = gdf.soid.outline(mu="auto", by="species")
     gdf.geometry.soid.outline(mu=1.0)          # the same on a GeoSeries
+    layer = gdf.soid.prepare(by="species")     # triangulate once, query often
 
 The accessor only validates and delegates: each group of points is projected
 into a conformal metric frame (:mod:`soid_geo.crs`), outlined by the core
@@ -26,20 +27,70 @@ with a CRS (lon/lat layers are projected to metres), the layer's own units
 for a layer without CRS.  ``min_hole`` and ``min_part`` are multiples of
 r^2, r the local nearest-neighbour radius, so they need no units.
 
+Reuse.  The costly steps are the Diagram of each group (a Delaunay
+triangulation and its thresholds) and the reconstruction at each mu; both
+are computed once and reused:
+
+* :meth:`SoidAccessor.prepare` returns a :class:`PreparedLayer`: the
+  layer's groups for fixed ``by``, ``snap``, ``crs`` and ``outlier_factor``,
+  with the same methods as the accessor.  Each group is triangulated on
+  first use, and its last :data:`RECONSTRUCTIONS_KEPT` reconstructions are
+  kept, so ``outline``, ``labels``, ``diagram`` and ``irregularities`` at one
+  mu triangulate and reconstruct once (the ``soid`` command line does this).
+  It is a snapshot: later changes to the frame are not seen.
+* The accessor methods themselves keep the prepared groups of the frames
+  they saw last in a small module-level cache, so ``gdf.soid.outline(...)``
+  then ``gdf.soid.labels(...)`` with the same ``by``, ``snap``, ``crs`` and
+  ``outlier_factor`` triangulate once.  An entry is keyed by the frame's
+  identity and those options and checked against a fingerprint of the
+  coordinates, group keys and CRS (a frame changed in place is prepared
+  again); the cache holds no reference to the frame (an entry goes when its
+  frame is garbage-collected) and keeps at most :data:`CACHE_MAX_LAYERS`
+  frames and :data:`CACHE_MAX_POINTS` points, least recently used out
+  first.  A GeoSeries taken afresh each time (``gdf.geometry.soid...``) is
+  a new object each call, so it is prepared each call; keep it in a
+  variable, or use :meth:`~SoidAccessor.prepare`.  :func:`clear_cache`
+  empties the cache.  Warnings about the CRS are given when a layer is
+  prepared, not again on reuse.
+
+Progress.  Every method takes ``progress=``, a callable
+``progress(fraction, message)``: it is called with 0 before the work, then
+after each group and mu with the fraction done (groups weighted by their
+number of points), the last call with 1.  An exception raised in it stops
+the work and propagates (a way to cancel).
+
 Examples
 --------
->>> import numpy as np, geopandas as gpd, soid_geo
->>> xy = np.mgrid[0:10, 0:10].reshape(2, -1).T * 100.0 + [500000.0, 6650000.0]
->>> gdf = gpd.GeoDataFrame(geometry=gpd.points_from_xy(*xy.T), crs="EPSG:32635")
->>> out = gdf.soid.outline(mu=1.0)
->>> out[["n_points", "n_parts", "n_holes", "status"]].to_dict("records")
-[{'n_points': 100, 'n_parts': 1, 'n_holes': 0, 'status': 'ok'}]
->>> round(out.area_m2[0] / 1e4)  # 900 m x 900 m, geodesic, in m^2 / 1e4
-81
+The country sample (lon/lat, EPSG:4326), one outline per country:
+
+>>> import geopandas as gpd, soid_geo
+>>> gdf = gpd.read_file("sample_data/country_samples.gpkg")
+>>> out = gdf.soid.outline(mu="auto", by="name")
+>>> out[["name", "n_parts", "n_holes", "n_uncov", "status"]].values.tolist()
+... # doctest: +NORMALIZE_WHITESPACE
+[['Cyprus', 1, 0, 0, 'ok'], ['Dem. Rep. Congo', 1, 0, 0, 'ok'], ['Mexico', 1, 0, 0, 'ok'],
+ ['Spain', 1, 0, 0, 'ok']]
+>>> out.crs.to_string(), bool(out.geometry.is_valid.all())
+('EPSG:4326', True)
+
+Preparing once, then asking for several things at one mu:
+
+>>> layer = gpd.read_file("sample_data/country_samples.gpkg").soid.prepare(by="name")
+>>> layer.n_built                   # groups and working frames only, so far
+0
+>>> tri = layer.diagram(mu=1.0)     # one Diagram per country, built and kept
+>>> lab = layer.labels(mu=1.0)      # the same Diagrams and reconstructions
+>>> layer.n_built, bool((lab >= 0).all()), tri.name.unique().tolist() == out.name.tolist()
+(4, True, True)
 """
 
+import functools
 import logging
+import threading
+import weakref
+from collections import OrderedDict
 from dataclasses import dataclass, field
+from hashlib import blake2b
 from typing import List, Optional
 
 import geopandas as gpd
@@ -62,7 +113,15 @@ from .errors import (
 )
 from .geometry import rings_to_polygons
 
-__all__ = ["SoidAccessor"]
+__all__ = [
+    "SoidAccessor",
+    "PreparedLayer",
+    "clear_cache",
+    "cache_info",
+    "CACHE_MAX_LAYERS",
+    "CACHE_MAX_POINTS",
+    "RECONSTRUCTIONS_KEPT",
+]
 
 log = logging.getLogger("soid_geo")
 
@@ -71,6 +130,15 @@ _TYPE_NAMES = {
     6: "MultiPolygon", 7: "GeometryCollection",
 }
 _POINT, _MULTIPOINT = 0, 4
+
+#: Frames whose prepared groups the accessor methods keep for reuse.
+CACHE_MAX_LAYERS = 8
+#: Points over all cached frames: a Diagram takes about 0.5 kB per point, its
+#: kept reconstructions about 0.1 kB per point each.  A larger layer is not
+#: cached (hold a :class:`PreparedLayer` instead).
+CACHE_MAX_POINTS = 1_000_000
+#: Reconstructions (distinct ``mu``, ``min_hole``, ``min_part``) kept per group.
+RECONSTRUCTIONS_KEPT = 4
 
 
 def _version():
@@ -83,7 +151,7 @@ def _version():
 # preparing the input: points, groups, frames, diagrams
 
 
-@dataclass
+@dataclass(eq=False)
 class _Group:
     key: tuple                      # values of the by= columns (empty without by=)
     label: str                      # printable key, for messages and provenance
@@ -93,6 +161,38 @@ class _Group:
     frame: object = None            # crs.WorkingFrame
     diagram: Optional[Diagram] = None
     error: Optional[str] = None     # why there is no diagram
+    built: bool = False             # diagram (or error) decided
+    recon: OrderedDict = field(default_factory=OrderedDict, repr=False)
+    lock: object = field(default_factory=threading.Lock, repr=False)
+
+    def build(self, snap, outlier_factor):
+        """The group's Diagram, built on first use; None (and ``error``) if there is none."""
+        if not self.built:
+            if len(self.xy) == 0:
+                self.error = "no points (every geometry of the group is null or empty)"
+            else:
+                try:
+                    self.diagram = Diagram(self.frame.transform(self.xy), snap=snap,
+                                           outlier_factor=outlier_factor)
+                except (DegenerateInputError, InvalidPointsError) as err:
+                    self.error = str(err)
+            self.built = True
+        return self.diagram
+
+    def reconstruct(self, mu, min_hole, min_part):
+        """``diagram.reconstruct``, the last few kept (a threshold query is not free)."""
+        key = (mu, min_hole, min_part)
+        with self.lock:
+            r = self.recon.get(key)
+            if r is not None:
+                self.recon.move_to_end(key)
+                return r
+        r = self.diagram.reconstruct(mu, min_hole=min_hole, min_part=min_part)
+        with self.lock:
+            self.recon[key] = r
+            while len(self.recon) > RECONSTRUCTIONS_KEPT:
+                self.recon.popitem(last=False)
+        return r
 
 
 @dataclass
@@ -107,6 +207,11 @@ class _Input:
     key_frame: pd.DataFrame         # one row per group: the key values
     groups: List[_Group]
     notes: List[str] = field(default_factory=list)
+    codes: Optional[np.ndarray] = None   # group number of each row
+
+    @property
+    def index(self):
+        return self.obj.index
 
 
 def _geometries(obj):
@@ -179,7 +284,8 @@ def _isna(value):
         return False
 
 
-def _prepare(obj, *, by, snap, crs, outlier_factor, build=True):
+def _parse(obj, by):
+    """Points, rows and groups of ``obj``: the cheap, vectorised part of preparing."""
     geoms = _geometries(obj)
     ids = _check_types(geoms, obj.index)
     notes = []
@@ -202,36 +308,46 @@ def _prepare(obj, *, by, snap, crs, outlier_factor, build=True):
     pcode = codes[row]
     order = np.argsort(pcode, kind="stable")
     bounds = np.searchsorted(pcode[order], np.arange(n_groups + 1))
-    source_crs = as_crs(obj.crs)
     groups = []
     for g in range(n_groups):
         key_row = key_frame.iloc[g]
         members = order[bounds[g]:bounds[g + 1]]
-        grp = _Group(tuple(key_row[k] for k in keys), _label(keys, key_row), members,
-                     int(skipped[g]), xy[members])
-        if build:
-            _build(grp, source_crs, crs, snap, outlier_factor)
-        groups.append(grp)
+        groups.append(_Group(tuple(key_row[k] for k in keys), _label(keys, key_row), members,
+                             int(skipped[g]), xy[members]))
     for note in notes:
         log.info(note)
     multi = bool((ids == _MULTIPOINT).any())
-    return _Input(obj, source_crs, xy, row, point, multi, keys, key_frame, groups, notes)
+    return _Input(obj, as_crs(obj.crs), xy, row, point, multi, keys, key_frame, groups, notes,
+                  codes)
 
 
-def _build(grp, source_crs, crs, snap, outlier_factor):
-    if len(grp.xy) == 0:
-        grp.error = "no points (every geometry of the group is null or empty)"
-        return
-    try:
-        grp.frame = working_frame(grp.xy, source_crs, crs)
-    except ExtentError as err:
-        where = "" if grp.label == "all" else f"group {grp.label}: "
-        raise ExtentError(f"{where}{err}") from err
-    try:
-        grp.diagram = Diagram(grp.frame.transform(grp.xy), snap=snap,
-                              outlier_factor=outlier_factor)
-    except (DegenerateInputError, InvalidPointsError) as err:
-        grp.error = str(err)
+def _set_frames(inp, crs):
+    """The working frame of each group (cheap; refuses a group over a hemisphere)."""
+    for grp in inp.groups:
+        if len(grp.xy) == 0:
+            continue
+        try:
+            grp.frame = working_frame(grp.xy, inp.crs, crs)
+        except ExtentError as err:
+            where = "" if grp.label == "all" else f"group {grp.label}: "
+            raise ExtentError(f"{where}{err}") from err
+
+
+def _fingerprint(inp):
+    """Digest of everything the prepared groups depend on: points, rows, groups, keys, CRS."""
+    h = blake2b(digest_size=20)
+    h.update(np.ascontiguousarray(inp.xy, dtype=np.float64).tobytes())
+    h.update(np.ascontiguousarray(inp.row, dtype=np.int64).tobytes())
+    h.update(np.ascontiguousarray(inp.codes, dtype=np.int64).tobytes())
+    if inp.keys:
+        try:
+            digest = pd.util.hash_pandas_object(inp.key_frame, index=False).to_numpy()
+            h.update(digest.tobytes())
+        except TypeError:  # unhashable key values
+            h.update(repr(inp.key_frame.to_numpy().tolist()).encode())
+    h.update(repr(inp.keys).encode())
+    h.update((inp.crs.to_wkt() if inp.crs is not None else "").encode())
+    return h.digest()
 
 
 def _mus(mu, allow_list=True):
@@ -246,13 +362,186 @@ def _mus(mu, allow_list=True):
 
 
 def _check_options(snap, outlier_factor, explode=False):
+    """Validated ``(snap, outlier_factor)`` (the core's own checks, before any work)."""
     if not isinstance(explode, (bool, np.bool_)):
         raise InvalidParameterError(f"explode must be True or False, got {explode!r}")
     try:
         snap = float(snap)
     except (TypeError, ValueError):
         raise InvalidParameterError(f"snap must be a distance >= 0, got {snap!r}") from None
-    return snap
+    if not (np.isfinite(snap) and snap >= 0):
+        raise InvalidParameterError(f"snap must be a distance >= 0, got {snap!r}")
+    if outlier_factor is not None:
+        try:
+            outlier_factor = float(outlier_factor)
+        except (TypeError, ValueError):
+            outlier_factor = np.nan
+        if not outlier_factor > 1:
+            raise InvalidParameterError(
+                f"outlier_factor must be a number above 1 or None, got {outlier_factor!r}")
+    return snap, outlier_factor
+
+
+def _check_progress(progress):
+    if progress is not None and not callable(progress):
+        raise InvalidParameterError(
+            f"progress must be a callable progress(fraction, message) or None, got {progress!r}")
+    return progress
+
+
+class _Ticker:
+    """Calls ``progress(fraction, message)``: 0 first, then after each (group, mu)."""
+
+    def __init__(self, progress, function, groups, n_mus):
+        self.progress = _check_progress(progress)
+        self.function = function
+        self.total = len(groups) * n_mus
+        weights = np.array([max(len(g.xy), 1) for g in groups], dtype=float)
+        self.share = weights / (weights.sum() * n_mus) if len(weights) else weights
+        self.count = 0
+        self.done = 0.0
+        self.labelled = len(groups) > 1 or (len(groups) == 1 and groups[0].label != "all")
+        if self.progress is not None:
+            self.progress(0.0, f"{function}: {len(groups)} group(s)"
+                          + (f", {n_mus} mu" if n_mus > 1 else ""))
+
+    def __call__(self, g, grp, mu=None, r=None):
+        if self.progress is None:
+            return
+        self.count += 1
+        self.done += self.share[g]
+        fraction = 1.0 if self.count >= self.total else min(self.done, 1.0)
+        where = [f"group {grp.label}"] if self.labelled else []
+        if r is not None:
+            where.append(f"mu={r.mu:.4g}" + (" (auto)" if mu == "auto" else ""))
+        elif mu is not None:
+            where.append(f"mu={mu}")
+        self.progress(fraction, f"{self.function}: {', '.join(where) or 'done'} "
+                      f"({self.count}/{self.total})")
+
+
+# ---------------------------------------------------------------------------
+# the cache of prepared groups, per frame
+
+
+@dataclass(eq=False)
+class _Entry:
+    ref: object                     # weakref.ref to the frame
+    fingerprint: bytes
+    groups: List[_Group]
+    n_points: int
+
+
+_CACHE = OrderedDict()              # (id(frame), options) -> _Entry
+_LOCK = threading.Lock()
+_DEAD = []                          # entries whose frame died while _LOCK was held
+
+
+def _pop_if(key, ref):
+    entry = _CACHE.get(key)
+    if entry is not None and entry.ref is ref:
+        del _CACHE[key]
+
+
+def _purge():
+    while _DEAD:
+        _pop_if(*_DEAD.pop())
+
+
+def _forget(key, ref):
+    # A weakref callback: it may run inside a locked section of this very
+    # thread (garbage collection), so it never waits for the lock.
+    if _LOCK.acquire(blocking=False):
+        try:
+            _pop_if(key, ref)
+        finally:
+            _LOCK.release()
+    else:
+        _DEAD.append((key, ref))
+
+
+def _cached_groups(key, obj, fingerprint):
+    with _LOCK:
+        _purge()
+        entry = _CACHE.get(key)
+        if entry is None:
+            return None
+        if entry.ref() is not obj or entry.fingerprint != fingerprint:
+            del _CACHE[key]  # another frame at a reused id, or changed in place
+            return None
+        _CACHE.move_to_end(key)
+        return entry.groups
+
+
+def _cache(key, obj, fingerprint, groups, n_points):
+    if n_points > CACHE_MAX_POINTS or CACHE_MAX_LAYERS < 1:
+        return
+    try:
+        ref = weakref.ref(obj, functools.partial(_forget, key))
+    except TypeError:  # not weak-referenceable: do not cache
+        return
+    with _LOCK:
+        _purge()
+        _CACHE[key] = _Entry(ref, fingerprint, groups, n_points)
+        _CACHE.move_to_end(key)
+        total = sum(e.n_points for e in _CACHE.values())
+        while len(_CACHE) > CACHE_MAX_LAYERS or total > CACHE_MAX_POINTS:
+            _, old = _CACHE.popitem(last=False)
+            total -= old.n_points
+
+
+def clear_cache():
+    """Forget every prepared layer the accessor methods keep for reuse.
+
+    Examples
+    --------
+    >>> clear_cache()
+    >>> cache_info()["layers"]
+    0
+    """
+    with _LOCK:
+        _CACHE.clear()
+        _DEAD.clear()
+
+
+def cache_info():
+    """What the accessor's cache holds: ``layers``, ``points``, ``diagrams`` (built so far).
+
+    Examples
+    --------
+    >>> import geopandas as gpd
+    >>> clear_cache()
+    >>> gdf = gpd.read_file("sample_data/quartic_samples.gpkg", layer="r0_020")
+    >>> n = gdf.soid.outline(mu=1.0).n_parts.iloc[0]   # prepares and caches gdf
+    >>> info = cache_info()
+    >>> info["layers"], info["points"] == len(gdf), info["diagrams"]
+    (1, True, 1)
+    >>> del gdf                                          # the entry goes with the frame
+    >>> cache_info()["layers"]
+    0
+    """
+    with _LOCK:
+        _purge()
+        entries = list(_CACHE.values())
+    return {"layers": len(entries), "points": int(sum(e.n_points for e in entries)),
+            "diagrams": sum(g.diagram is not None for e in entries for g in e.groups)}
+
+
+def _prepared(obj, by, snap, crs, outlier_factor):
+    """The :class:`PreparedLayer` of ``obj``, its groups from the cache where they fit."""
+    snap_f, factor = _check_options(snap, outlier_factor)
+    crs_key = as_crs(crs)
+    inp = _parse(obj, by)
+    key = (id(obj), tuple(inp.keys), snap_f,
+           crs_key.to_wkt() if crs_key is not None else None, factor)
+    fingerprint = _fingerprint(inp)
+    groups = _cached_groups(key, obj, fingerprint)
+    if groups is not None:
+        inp.groups = groups
+    else:
+        _set_frames(inp, crs)
+        _cache(key, obj, fingerprint, inp.groups, len(inp.xy))
+    return PreparedLayer(inp, by=by, snap=snap, crs=crs, outlier_factor=outlier_factor)
 
 
 # ---------------------------------------------------------------------------
@@ -317,7 +606,301 @@ def _measures(inp, grp, rings):
 
 
 # ---------------------------------------------------------------------------
-# the accessor
+# the prepared layer and the accessor
+
+
+class PreparedLayer:
+    """A point layer ready to outline: its groups, working frames and Diagrams.
+
+    Made by :meth:`SoidAccessor.prepare` for fixed ``by``, ``snap``, ``crs``
+    and ``outlier_factor``; its methods are those of the accessor without
+    these options.  Each group is triangulated once, on first use, and its
+    last :data:`RECONSTRUCTIONS_KEPT` reconstructions (per ``mu``,
+    ``min_hole``, ``min_part``) are kept, so asking for the outline, labels,
+    diagram and irregularities at one mu triangulates and reconstructs each
+    group once.  It is a snapshot of the layer when it was prepared: changes
+    to the frame afterwards are not seen (prepare again).
+
+    Attributes
+    ----------
+    groups : list of str
+        The groups, as labelled in provenance (``"all"`` without ``by=``).
+    n_points : int
+        Points used (MultiPoints exploded; null, empty and NaN points left out).
+
+    Examples
+    --------
+    >>> import geopandas as gpd, soid_geo
+    >>> gdf = gpd.read_file("sample_data/country_samples.gpkg")
+    >>> layer = gdf.soid.prepare(by="name")
+    >>> layer.groups
+    ["name='Cyprus'", "name='Dem. Rep. Congo'", "name='Mexico'", "name='Spain'"]
+    >>> layer.outline(mu=[1.0, "auto"]).mu.round(3).tolist()
+    [1.0, 1.0, 1.0, 1.042, 1.0, 1.0, 1.0, 1.0]
+    >>> layer.n_built   # Diagrams built so far: one per group, reused from now on
+    4
+    """
+
+    def __init__(self, inp, *, by=None, snap=0.0, crs=None,
+                 outlier_factor=DEFAULT_OUTLIER_FACTOR):
+        self._inp = inp
+        self._by = by
+        self._params = {"by": by, "snap": snap, "crs": crs, "outlier_factor": outlier_factor}
+        self._snap, self._outlier_factor = _check_options(snap, outlier_factor)
+
+    def __repr__(self):
+        return (f"<PreparedLayer: {len(self._inp.groups)} group(s), {self.n_points} points, "
+                f"{self.n_built} Diagram(s) built>")
+
+    @property
+    def groups(self):
+        """Labels of the groups, in output order."""
+        return [g.label for g in self._inp.groups]
+
+    @property
+    def n_points(self):
+        """Points used, over all groups."""
+        return len(self._inp.xy)
+
+    @property
+    def n_built(self):
+        """Diagrams built so far (groups without one, too small or degenerate, not counted)."""
+        return sum(g.diagram is not None for g in self._inp.groups)
+
+    # -- helpers -------------------------------------------------------------
+    def _diagram(self, grp):
+        return grp.build(self._snap, self._outlier_factor)
+
+    def _reconstructions(self, grp, mus, min_hole, min_part):
+        d = self._diagram(grp)
+        for mu in mus:
+            yield mu, (None if d is None else grp.reconstruct(mu, min_hole, min_part))
+
+    def _attrs(self, function, params):
+        inp = self._inp
+        working = {
+            g.label: (g.frame.description if g.frame is not None else None) for g in inp.groups
+        }
+        crs = inp.crs.to_string() if inp.crs is not None else None
+        return {"soid_geo": schema.provenance(function, params, version=_version(),
+                                              source_crs=crs, working_crs=working,
+                                              notes=inp.notes)}
+
+    def _params_with(self, **params):
+        out = dict(params)
+        out.update(self._params)
+        order = ["mu", "mus", "by", "min_hole", "min_part", "snap", "crs", "explode",
+                 "outlier_factor"]
+        return {k: out[k] for k in order if k in out}
+
+    # -- outline -------------------------------------------------------------
+    def outline(self, mu=1.0, *, min_hole=None, min_part=None, explode=False, progress=None):
+        """Outline the points; see :meth:`SoidAccessor.outline`."""
+        mus = _mus(mu)
+        _check_options(0.0, None, explode)
+        inp = self._inp
+        tick = _Ticker(progress, "outline", inp.groups, len(mus))
+        planar = inp.crs is None
+        cols = [n for n, _ in schema.outline_columns(inp.keys, planar=planar, explode=explode)]
+        records, geoms = [], []
+        for g, grp in enumerate(inp.groups):
+            for mu_in, r in self._reconstructions(grp, mus, min_hole, min_part):
+                recs, gs = _outline_rows(inp, grp, mu_in, r, planar, explode)
+                records += recs
+                geoms += gs
+                tick(g, grp, mu_in, r)
+        frame = pd.DataFrame.from_records(records, columns=cols) if records else pd.DataFrame(
+            columns=cols)
+        frame = _typed(frame, schema.outline_columns(inp.keys, planar=planar, explode=explode),
+                       inp.key_frame)
+        out = gpd.GeoDataFrame(frame, geometry=gpd.GeoSeries(geoms, crs=inp.crs), crs=inp.crs)
+        out.attrs = self._attrs("outline", self._params_with(
+            mu=mu if not isinstance(mu, (np.ndarray, pd.Series)) else list(mu),
+            min_hole=min_hole, min_part=min_part, explode=explode))
+        return out
+
+    # -- labels --------------------------------------------------------------
+    def labels(self, mu=1.0, *, min_hole=None, min_part=None, as_frame=False, progress=None):
+        """Part id of each input point; see :meth:`SoidAccessor.labels`."""
+        (mu,) = _mus(mu, allow_list=False)
+        inp = self._inp
+        tick = _Ticker(progress, "labels", inp.groups, 1)
+        lab = np.full(len(inp.xy), -1, dtype=np.int64)
+        mu_of = np.full(len(inp.xy), np.nan)
+        used = {}
+        for g, grp in enumerate(inp.groups):
+            for _, r in self._reconstructions(grp, [mu], min_hole, min_part):
+                used[grp.label] = None if r is None else float(r.mu)
+                if r is not None:
+                    lab[grp.points] = r.labels
+                    mu_of[grp.points] = r.mu
+                tick(g, grp, mu, r)
+        index = inp.index
+        if inp.multi:
+            names = [index.name or "row", "point"]
+            index = pd.MultiIndex.from_arrays([index[inp.row], inp.point], names=names)
+        else:  # one entry per row: null and empty rows get -1 (and no mu)
+            full = np.full(len(index), -1, dtype=np.int64)
+            full[inp.row] = lab
+            full_mu = np.full(len(index), np.nan)
+            full_mu[inp.row] = mu_of
+            lab, mu_of = full, full_mu
+        if as_frame:
+            out = pd.DataFrame({schema.PART_ID: lab, "mu": mu_of}, index=index)
+        else:
+            out = pd.Series(lab, index=index, name=schema.PART_ID)
+        out.attrs = self._attrs("labels", self._params_with(
+            mu=mu, min_hole=min_hole, min_part=min_part))
+        out.attrs["soid_geo"]["mu_used"] = used
+        return out
+
+    # -- diagram -------------------------------------------------------------
+    def diagram(self, mu=1.0, *, min_hole=None, min_part=None, progress=None):
+        """The kept triangles; see :meth:`SoidAccessor.diagram`."""
+        (mu,) = _mus(mu, allow_list=False)
+        inp = self._inp
+        tick = _Ticker(progress, "diagram", inp.groups, 1)
+        spec = schema.diagram_columns(inp.keys)
+        frames, geoms = [], []
+        for g, grp in enumerate(inp.groups):
+            for _, r in self._reconstructions(grp, [mu], min_hole, min_part):
+                if r is not None and len(r.kept_triangles):
+                    tri = r.kept_triangles
+                    rec = {k: [v] * len(tri) for k, v in zip(inp.keys, grp.key)}
+                    # the core's own part id and threshold of each kept face
+                    rec.update(mu=np.full(len(tri), r.mu), part_id=r.kept_face_part,
+                               face_mu=r.kept_face_mu)
+                    frames.append(pd.DataFrame(rec, columns=[n for n, _ in spec]))
+                    geoms.append(_triangles(inp, grp, tri))
+                tick(g, grp, mu, r)
+        frame = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(
+            columns=[n for n, _ in spec])
+        frame = _typed(frame, spec, inp.key_frame)
+        g = np.concatenate(geoms) if geoms else np.empty(0, dtype=object)
+        out = gpd.GeoDataFrame(frame, geometry=gpd.GeoSeries(g, crs=inp.crs), crs=inp.crs)
+        out.attrs = self._attrs("diagram", self._params_with(
+            mu=mu, min_hole=min_hole, min_part=min_part))
+        return out
+
+    # -- irregularities ------------------------------------------------------
+    def irregularities(self, mu=1.0, *, min_hole=None, min_part=None, progress=None):
+        """Free edges, non-manifold and uncovered points; see the accessor's method."""
+        (mu,) = _mus(mu, allow_list=False)
+        inp = self._inp
+        tick = _Ticker(progress, "irregularities", inp.groups, 1)
+        spec = schema.irregularity_columns(inp.keys)
+        frames, geoms = [], []
+        index = inp.index
+        for g, grp in enumerate(inp.groups):
+            for _, r in self._reconstructions(grp, [mu], min_hole, min_part):
+                if r is not None:
+                    frame, geom = _irregularity_rows(inp, grp, r, spec)
+                    frames.append(frame)
+                    geoms.append(geom)
+                tick(g, grp, mu, r)
+        frame = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(
+            columns=[n for n, _ in spec])
+        frame = _typed(frame, spec, inp.key_frame)
+        if len(frame):
+            frame["row"] = pd.array(frame["row"].tolist(), dtype=index.dtype)
+        g = np.concatenate(geoms) if geoms else np.empty(0, dtype=object)
+        out = gpd.GeoDataFrame(frame, geometry=gpd.GeoSeries(g, crs=inp.crs), crs=inp.crs)
+        out.attrs = self._attrs("irregularities", self._params_with(
+            mu=mu, min_hole=min_hole, min_part=min_part))
+        return out
+
+    # -- spectrum ------------------------------------------------------------
+    def spectrum(self, mus=None, *, progress=None):
+        """The mu-spectrum per group; see :meth:`SoidAccessor.spectrum`."""
+        inp = self._inp
+        tick = _Ticker(progress, "spectrum", inp.groups, 1)
+        spec = schema.spectrum_columns(inp.keys)
+        frames, notes = [], []
+        for g, grp in enumerate(inp.groups):
+            d = self._diagram(grp)
+            if d is None:
+                notes.append(f"group {grp.label}: no diagram ({grp.error})")
+            else:
+                prof = d.profile(mus)
+                rec = {k: [v] * len(prof["mu"]) for k, v in zip(inp.keys, grp.key)}
+                rec.update({k: prof[k] for k in ("mu", "n_parts", "n_holes", "n_free",
+                                                 "n_nonman", "n_uncov")})
+                rec.update(crit_mu=d.critical_mu, auto_mu=d.auto_mu())
+                frames.append(pd.DataFrame(rec, columns=[n for n, _ in spec]))
+            tick(g, grp)
+        frame = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(
+            columns=[n for n, _ in spec])
+        frame = _typed(frame, spec, inp.key_frame)
+        frame.attrs = self._attrs("spectrum", self._params_with(
+            mus=None if mus is None else np.asarray(mus, dtype=float).tolist()))
+        frame.attrs["soid_geo"]["notes"] += notes
+        return frame
+
+
+def _outline_rows(inp, grp, mu_in, r, planar, explode):
+    """Records and geometries of one group at one mu (one row, or one per part)."""
+    base = {k: v for k, v in zip(inp.keys, grp.key)}
+    base["mu"] = r.mu if r is not None else (np.nan if mu_in == "auto" else mu_in)
+    base["n_skipped"] = grp.n_skipped
+    irr = r.irregularities if r is not None else {}
+    tail = {k: int(irr.get(k, 0)) for k in ("n_free", "n_nonman", "n_uncov")}
+    if r is None or r.n_parts == 0:
+        reason = grp.error or (
+            f"no face kept at mu={r.mu:.4g} (every point is covered from "
+            f"mu={grp.diagram.critical_mu:.4g})"
+        )
+        rec = dict(base, n_points=len(grp.xy), n_parts=0, n_holes=0, area_m2=np.nan,
+                   perim_m=np.nan, status=schema.status_empty(reason), **tail)
+        if planar:
+            rec.update(area=np.nan, perim=np.nan)
+        if explode:
+            rec[schema.PART_ID] = -1
+        return [rec], [MultiPolygon() if not explode else shapely.Polygon()]
+    parts = _part_geometries(inp, grp, r.rings)
+    a_m2, p_m, a_pl, p_pl = _measures(inp, grp, r.rings)
+    if not explode:
+        rec = dict(base, n_points=len(grp.xy), n_parts=r.n_parts, n_holes=r.n_holes,
+                   area_m2=float(a_m2.sum()), perim_m=float(p_m.sum()),
+                   status=schema.STATUS_OK, **tail)
+        if planar:
+            rec.update(area=float(a_pl.sum()), perim=float(p_pl.sum()))
+        return [rec], [_multipolygon(parts, check=not _same_plane(grp))]
+    records, geoms = [], []
+    counts = np.bincount(r.labels[r.labels >= 0], minlength=r.n_parts)
+    for pid, geom in enumerate(parts):
+        rec = dict(base, n_points=int(counts[pid]), n_parts=1,
+                   n_holes=len(r.rings[pid]) - 1, area_m2=a_m2[pid],
+                   perim_m=p_m[pid], status=schema.STATUS_OK, **tail)
+        rec[schema.PART_ID] = pid
+        if planar:
+            rec.update(area=a_pl[pid], perim=p_pl[pid])
+        records.append(rec)
+        geoms.append(geom if _same_plane(grp) else _repair(geom))
+    return records, geoms
+
+
+def _irregularity_rows(inp, grp, r, spec):
+    """The irregularity rows of one group at one mu, and their geometries."""
+    irr = r.irregularities
+    fe = np.asarray(irr["free_edges"], dtype=np.int64).reshape(-1, 2)
+    lines = _segments(inp, grp, fe)
+    kinds, first = ["free_edge"] * len(fe), [fe[:, 0]]
+    pts = []
+    for kind, key in (("nonmanifold", "nonmanifold_vertices"),
+                      ("uncovered", "uncovered_points"), ("outlier", "outliers")):
+        idx = np.asarray(irr.get(key, []), dtype=np.int64)
+        kinds += [kind] * len(idx)
+        first.append(idx)
+        pts.append(idx)
+    pidx = np.concatenate(pts)
+    first = np.concatenate(first)
+    glob = grp.points[first]
+    rec = {k: [v] * len(first) for k, v in zip(inp.keys, grp.key)}
+    rec.update(mu=np.full(len(first), r.mu), kind=kinds,
+               row=np.asarray(inp.index[inp.row[glob]], dtype=object),
+               point=inp.point[glob])
+    frame = pd.DataFrame(rec, columns=[n for n, _ in spec])
+    return frame, np.concatenate([lines, shapely.points(grp.xy[pidx])])
 
 
 class SoidAccessor:
@@ -341,8 +924,15 @@ class SoidAccessor:
     crs : CRS-like, optional
         Projected CRS to compute the diagram in instead of the automatic
         choice.  Output stays in the layer's CRS.
-    outlier_factor : float or None, default 3
+    outlier_factor : float or None, default 4
         Outlier policy of ``mu="auto"`` (see :class:`soid_geo.Diagram`).
+    progress : callable, optional
+        ``progress(fraction, message)``, called with 0 first, then after
+        each group and mu, the last time with 1 (see the module notes).
+
+    Repeated calls on the same frame with the same ``by``, ``snap``, ``crs``
+    and ``outlier_factor`` reuse its Diagrams (see the module notes);
+    :meth:`prepare` makes that explicit.
     """
 
     def __init__(self, obj):
@@ -363,31 +953,56 @@ class SoidAccessor:
             )
         self._obj = obj
 
-    # -- helpers -------------------------------------------------------------
-    def _input(self, by, snap, crs, outlier_factor, build=True):
-        snap = _check_options(snap, outlier_factor)
-        return _prepare(self._obj, by=by, snap=snap, crs=crs, outlier_factor=outlier_factor,
-                        build=build)
+    # -- preparing -----------------------------------------------------------
+    def prepare(self, *, by=None, snap=0.0, crs=None, outlier_factor=DEFAULT_OUTLIER_FACTOR):
+        """The layer ready to outline many times: groups, frames, Diagrams built once.
 
-    def _attrs(self, inp, function, params):
-        working = {
-            g.label: (g.frame.description if g.frame is not None else None) for g in inp.groups
-        }
-        crs = inp.crs.to_string() if inp.crs is not None else None
-        return {"soid_geo": schema.provenance(function, params, version=_version(),
-                                              source_crs=crs, working_crs=working,
-                                              notes=inp.notes)}
+        Parameters
+        ----------
+        by, snap, crs, outlier_factor
+            See :class:`SoidAccessor`.
+
+        Returns
+        -------
+        PreparedLayer
+            With the methods ``outline``, ``labels``, ``diagram``,
+            ``irregularities`` and ``spectrum`` of the accessor, minus these
+            options.  Each group is triangulated once, on first use.
+
+        Raises
+        ------
+        GeometryTypeError, InvalidParameterError, CRSError, ExtentError
+            As the methods do, but now, before any triangulation.
+
+        Examples
+        --------
+        >>> import geopandas as gpd, soid_geo
+        >>> gdf = gpd.read_file("sample_data/quartic_samples.gpkg", layer="r0_010")
+        >>> layer = gdf.soid.prepare()
+        >>> layer.outline(mu=1.0)[["n_parts", "n_holes"]].values.tolist()
+        [[2, 0]]
+        >>> layer.irregularities(mu=1.0).empty, layer.n_built
+        (True, 1)
+        """
+        return _prepared(self._obj, by, snap, crs, outlier_factor)
+
+    def _input(self, by, snap, crs, outlier_factor, build=True):
+        layer = self.prepare(by=by, snap=snap, crs=crs, outlier_factor=outlier_factor)
+        if build:
+            for grp in layer._inp.groups:
+                layer._diagram(grp)
+        return layer._inp
 
     def _reconstructions(self, grp, mus, min_hole, min_part):
         for mu in mus:
             if grp.diagram is None:
                 yield mu, None
             else:
-                yield mu, grp.diagram.reconstruct(mu, min_hole=min_hole, min_part=min_part)
+                yield mu, grp.reconstruct(mu, min_hole, min_part)
 
     # -- outline -------------------------------------------------------------
     def outline(self, mu=1.0, *, by=None, min_hole=None, min_part=None, snap=0.0, crs=None,
-                explode=False, outlier_factor=DEFAULT_OUTLIER_FACTOR):
+                explode=False, outlier_factor=DEFAULT_OUTLIER_FACTOR, progress=None):
         """Outline the points as (Multi)Polygons with holes.
 
         Parameters
@@ -399,7 +1014,7 @@ class SoidAccessor:
             One row per part (``part_id`` as in :meth:`labels`) instead of
             one MultiPolygon per group; an empty group keeps one row with
             ``part_id`` -1.
-        by, min_hole, min_part, snap, crs, outlier_factor
+        by, min_hole, min_part, snap, crs, outlier_factor, progress
             See :class:`SoidAccessor`.
 
         Returns
@@ -421,125 +1036,80 @@ class SoidAccessor:
 
         Examples
         --------
-        >>> import numpy as np, geopandas as gpd, soid_geo
-        >>> xy = np.mgrid[0:6, 0:6].reshape(2, -1).T.astype(float)
-        >>> gdf = gpd.GeoDataFrame({"g": np.repeat(["a", "b"], 18)},
-        ...                        geometry=gpd.points_from_xy(*xy.T))
-        >>> out = gdf.soid.outline(mu=[1.0, 1.2], by="g")
-        >>> out[["g", "mu", "n_parts", "area"]].values.tolist()
-        [['a', 1.0, 1, 10.0], ['a', 1.2, 1, 10.0], ['b', 1.0, 1, 10.0], ['b', 1.2, 1, 10.0]]
+        The quartic sample (no CRS: planar ``area`` in its own units) has
+        two components and no hole, which mu = 1 recovers; at mu = 0.9 a
+        part breaks off and false holes open:
+
+        >>> import geopandas as gpd, soid_geo
+        >>> gdf = gpd.read_file("sample_data/quartic_samples.gpkg", layer="r0_010")
+        >>> out = gdf.soid.outline(mu=[0.9, 1.0])
+        >>> out[["mu", "n_parts", "n_holes", "n_uncov", "status"]].values.tolist()
+        [[0.9, 3, 42, 0, 'ok'], [1.0, 2, 0, 0, 'ok']]
+        >>> parts = gdf.soid.outline(mu=1.0, explode=True)
+        >>> parts[["part_id", "n_points"]].values.tolist()
+        [[0, 1601], [1, 213]]
         """
-        mus = _mus(mu)
+        _mus(mu)
         _check_options(snap, outlier_factor, explode)
-        inp = self._input(by, snap, crs, outlier_factor)
-        planar = inp.crs is None
-        cols = [n for n, _ in schema.outline_columns(inp.keys, planar=planar, explode=explode)]
-        records, geoms = [], []
-        for grp in inp.groups:
-            for mu_in, r in self._reconstructions(grp, mus, min_hole, min_part):
-                base = {k: v for k, v in zip(inp.keys, grp.key)}
-                base["mu"] = r.mu if r is not None else (np.nan if mu_in == "auto" else mu_in)
-                base["n_skipped"] = grp.n_skipped
-                irr = r.irregularities if r is not None else {}
-                tail = {k: int(irr.get(k, 0)) for k in ("n_free", "n_nonman", "n_uncov")}
-                if r is None or r.n_parts == 0:
-                    reason = grp.error or (
-                        f"no face kept at mu={r.mu:.4g} (every point is covered from "
-                        f"mu={grp.diagram.critical_mu:.4g})"
-                    )
-                    rec = dict(base, n_points=len(grp.xy), n_parts=0, n_holes=0,
-                               area_m2=np.nan, perim_m=np.nan, status=schema.status_empty(reason),
-                               **tail)
-                    if planar:
-                        rec.update(area=np.nan, perim=np.nan)
-                    if explode:
-                        rec[schema.PART_ID] = -1
-                    records.append(rec)
-                    geoms.append(MultiPolygon() if not explode else shapely.Polygon())
-                    continue
-                parts = _part_geometries(inp, grp, r.rings)
-                a_m2, p_m, a_pl, p_pl = _measures(inp, grp, r.rings)
-                if explode:
-                    counts = np.bincount(r.labels[r.labels >= 0], minlength=r.n_parts)
-                    for pid, geom in enumerate(parts):
-                        rec = dict(base, n_points=int(counts[pid]), n_parts=1,
-                                   n_holes=len(r.rings[pid]) - 1, area_m2=a_m2[pid],
-                                   perim_m=p_m[pid], status=schema.STATUS_OK, **tail)
-                        rec[schema.PART_ID] = pid
-                        if planar:
-                            rec.update(area=a_pl[pid], perim=p_pl[pid])
-                        records.append(rec)
-                        geoms.append(geom if _same_plane(grp) else _repair(geom))
-                else:
-                    rec = dict(base, n_points=len(grp.xy), n_parts=r.n_parts,
-                               n_holes=r.n_holes, area_m2=float(a_m2.sum()),
-                               perim_m=float(p_m.sum()), status=schema.STATUS_OK, **tail)
-                    if planar:
-                        rec.update(area=float(a_pl.sum()), perim=float(p_pl.sum()))
-                    records.append(rec)
-                    geoms.append(_multipolygon(parts, check=not _same_plane(grp)))
-        frame = pd.DataFrame.from_records(records, columns=cols) if records else pd.DataFrame(
-            columns=cols)
-        frame = _typed(frame, schema.outline_columns(inp.keys, planar=planar, explode=explode),
-                       inp.key_frame)
-        out = gpd.GeoDataFrame(frame, geometry=gpd.GeoSeries(geoms, crs=inp.crs), crs=inp.crs)
-        out.attrs = self._attrs(inp, "outline", {
-            "mu": mu if not isinstance(mu, (np.ndarray, pd.Series)) else list(mu), "by": by,
-            "min_hole": min_hole, "min_part": min_part, "snap": snap, "crs": crs,
-            "explode": explode, "outlier_factor": outlier_factor})
-        return out
+        _check_progress(progress)
+        return self.prepare(by=by, snap=snap, crs=crs, outlier_factor=outlier_factor).outline(
+            mu, min_hole=min_hole, min_part=min_part, explode=explode, progress=progress)
 
     # -- labels --------------------------------------------------------------
     def labels(self, mu=1.0, *, by=None, min_hole=None, min_part=None, snap=0.0, crs=None,
-               outlier_factor=DEFAULT_OUTLIER_FACTOR):
+               outlier_factor=DEFAULT_OUTLIER_FACTOR, as_frame=False, progress=None):
         """Part id of each input point at ``mu``, -1 where no part covers it.
 
         The ids are those of ``outline(..., explode=True)`` (per group with
         ``by=``).  A point on two touching parts gets the lower part id.
-        Points of null or empty geometries, points left out as outliers
-        (``mu="auto"``) and uncovered points get -1.
+        Points of null or empty geometries and uncovered points get -1; an
+        outlier left out by ``mu="auto"`` gets the id of the part it falls
+        in, -1 outside every part.
+
+        Parameters
+        ----------
+        as_frame : bool, default False
+            Return a DataFrame with ``part_id`` and ``mu``, the mu used for
+            the point's group (the automatic one for ``"auto"``; NaN where the
+            group has no diagram or the row no point).
+        by, min_hole, min_part, snap, crs, outlier_factor, progress
+            See :class:`SoidAccessor`.
 
         Returns
         -------
-        pandas.Series of int64
+        pandas.Series of int64 (or DataFrame with ``as_frame=True``)
             Aligned with the layer's index when every geometry is a Point (or
             null/empty); with a (row, point) MultiIndex, one entry per point,
             as soon as a row is a MultiPoint (null/empty rows then have no
-            entry).
+            entry).  ``attrs["soid_geo"]["mu_used"]`` maps each group's
+            label (as in ``working_crs``) to the mu used (None without a
+            diagram).
 
         Examples
         --------
-        >>> import numpy as np, geopandas as gpd, soid_geo
-        >>> sq = np.array([[0, 0], [1, 0], [0, 1], [1, 1]], dtype=float)
-        >>> xy = np.vstack([sq, sq + [10, 0]])
-        >>> gdf = gpd.GeoDataFrame(geometry=gpd.points_from_xy(*xy.T))
-        >>> gdf.soid.labels(mu=1.0).tolist()
-        [0, 0, 0, 0, 1, 1, 1, 1]
+        >>> import geopandas as gpd, soid_geo
+        >>> gdf = gpd.read_file("sample_data/quartic_samples.gpkg", layer="r0_010")
+        >>> gdf.soid.labels(mu=1.0).value_counts().sort_index().to_dict()
+        {0: 1601, 1: 213}
+
+        Each country gets its own automatic mu:
+
+        >>> countries = gpd.read_file("sample_data/country_samples.gpkg")
+        >>> lab = countries.soid.labels(mu="auto", by="name", as_frame=True)
+        >>> lab.groupby(countries.name).mu.first().round(3).to_dict()
+        {'Cyprus': 1.0, 'Dem. Rep. Congo': 1.042, 'Mexico': 1.0, 'Spain': 1.0}
+        >>> lab.attrs["soid_geo"]["mu_used"]["name='Spain'"]
+        1.0
         """
-        (mu,) = _mus(mu, allow_list=False)
-        inp = self._input(by, snap, crs, outlier_factor)
-        lab = np.full(len(inp.xy), -1, dtype=np.int64)
-        for grp in inp.groups:
-            for _, r in self._reconstructions(grp, [mu], min_hole, min_part):
-                if r is not None:
-                    lab[grp.points] = r.labels
-        index = inp.obj.index
-        if inp.multi:
-            names = [index.name or "row", "point"]
-            mi = pd.MultiIndex.from_arrays([index[inp.row], inp.point], names=names)
-            out = pd.Series(lab, index=mi, name="part_id")
-        else:
-            full = np.full(len(index), -1, dtype=np.int64)
-            full[inp.row] = lab
-            out = pd.Series(full, index=index, name="part_id")
-        out.attrs = self._attrs(inp, "labels", {
-            "mu": mu, "by": by, "min_hole": min_hole, "min_part": min_part, "snap": snap,
-            "crs": crs, "outlier_factor": outlier_factor})
-        return out
+        _mus(mu, allow_list=False)
+        _check_options(snap, outlier_factor)
+        _check_progress(progress)
+        return self.prepare(by=by, snap=snap, crs=crs, outlier_factor=outlier_factor).labels(
+            mu, min_hole=min_hole, min_part=min_part, as_frame=as_frame, progress=progress)
 
     # -- diagram -------------------------------------------------------------
     def diagram(self, mu=1.0, *, by=None, min_hole=None, min_part=None, snap=0.0, crs=None,
-                outlier_factor=DEFAULT_OUTLIER_FACTOR):
+                outlier_factor=DEFAULT_OUTLIER_FACTOR, progress=None):
         """The kept Delaunay triangles at ``mu``, for display.
 
         Returns
@@ -548,48 +1118,32 @@ class SoidAccessor:
             One triangle per row (split at the antimeridian where a lon/lat
             triangle crosses it), columns as
             :func:`soid_geo.schema.diagram_columns`: ``part_id`` (the part
-            the triangle belongs to) and ``face_mu`` (the mu from which it is
-            kept; null for faces of the outlier-free triangulation of
-            ``mu="auto"``).
+            the triangle belongs to, as in :meth:`labels`) and ``face_mu``
+            (the mu from which it is kept; for ``mu="auto"`` with outliers,
+            its threshold in the outlier-free triangulation).
 
         Examples
         --------
-        >>> import numpy as np, geopandas as gpd, soid_geo
-        >>> xy = np.mgrid[0:3, 0:3].reshape(2, -1).T.astype(float)
-        >>> tri = gpd.GeoDataFrame(geometry=gpd.points_from_xy(*xy.T)).soid.diagram(mu=1.0)
-        >>> len(tri), float(tri.area.sum())
-        (8, 4.0)
+        The Helsinki buildings (lon/lat) at the automatic mu: every kept
+        triangle has its threshold, at most the mu used:
+
+        >>> import geopandas as gpd, soid_geo
+        >>> gdf = gpd.read_file("sample_data/helsinki_buildings.gpkg")
+        >>> tri = gdf.soid.diagram(mu="auto")
+        >>> list(tri.columns)
+        ['mu', 'part_id', 'face_mu', 'geometry']
+        >>> bool((tri.face_mu <= tri.mu).all()), tri.part_id.unique().tolist()
+        (True, [0])
         """
-        (mu,) = _mus(mu, allow_list=False)
-        inp = self._input(by, snap, crs, outlier_factor)
-        spec = schema.diagram_columns(inp.keys)
-        frames, geoms = [], []
-        for grp in inp.groups:
-            for _, r in self._reconstructions(grp, [mu], min_hole, min_part):
-                if r is None or len(r.kept_triangles) == 0:
-                    continue
-                tri = r.kept_triangles
-                d = grp.diagram
-                part = r.labels[tri].max(axis=1)
-                fmu = _face_mu(tri, d.triangles, d.face_mu)
-                g = _triangles(inp, grp, tri)
-                rec = {k: [v] * len(tri) for k, v in zip(inp.keys, grp.key)}
-                rec.update(mu=np.full(len(tri), r.mu), part_id=part, face_mu=fmu)
-                frames.append(pd.DataFrame(rec, columns=[n for n, _ in spec]))
-                geoms.append(g)
-        frame = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(
-            columns=[n for n, _ in spec])
-        frame = _typed(frame, spec, inp.key_frame)
-        g = np.concatenate(geoms) if geoms else np.empty(0, dtype=object)
-        out = gpd.GeoDataFrame(frame, geometry=gpd.GeoSeries(g, crs=inp.crs), crs=inp.crs)
-        out.attrs = self._attrs(inp, "diagram", {
-            "mu": mu, "by": by, "min_hole": min_hole, "min_part": min_part, "snap": snap,
-            "crs": crs, "outlier_factor": outlier_factor})
-        return out
+        _mus(mu, allow_list=False)
+        _check_options(snap, outlier_factor)
+        _check_progress(progress)
+        return self.prepare(by=by, snap=snap, crs=crs, outlier_factor=outlier_factor).diagram(
+            mu, min_hole=min_hole, min_part=min_part, progress=progress)
 
     # -- irregularities ------------------------------------------------------
     def irregularities(self, mu=1.0, *, by=None, min_hole=None, min_part=None, snap=0.0,
-                       crs=None, outlier_factor=DEFAULT_OUTLIER_FACTOR):
+                       crs=None, outlier_factor=DEFAULT_OUTLIER_FACTOR, progress=None):
         """Free edges, non-manifold vertices, uncovered points and outliers at ``mu``.
 
         Returns
@@ -603,60 +1157,25 @@ class SoidAccessor:
 
         Examples
         --------
-        At mu = 0.6 the sides of a unit square are kept (1 / (1 + 1) <= 0.6)
-        but not its diagonal (1.41 / 2 > 0.6): four free edges and no face, so
-        no point is covered.
+        Below mu = 1 the quartic sample is not regular yet:
 
-        >>> import numpy as np, geopandas as gpd, soid_geo
-        >>> xy = np.array([[0, 0], [1, 0], [0, 1], [1, 1]], dtype=float)
-        >>> gdf = gpd.GeoDataFrame(geometry=gpd.points_from_xy(*xy.T))
-        >>> gdf.soid.irregularities(mu=0.6).kind.value_counts().to_dict()
-        {'free_edge': 4, 'uncovered': 4}
+        >>> import geopandas as gpd, soid_geo
+        >>> gdf = gpd.read_file("sample_data/quartic_samples.gpkg", layer="r0_010")
+        >>> gdf.soid.irregularities(mu=0.8).kind.value_counts().to_dict()
+        {'free_edge': 178, 'nonmanifold': 167, 'uncovered': 15}
+        >>> len(gdf.soid.irregularities(mu=1.0))
+        0
         """
-        (mu,) = _mus(mu, allow_list=False)
-        inp = self._input(by, snap, crs, outlier_factor)
-        spec = schema.irregularity_columns(inp.keys)
-        frames, geoms = [], []
-        index = inp.obj.index
-        for grp in inp.groups:
-            for _, r in self._reconstructions(grp, [mu], min_hole, min_part):
-                if r is None:
-                    continue
-                irr = r.irregularities
-                fe = np.asarray(irr["free_edges"], dtype=np.int64).reshape(-1, 2)
-                lines = _segments(inp, grp, fe)
-                kinds, first = ["free_edge"] * len(fe), list(fe[:, 0])
-                pts = []
-                for kind, key in (("nonmanifold", "nonmanifold_vertices"),
-                                  ("uncovered", "uncovered_points"), ("outlier", "outliers")):
-                    idx = np.asarray(irr.get(key, []), dtype=np.int64)
-                    kinds += [kind] * len(idx)
-                    first += list(idx)
-                    pts.append(idx)
-                pidx = np.concatenate(pts)
-                first = np.asarray(first, dtype=np.int64)
-                glob = grp.points[first]
-                rec = {k: [v] * len(first) for k, v in zip(inp.keys, grp.key)}
-                rec.update(mu=np.full(len(first), r.mu), kind=kinds,
-                           row=np.asarray(index[inp.row[glob]], dtype=object),
-                           point=inp.point[glob])
-                frames.append(pd.DataFrame(rec, columns=[n for n, _ in spec]))
-                geoms.append(np.concatenate([lines, shapely.points(grp.xy[pidx])]))
-        frame = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(
-            columns=[n for n, _ in spec])
-        frame = _typed(frame, spec, inp.key_frame)
-        if len(frame):
-            frame["row"] = pd.array(frame["row"].tolist(), dtype=index.dtype)
-        g = np.concatenate(geoms) if geoms else np.empty(0, dtype=object)
-        out = gpd.GeoDataFrame(frame, geometry=gpd.GeoSeries(g, crs=inp.crs), crs=inp.crs)
-        out.attrs = self._attrs(inp, "irregularities", {
-            "mu": mu, "by": by, "min_hole": min_hole, "min_part": min_part, "snap": snap,
-            "crs": crs, "outlier_factor": outlier_factor})
-        return out
+        _mus(mu, allow_list=False)
+        _check_options(snap, outlier_factor)
+        _check_progress(progress)
+        return self.prepare(by=by, snap=snap, crs=crs,
+                            outlier_factor=outlier_factor).irregularities(
+            mu, min_hole=min_hole, min_part=min_part, progress=progress)
 
     # -- spectrum ------------------------------------------------------------
     def spectrum(self, mus=None, *, by=None, snap=0.0, crs=None,
-                 outlier_factor=DEFAULT_OUTLIER_FACTOR):
+                 outlier_factor=DEFAULT_OUTLIER_FACTOR, progress=None):
         """Critical mu, automatic mu and the irregularities along mu, per group.
 
         Parameters
@@ -664,6 +1183,8 @@ class SoidAccessor:
         mus : array_like, optional
             The mu values to evaluate (default: around the critical and the
             automatic mu, see :meth:`soid_geo.Diagram.profile`).
+        by, snap, crs, outlier_factor, progress
+            See :class:`SoidAccessor` (``progress`` is called per group).
 
         Returns
         -------
@@ -676,33 +1197,18 @@ class SoidAccessor:
 
         Examples
         --------
-        >>> import numpy as np, geopandas as gpd, soid_geo
-        >>> xy = np.mgrid[0:6, 0:6].reshape(2, -1).T.astype(float)
-        >>> s = gpd.GeoSeries(gpd.points_from_xy(*xy.T)).soid.spectrum([0.5, 1.0])
-        >>> s[["mu", "n_parts", "n_uncov", "crit_mu", "auto_mu"]].round(3).values.tolist()
-        [[0.5, 0.0, 36.0, 0.707, 1.0], [1.0, 1.0, 0.0, 0.707, 1.0]]
+        >>> import geopandas as gpd, soid_geo
+        >>> gdf = gpd.read_file("sample_data/quartic_samples.gpkg", layer="r0_010")
+        >>> s = gdf.soid.spectrum([0.9, 1.0, 1.5])
+        >>> s.mu.tolist(), s.n_parts.tolist(), s.n_holes.tolist(), s.n_nonman.tolist()
+        ([0.9, 1.0, 1.5], [3, 2, 2], [42, 0, 0], [8, 0, 0])
+        >>> s.crit_mu.iloc[0].round(3).item(), s.auto_mu.iloc[0].item()  # 1 is regular
+        (0.853, 1.0)
         """
-        inp = self._input(by, snap, crs, outlier_factor)
-        spec = schema.spectrum_columns(inp.keys)
-        frames = []
-        for grp in inp.groups:
-            d = grp.diagram
-            if d is None:
-                inp.notes.append(f"group {grp.label}: no diagram ({grp.error})")
-                continue
-            prof = d.profile(mus)
-            rec = {k: [v] * len(prof["mu"]) for k, v in zip(inp.keys, grp.key)}
-            rec.update({k: prof[k] for k in ("mu", "n_parts", "n_holes", "n_free", "n_nonman",
-                                             "n_uncov")})
-            rec.update(crit_mu=d.critical_mu, auto_mu=d.auto_mu())
-            frames.append(pd.DataFrame(rec, columns=[n for n, _ in spec]))
-        frame = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(
-            columns=[n for n, _ in spec])
-        frame = _typed(frame, spec, inp.key_frame)
-        frame.attrs = self._attrs(inp, "spectrum", {
-            "mus": None if mus is None else np.asarray(mus, dtype=float).tolist(), "by": by,
-            "snap": snap, "crs": crs, "outlier_factor": outlier_factor})
-        return frame
+        _check_options(snap, outlier_factor)
+        _check_progress(progress)
+        return self.prepare(by=by, snap=snap, crs=crs, outlier_factor=outlier_factor).spectrum(
+            mus, progress=progress)
 
     # -- explore -------------------------------------------------------------
     def explore(self, mu=1.0, *, by=None, snap=0.0, crs=None, widgets=True):
@@ -739,19 +1245,6 @@ def _typed(frame, spec, key_frame):
             continue
         frame[name] = frame[name].astype(dtype)
     return frame
-
-
-def _face_mu(tri, all_tri, all_mu):
-    """Threshold of each kept triangle, by matching vertex triples (NaN if absent)."""
-    def keys(t):
-        t = np.ascontiguousarray(np.sort(np.asarray(t, dtype=np.int64), axis=1))
-        return t.view(np.dtype((np.void, 3 * 8))).ravel()
-
-    ka, kt = keys(all_tri), keys(tri)
-    order = np.argsort(ka)
-    pos = np.minimum(np.searchsorted(ka[order], kt), len(ka) - 1)
-    hit = ka[order][pos] == kt
-    return np.where(hit, np.asarray(all_mu)[order][pos], np.nan)
 
 
 def _triangles(inp, grp, tri):

@@ -1,8 +1,13 @@
 """Point layers for the geo tests: shapes drawn in a local metric frame."""
 
+from pathlib import Path
+
 import numpy as np
 import pyproj
 import shapely
+
+#: The repository's sample_data folder (see sample_data/README.md).
+SAMPLES = Path(__file__).resolve().parents[2] / "sample_data"
 
 
 def hex_sample(polygon, spacing, jitter=0.1, seed=0):

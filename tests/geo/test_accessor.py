@@ -13,7 +13,7 @@ import soid_geo
 from soid_geo import Diagram, schema
 from soid_geo.errors import ExtentError, GeometryTypeError, InvalidMuError, InvalidParameterError
 
-from .helpers import hex_sample, local_frame, ring_with_hole_and_island, to_crs
+from .helpers import SAMPLES, hex_sample, local_frame, ring_with_hole_and_island, to_crs
 
 UTM = "EPSG:32635"
 ORIGIN = np.array([500000.0, 6650000.0])
@@ -232,6 +232,60 @@ def test_diagram_triangles(ring_layer):
     assert sorted(tri.part_id.unique()) == [0, 1]
     for pid, poly in enumerate(ring_layer.soid.outline(mu=1.3, explode=True).geometry):
         assert tri[tri.part_id == pid].area.sum() == pytest.approx(poly.area, rel=1e-9)
+
+
+def test_diagram_of_auto_with_outliers_has_every_threshold_and_part():
+    # the Helsinki buildings have an outlier: mu="auto" uses the outlier-free
+    # triangulation, whose faces are not all faces of the full one
+    gdf = gpd.read_file(SAMPLES / "helsinki_buildings.gpkg")
+    assert (gdf.soid.irregularities(mu="auto").kind == "outlier").any()
+    tri = gdf.soid.diagram(mu="auto")
+    mu = gdf.soid.outline(mu="auto").mu.iloc[0]
+    assert len(tri) and tri.face_mu.notna().all()
+    assert (tri.mu == mu).all() and (tri.face_mu <= mu).all()
+    # with no hole closed, each part is exactly the union of its triangles
+    tri = gdf.soid.diagram(mu="auto", min_hole=0)
+    parts = gdf.soid.outline(mu="auto", min_hole=0, explode=True)
+    assert sorted(tri.part_id.unique()) == parts.part_id.tolist()
+    for pid, poly in zip(parts.part_id, parts.geometry):
+        assert tri[tri.part_id == pid].area.sum() == pytest.approx(poly.area, rel=1e-9)
+
+
+def test_diagram_part_ids_follow_closed_holes_and_dropped_parts(ring_layer):
+    # an island in the hole of a ring: closing the hole merges it into the ring
+    shape = shapely.union(Point(0, 0).buffer(10, 64).difference(Point(0, 0).buffer(5, 64)),
+                          Point(0, 0).buffer(2, 64))
+    gdf = _layer(shape, spacing=0.6)
+    open_hole = gdf.soid.diagram(mu=1.3)
+    assert sorted(open_hole.part_id.unique()) == [0, 1]
+    closed = gdf.soid.diagram(mu=1.3, min_hole=1e6)
+    assert closed.part_id.unique().tolist() == [0] and len(closed) == len(open_hole)
+    assert gdf.soid.outline(mu=1.3, min_hole=1e6).n_parts.iloc[0] == 1
+    assert (gdf.soid.labels(mu=1.3, min_hole=1e6) == 0).all()
+    # dropping the small island of ring_layer: its triangles go, ids as outline's
+    alone = ring_layer.soid.diagram(mu=1.3, min_part=100)
+    parts = ring_layer.soid.outline(mu=1.3, min_part=100, explode=True)
+    assert len(parts) == 1 and alone.part_id.unique().tolist() == [0]
+    assert alone.area.sum() == pytest.approx(parts.geometry.iloc[0].area, rel=1e-9)
+
+
+def test_labels_report_the_mu_used_per_group():
+    countries = gpd.read_file(SAMPLES / "country_samples.gpkg")
+    out = countries.soid.outline(mu="auto", by="name").set_index("name").mu
+    assert out.nunique() > 1  # the groups' automatic mu differ
+    lab = countries.soid.labels(mu="auto", by="name", as_frame=True)
+    assert list(lab.columns) == ["part_id", "mu"] and lab.index.equals(countries.index)
+    assert (lab.mu.to_numpy() == out.loc[countries.name].to_numpy()).all()
+    assert lab.attrs["soid_geo"]["mu_used"] == {f"name={k!r}": v for k, v in out.items()}
+    series = countries.soid.labels(mu="auto", by="name")
+    assert (series == lab.part_id).all() and series.attrs == lab.attrs
+    # a group without diagram: no mu; a null row: no mu either
+    gdf = gpd.GeoDataFrame({"g": ["a"] * 16 + ["b"] * 2 + ["a"]}, geometry=list(
+        shapely.points(np.mgrid[0:4, 0:4].reshape(2, -1).T)) + [Point(9, 9), Point(8, 9), None])
+    lab = gdf.soid.labels(mu=1.0, by="g", as_frame=True)
+    assert lab.mu.iloc[:16].eq(1.0).all() and lab.mu.iloc[16:].isna().all()
+    assert lab.part_id.iloc[16:].eq(-1).all()
+    assert lab.attrs["soid_geo"]["mu_used"] == {"g='a'": 1.0, "g='b'": None}
 
 
 @pytest.mark.filterwarnings("ignore:the layer has no CRS")
