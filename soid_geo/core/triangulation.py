@@ -25,6 +25,10 @@ __all__ = [
 
 _BACKENDS = {}
 
+#: Faces whose doubled area is below this fraction of their longest edge
+#: squared are treated as flat (collinear corners) and dropped.
+FLAT_TOLERANCE = 1e-12
+
 
 def register_backend(name, func, *, priority=0):
     """Register a triangulation backend.
@@ -255,7 +259,16 @@ def triangulate(points, backend="auto"):
     if neighbours is not None:
         neighbours = np.asarray(neighbours, dtype=idt)
     triangles, neighbours, cross = _orient_ccw(points, triangles, neighbours)
-    flat = cross == 0
+    # A face of (nearly) collinear corners is no region, and the sign of its
+    # rounded area is noise: flipping it would overlap its neighbour.  Such
+    # faces only occur on the hull (as Qhull's merged-facet slivers), so they
+    # are dropped, by a bound relative to the face's size.
+    x, y = points[:, 0], points[:, 1]
+    size2 = np.zeros(len(triangles))
+    for i in range(3):  # three vectorised passes, one per edge of every face
+        a, b = triangles[:, i], triangles[:, (i + 1) % 3]
+        np.maximum(size2, (x.take(a) - x.take(b)) ** 2 + (y.take(a) - y.take(b)) ** 2, out=size2)
+    flat = np.abs(cross) <= FLAT_TOLERANCE * size2
     if flat.any() or neighbours is None:
         # A zero-area face is no region; drop it and rebuild adjacency.
         triangles = triangles[~flat]
