@@ -327,7 +327,24 @@ def test_labels_with_mu_list_is_long(gpkg, outdir):
             outdir / "l2.gpkg")
     assert r.exit_code == 0, r.output
     lab = read_out(outdir / "l2.gpkg")
-    assert lab["mu"].dtype.kind == "f" and lab["mu"].isna().sum() == 344
+    # the mu actually used, per group for "auto" (as in the outline layer), never NaN
+    auto = read_out(outdir / "o2.gpkg").set_index("mu")  # rows: auto mu, then 1.2
+    assert lab["mu"].dtype.kind == "f" and lab["mu"].notna().all()
+    first = lab.iloc[:344]
+    assert sorted(first["mu"].unique()) == sorted(auto.index[:1])
+    assert (lab.iloc[344:]["mu"] == 1.2).all()
+
+
+def test_labels_mu_is_per_group_for_auto(gpkg, outdir):
+    r = run("outline", gpkg, outdir / "o.gpkg", "--mu", "auto", "--by", "site",
+            "--labels", outdir / "l.gpkg")
+    assert r.exit_code == 0, r.output
+    out = read_out(outdir / "o.gpkg").set_index("site")["mu"]
+    lab = read_out(outdir / "l.gpkg")
+    assert len(lab) == 344 and lab["mu"].notna().all()
+    assert (lab["mu"].to_numpy() == out.loc[lab["site"]].to_numpy()).all()
+    meta = pyogrio.read_info(outdir / "l.gpkg")["layer_metadata"]
+    assert json.loads(meta["soid_mu_used"]) == {f"site='{k}'": v for k, v in out.items()}
 
 
 def test_multipoint_input_labels(tmp_path, outdir, frame):
@@ -456,7 +473,9 @@ def test_progress_and_verbosity_go_to_stderr(gpkg, outdir):
 
 
 def test_warnings_are_one_line_and_quiet_hides_them(tmp_path, outdir, frame):
-    lonlat_looking = frame.to_crs(4326).set_crs(None, allow_override=True)
+    # moved from (0, 0) to Helsinki: points near (0, 0) degrees are taken as planar
+    helsinki = frame.set_geometry(frame.geometry.translate(2.77e6, 8.43e6))
+    lonlat_looking = helsinki.to_crs(4326).set_crs(None, allow_override=True)
     path = write_frame(lonlat_looking, tmp_path / "nocrs.gpkg")
     r = run("outline", path, outdir / "a.gpkg")
     assert r.exit_code == 0

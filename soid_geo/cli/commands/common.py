@@ -10,7 +10,8 @@ import click
 from ... import io
 from ...errors import InvalidParameterError
 
-__all__ = ["read_points", "check_field", "check_not_input", "command_line", "provenance"]
+__all__ = ["read_points", "check_field", "check_not_input", "command_line", "provenance",
+           "progress_span"]
 
 
 def read_points(path, *, layer=None, where=None, engine="pyogrio", s_srs=None,
@@ -27,6 +28,28 @@ def read_points(path, *, layer=None, where=None, engine="pyogrio", s_srs=None,
         gdf = gdf.set_crs(s_srs, allow_override=True)
         gdf.attrs.update(attrs)
     return gdf
+
+
+def progress_span(bar, lo, hi):
+    """An accessor ``progress(fraction, message)`` that moves ``bar`` from ``lo`` to ``hi``.
+
+    Each step's message goes to the debug log (``-vv``).
+
+    Examples
+    --------
+    >>> seen = []
+    >>> report = progress_span(seen.append, 0.2, 0.6)
+    >>> report(0.0, "outline: 2 group(s)"); report(0.5, "outline: group g='a'")
+    >>> seen
+    [0.2, 0.4]
+    """
+    from ..util import LOG
+
+    def report(fraction, message):
+        LOG.debug("%s", message)
+        bar(lo + (hi - lo) * fraction)
+
+    return report
 
 
 def check_field(gdf, field, option="--by"):

@@ -13,6 +13,8 @@ import os
 from pathlib import Path
 
 import click
+import geopandas as gpd
+import pandas as pd
 
 from ... import io
 from ..options import (
@@ -45,6 +47,7 @@ from .common import (
     check_field,
     check_not_input,
     command_line,
+    progress_span,
     provenance,
     read_points,
 )
@@ -58,9 +61,6 @@ Examples:
       --labels result.gpkg --diagram result.gpkg --explode
   soid outline points.parquet outline.parquet --mu auto --min-hole 20 -progress
 """
-
-# Auxiliary outputs: option name -> (accessor method, layer-name suffix)
-_AUX = {"labels": "labels", "diagram": "diagram", "irregularities": "irregularities"}
 
 
 def _same_file(a, b):
@@ -99,32 +99,51 @@ def _plan_outputs(output, driver, layer_name, aux, if_exists, engine):
     return plans
 
 
-def _aux_frame(gdf, kind, mus, kwargs):
-    """Labels, diagram or irregularities for each mu (concatenated, with a mu column)."""
-    import geopandas as gpd
-    import pandas as pd
+def _labels_frame(gdf, layer, mu, kwargs, progress):
+    """The input points with their ``part_id`` and the ``mu`` used for their group."""
+    lab = layer.labels(mu, as_frame=True, progress=progress, **kwargs)
+    pts = gdf
+    if isinstance(lab.index, pd.MultiIndex):  # MultiPoint rows: one row per point
+        pts = gdf.explode(index_parts=True)
+        pts = pts.loc[lab.index]
+    frame = pts.copy()
+    frame["part_id"] = lab["part_id"].to_numpy()
+    # the value used (per group for "auto"); an input field `mu` is kept as it is
+    name = "mu" if "mu" not in gdf.columns else "soid_mu"
+    if name != "mu":
+        LOG.warning("the input has a field 'mu': the labels layer's mu is in 'soid_mu'")
+    frame[name] = lab["mu"].to_numpy()
+    frame.attrs = dict(lab.attrs)
+    return frame
 
-    frames = []
-    for mu in mus if isinstance(mus, list) else [mus]:
-        if kind == "labels":
-            part = gdf.soid.labels(mu, **kwargs)
-            pts = gdf
-            if isinstance(part.index, pd.MultiIndex):  # MultiPoint rows: one row per point
-                pts = gdf.explode(index_parts=True)
-                pts = pts.loc[part.index]
-            frame = pts.copy()
-            frame["part_id"] = part.to_numpy()
-            frame.attrs = dict(part.attrs)
-        elif kind == "diagram":
-            frame = gdf.soid.diagram(mu, **kwargs)
-        else:
-            frame = gdf.soid.irregularities(mu, **kwargs)
-        if isinstance(mus, list) and "mu" not in frame:
-            # labels of a mu list: one block per mu, told apart by this column
-            # (NaN for "auto", whose value is per group: see the outline layer)
-            frame = frame.copy()
-            frame["mu"] = float("nan") if mu == "auto" else float(mu)
-        frames.append(frame)
+
+def _aux_frames(gdf, layer, kinds, mus, kwargs, progress):
+    """Labels, diagram and irregularities for each mu (concatenated, with a mu column).
+
+    One mu at a time for every kind, so each reconstruction the prepared layer
+    keeps serves all of them.
+    """
+    mu_list = mus if isinstance(mus, list) else [mus]
+    blocks = {kind: [] for kind in kinds}
+    steps = max(1, len(mu_list) * len(kinds))
+    for i, mu in enumerate(mu_list):
+        for j, kind in enumerate(kinds):
+            done = i * len(kinds) + j
+
+            def sub(fraction, message, done=done):
+                progress((done + fraction) / steps, message)
+
+            if kind == "labels":
+                frame = _labels_frame(gdf, layer, mu, kwargs, sub)
+            elif kind == "diagram":
+                frame = layer.diagram(mu, progress=sub, **kwargs)
+            else:
+                frame = layer.irregularities(mu, progress=sub, **kwargs)
+            blocks[kind].append(frame)
+    return {kind: _concat(frames, mus) for kind, frames in blocks.items()}
+
+
+def _concat(frames, mus):
     if len(frames) == 1:
         return frames[0]
     out = pd.concat(frames, ignore_index=True)
@@ -208,15 +227,14 @@ def outline(ctx, input_path, output, mu, by, min_hole, min_part, snap, outlier_f
         bar(0.2)
         LOG.info("read %d features from layer '%s' of '%s'", len(gdf), gdf.attrs["layer"],
                  input_path)
-        # The same options for every accessor call, so labels, diagram and
-        # irregularities match the outline.
-        kwargs = {"by": by, "min_hole": min_hole, "min_part": min_part, "snap": snap,
-                  "crs": crs, "outlier_factor": outlier_factor}
-        frames = {"outline": gdf.soid.outline(mu=mu, explode=explode, **kwargs)}
-        bar(0.6)
-        for i, (kind, _path, _plan) in enumerate(plans[1:]):
-            frames[kind] = _aux_frame(gdf, kind, mu, kwargs)
-            bar(0.6 + 0.15 * (i + 1) / max(1, len(plans) - 1))
+        # One prepared layer for every output: each group is triangulated
+        # once, and labels, diagram and irregularities match the outline.
+        layer = gdf.soid.prepare(by=by, snap=snap, crs=crs, outlier_factor=outlier_factor)
+        kwargs = {"min_hole": min_hole, "min_part": min_part}
+        frames = {"outline": layer.outline(mu=mu, explode=explode,
+                                           progress=progress_span(bar, 0.2, 0.65), **kwargs)}
+        kinds = [kind for kind, _path, _plan in plans[1:]]
+        frames.update(_aux_frames(gdf, layer, kinds, mu, kwargs, progress_span(bar, 0.65, 0.75)))
         if t_srs is not None:
             if gdf.crs is None:
                 raise CliError("-t_srs needs an input CRS; assign one with -s_srs",

@@ -30,7 +30,7 @@ from ..options import (
     where_opt,
 )
 from ..util import LOG, Progress, handle_errors, setup_logging
-from .common import check_field, read_points
+from .common import check_field, progress_span, read_points
 
 EXAMPLES = """\b
 Examples:
@@ -194,7 +194,8 @@ def spectrum(ctx, input_path, plot_path, mus, as_csv, by, snap, outlier_factor, 
                           open_options=open_options)
         check_field(gdf, by)
         bar(0.2)
-        table = gdf.soid.spectrum(mus, by=by, snap=snap, crs=crs, outlier_factor=outlier_factor)
+        table = gdf.soid.spectrum(mus, by=by, snap=snap, crs=crs, outlier_factor=outlier_factor,
+                                  progress=progress_span(bar, 0.2, 0.8))
         if table is None or not len(table):
             raise io.EmptyLayerError("no spectrum: the layer has no usable points")
         bar(0.8)
