@@ -27,7 +27,7 @@ from scipy.spatial import ConvexHull  # noqa: E402
 
 import soid_geo  # noqa: E402
 from soid_geo.core.triangulation import (  # noqa: E402
-    available_backends,
+    installed_backends,
     neighbours_from_triangles,
     triangulate,
 )
@@ -147,7 +147,7 @@ def run(markdown=False, timeout=60.0):
     """Check every case with every backend, each in a subprocess under ``timeout``."""
     rows = []
     for name in cases():
-        for be in available_backends():
+        for be in installed_backends():
             try:
                 out = subprocess.run(
                     [sys.executable, __file__, "--one", name, be],

@@ -19,6 +19,7 @@ __all__ = [
     "triangulate",
     "register_backend",
     "available_backends",
+    "installed_backends",
     "neighbours_from_triangles",
     "spatial_order",
 ]
@@ -46,14 +47,19 @@ def register_backend(name, func, *, priority=0):
     _BACKENDS[name] = (priority, func)
 
 
-def available_backends():
-    """Names of the registered backends whose library imports, best first."""
+def installed_backends():
+    """Names of every registered backend whose library imports, "auto" ones first."""
     names = []
     for name, (_, func) in sorted(_BACKENDS.items(), key=lambda kv: -kv[1][0]):
         probe = getattr(func, "available", None)
         if probe is None or probe():
             names.append(name)
     return names
+
+
+def available_backends():
+    """Names of the backends "auto" may use (library importable, priority >= 0), best first."""
+    return [name for name in installed_backends() if _BACKENDS[name][0] >= 0]
 
 
 def _scipy_backend(points):
@@ -113,9 +119,12 @@ def _cdt_backend(points):
 
 _cdt_backend.available = _has_module("pythoncdt")
 
-# "auto" order: measured fastest first (docs/benchmarks.md); scipy always works.
-register_backend("shull", _shull_backend, priority=20)
+# "auto" order: robust and fast first (docs/benchmarks.md); scipy always works.
+# shull is fastest but leaves a point out of every face next to a nearly
+# collinear hull (tests/core/test_backends.py), so "auto" never picks it:
+# it is used only when asked for by name.
 register_backend("pythoncdt", _cdt_backend, priority=10)
+register_backend("shull", _shull_backend, priority=-10)
 
 
 def neighbours_from_triangles(triangles):

@@ -20,6 +20,10 @@ grid_sets = st.integers(4, 60).flatmap(
     lambda n: arrays(np.int64, (n, 2), elements=st.integers(0, 8)).map(lambda a: a.astype(float))
 )
 
+# Decimal grids (0.1 steps, far from the origin): collinear triples whose
+# rounded cross products are tiny but not zero.
+decimal_grid_sets = grid_sets.map(lambda a: a * 0.1 + 4321.7)
+
 
 def build(pts):
     try:
@@ -29,7 +33,7 @@ def build(pts):
 
 
 @SETTINGS
-@given(pts=st.one_of(point_sets, grid_sets), q=st.floats(0.0, 1.0))
+@given(pts=st.one_of(point_sets, grid_sets, decimal_grid_sets), q=st.floats(0.0, 1.0))
 def test_valid_and_equal_to_union_of_kept_faces(pts, q):
     d = build(pts)
     spec = d.spectrum()
@@ -39,7 +43,7 @@ def test_valid_and_equal_to_union_of_kept_faces(pts, q):
 
 
 @SETTINGS
-@given(pts=st.one_of(point_sets, grid_sets), extra=st.floats(0.0, 3.0))
+@given(pts=st.one_of(point_sets, grid_sets, decimal_grid_sets), extra=st.floats(0.0, 3.0))
 def test_every_point_covered_at_or_above_critical(pts, extra):
     d = build(pts)
     r = d.reconstruct(d.critical_mu + extra)
