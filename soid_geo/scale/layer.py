@@ -52,6 +52,7 @@ from .local import (
     patch_critical,
     patch_intervals,
     patch_outliers,
+    patch_part_counts,
     patch_uncovered_in,
     repair,
     select_halo,
@@ -299,7 +300,8 @@ def outline_layer(ddf, geometry, crs, mu, options, npartitions=None):
             mu_val = auto_cache["mu"]
         else:
             view, mu_val = full, float(mu_in)
-        records.append(_at_mu(view, mu_val, float(min_hole), float(min_part)))
+        records.append(_at_mu(view, mu_val, float(min_hole), float(min_part),
+                              explode=bool(options["explode"])))
     critical = _critical(full)
     clock("seconds_mu")
     out = _frame(records, mus, critical, n_points, n_skipped, crs, working, options)
@@ -656,31 +658,36 @@ def _critical(patches):
     return float(max(vals)) if vals else float("nan")
 
 
-def _at_mu(patches, mu, min_hole, min_part):
+def _at_mu(patches, mu, min_hole, min_part, explode=False):
     recs = dask.compute(*[dask.delayed(patch_boundary)(p, mu) for p in patches])
     rings = assemble(recs, min_hole, min_part)
     n_uncov = sum(r["n_uncov"] for r in recs)
     if rings.closed_holes and n_uncov:
         n_uncov -= sum(dask.compute(*[dask.delayed(patch_uncovered_in)(p, mu, rings.closed_holes)
                                       for p in patches]))
+    counts = None
+    if explode and rings.n_parts:
+        from ..geometry import rings_to_polygons
+
+        polys = rings_to_polygons(rings.parts, rings.xy)
+        got = dask.compute(*[dask.delayed(patch_part_counts)(p, polys) for p in patches])
+        counts = np.sum(got, axis=0)
     return {"mu": mu, "rings": rings, "n_free": sum(r["n_free"] for r in recs),
-            "n_nonman": sum(r["n_nonman"] for r in recs), "n_uncov": int(n_uncov)}
+            "n_nonman": sum(r["n_nonman"] for r in recs), "n_uncov": int(n_uncov),
+            "counts": counts}
 
 
 def _frame(records, mus, critical, n_points, n_skipped, crs, working, options):
     """The accessor's outline frame from the per-mu results."""
     import geopandas as gpd
+    import shapely
     from shapely.geometry import MultiPolygon
 
     from .. import schema
-    from ..accessor import _measures, _multipolygon, _part_geometries, _typed
+    from ..accessor import _measures, _multipolygon, _part_geometries, _repair, _typed
 
     planar = crs is None
     explode = bool(options["explode"])
-    if explode:
-        from ..errors import InvalidParameterError
-
-        raise InvalidParameterError("explode=True needs by= on dask for now")
     cols = [n for n, _ in schema.outline_columns(None, planar=planar, explode=explode)]
 
     class _Inp:
@@ -700,8 +707,10 @@ def _frame(records, mus, critical, n_points, n_skipped, crs, working, options):
                        perim_m=np.nan, status=schema.status_empty(reason), **tail)
             if planar:
                 row.update(area=np.nan, perim=np.nan)
+            if explode:
+                row[schema.PART_ID] = -1
             rows.append(row)
-            geoms.append(MultiPolygon())
+            geoms.append(MultiPolygon() if not explode else shapely.Polygon())
             continue
 
         class _Grp:
@@ -711,6 +720,17 @@ def _frame(records, mus, critical, n_points, n_skipped, crs, working, options):
         grp.xy = rings.src
         parts = _part_geometries(inp, grp, rings.parts)
         a_m2, p_m, a_pl, p_pl = _measures(inp, grp, rings.parts)
+        if explode:
+            for pid, geom in enumerate(parts):
+                row = dict(base, n_points=int(rec["counts"][pid]), n_parts=1,
+                           n_holes=len(rings.parts[pid]) - 1, area_m2=a_m2[pid],
+                           perim_m=p_m[pid], status=schema.STATUS_OK, **tail)
+                row[schema.PART_ID] = pid
+                if planar:
+                    row.update(area=a_pl[pid], perim=p_pl[pid])
+                rows.append(row)
+                geoms.append(_repair(geom))
+            continue
         row = dict(base, n_points=n_points, n_parts=rings.n_parts, n_holes=rings.n_holes,
                    area_m2=float(a_m2.sum()), perim_m=float(p_m.sum()),
                    status=schema.STATUS_OK, **tail)

@@ -37,11 +37,12 @@ import pandas as pd
 from ..core.complex import group_median
 from ..core.triangulation import neighbours_from_triangles, triangulate
 from .grid import Region, cell_index
+from .ties import canonical_ties, incircle_sign
 
 __all__ = ["Grid", "Patch", "local_phase", "repair", "make_patch", "select_halo",
            "answer_queries", "PointIndex", "part_summary", "part_cells", "make_region",
-           "incircle_sign", "patch_boundary", "patch_intervals", "patch_critical",
-           "patch_outliers", "patch_uncovered_in"]
+           "patch_boundary", "patch_intervals", "patch_critical",
+           "patch_outliers", "patch_uncovered_in", "patch_part_counts"]
 
 # Relative inflation of every disk tested against the grid or asked for, so
 # rounding in a circumcentre never turns a met cell into a missed one.
@@ -357,7 +358,10 @@ def _triangulate(st, sub, backend):
         st.degenerate = True
         return False
     st.degenerate = False
+    # exactly cocircular cells cut one way everywhere (the fan from the first point)
+    tri, nb, n_cells = canonical_ties(st.xy[sub], tri, nb, st.gid[sub])
     st.tri, st.nb = sub[tri], nb
+    st.stats["tie_cells"] = st.stats.get("tie_cells", 0) + n_cells
     return True
 
 
@@ -474,7 +478,7 @@ def _analyse(st, region, occ, hull, grid, backend, window=False):
         q["nn"] = {"gid": st.gid[nq], "xy": xy[nq], "rad": nrad[nn_open]}
     st.queries = q
     prev = st.stats
-    st.stats = {"faces": int(len(tri)) + prev.get("faces", 0),
+    st.stats = dict(prev) | {"faces": int(len(tri)) + prev.get("faces", 0),
                 "suspect_faces": int(len(sf)) + prev.get("suspect_faces", 0),
                 "bad_hull": int(len(bh)) + prev.get("bad_hull", 0),
                 "nn_queries": int(len(nq)) + prev.get("nn_queries", 0),
@@ -530,48 +534,6 @@ def _window_misses(st, fidx, ccx, ccy, rad, he):
                     2.0 * (pm @ nrm))
                 miss.append(right[np.argsort(-tau)[:_ANSWERS]])
     return np.unique(np.concatenate(miss)) if miss else np.zeros(0, np.int64)
-
-
-def incircle_sign(a, b, c, d):
-    """Sign of the incircle determinant: +1 where ``d`` is inside the circle of CCW ``abc``.
-
-    Floating point with Shewchuk's error bound; the few undecided cases are
-    evaluated exactly on integers (the floats scaled to a common power of two),
-    so cocircular points get 0, exactly.
-
-    Examples
-    --------
-    >>> a, b, c = np.array([[0., 0]]), np.array([[1., 0]]), np.array([[0., 1]])
-    >>> incircle_sign(a, b, c, np.array([[1., 1]])), incircle_sign(a, b, c, np.array([[.5, .5]]))
-    (array([0]), array([1]))
-    """
-    a, b, c, d = (np.asarray(v, dtype=np.float64).reshape(-1, 2) for v in (a, b, c, d))
-    adx, ady = a[:, 0] - d[:, 0], a[:, 1] - d[:, 1]
-    bdx, bdy = b[:, 0] - d[:, 0], b[:, 1] - d[:, 1]
-    cdx, cdy = c[:, 0] - d[:, 0], c[:, 1] - d[:, 1]
-    alift, blift, clift = adx * adx + ady * ady, bdx * bdx + bdy * bdy, cdx * cdx + cdy * cdy
-    det = (alift * (bdx * cdy - cdx * bdy) + blift * (cdx * ady - adx * cdy)
-           + clift * (adx * bdy - bdx * ady))
-    perm = (alift * (np.abs(bdx * cdy) + np.abs(cdx * bdy))
-            + blift * (np.abs(cdx * ady) + np.abs(adx * cdy))
-            + clift * (np.abs(adx * bdy) + np.abs(bdx * ady)))
-    eps = np.finfo(np.float64).eps / 2
-    sign = np.sign(det).astype(np.int64)
-    unsure = ~(np.abs(det) > (10.0 + 96.0 * eps) * eps * perm)
-    for i in np.flatnonzero(unsure):
-        sign[i] = _incircle_exact(a[i], b[i], c[i], d[i])
-    return sign
-
-
-def _incircle_exact(a, b, c, d):
-    from fractions import Fraction
-
-    ax, ay, bx, by, cx, cy, dx, dy = (Fraction(float(v)) for v in (*a, *b, *c, *d))
-    adx, ady, bdx, bdy, cdx, cdy = ax - dx, ay - dy, bx - dx, by - dy, cx - dx, cy - dy
-    det = ((adx * adx + ady * ady) * (bdx * cdy - cdx * bdy)
-           + (bdx * bdx + bdy * bdy) * (cdx * ady - adx * cdy)
-           + (cdx * cdx + cdy * cdy) * (adx * bdy - bdx * ady))
-    return (det > 0) - (det < 0)
 
 
 class PointIndex:
@@ -995,6 +957,29 @@ def patch_uncovered_in(p, mu, holes):
         if len(sel):
             inside[sel] = _points_in_ring(p.xy[cand[sel]], ring)
     return int(p.mult[cand[inside]].sum())
+
+
+def patch_part_counts(p, polys):
+    """Input points of owned vertices labelled with each part (for ``explode=True``).
+
+    A point's label is the lowest part whose polygon (holes ``min_hole`` closed
+    filled in, dropped parts gone) meets it: the core's lowest part among the
+    kept faces at the vertex, points in closed holes and on islands inside them
+    going to the part around the hole.
+    """
+    import shapely
+
+    counts = np.zeros(len(polys), dtype=np.int64)
+    own = np.flatnonzero(p.owned)
+    if len(own) == 0 or len(polys) == 0:
+        return counts
+    tree = shapely.STRtree(polys)
+    pi, gi = tree.query(shapely.points(p.xy[own]), predicate="intersects")
+    lab = np.full(len(own), len(polys), dtype=np.int64)
+    np.minimum.at(lab, pi, gi)
+    ok = lab < len(polys)
+    np.add.at(counts, lab[ok], p.mult[own[ok]])
+    return counts
 
 
 def _points_in_ring(pts, ring_xy):

@@ -200,3 +200,49 @@ def test_errors_match_accessor(client):
     with pytest.raises(GeometryTypeError):
         soid_geo.dask.outline(ddf, mu=1.0)
     assert pd is not None
+
+
+def test_explode_counts_points_per_part(client):
+    outer = Point(500, 0).buffer(20, 64).difference(Point(500, 0).buffer(10, 64))
+    island = Point(500, 0).buffer(3, 32)
+    xy = poisson_disk_in(shapely.union(outer, island), 1.0, seed=11)
+    g = gpd.GeoDataFrame(geometry=gpd.points_from_xy(*xy.T))
+    ddf = dask_geopandas.from_geopandas(_shuffled(g), npartitions=3)
+    out, _ = _compare(ddf, mu=[1.0, 0.3], explode=True, npartitions=5)
+    assert out.part_id.tolist() == [0, 1, -1]
+    assert out.n_points.iloc[:2].sum() == len(xy)
+    closed, _ = _compare(ddf, mu=1.0, min_hole=1e4, explode=True, npartitions=5)
+    assert len(closed) == 1 and closed.n_points.iloc[0] == len(xy)
+
+
+@pytest.fixture
+def core_tie_rule(monkeypatch):
+    """The client's core with the tie rule the partitions use (proposed for the core).
+
+    Exactly cocircular cells have no unique Delaunay cut; the partitions cut each
+    the same way (the fan from its first point, soid_geo.scale.ties).  Giving the
+    client's core the same rule makes the single-machine reference comparable.
+    Workers are other processes: this patch does not reach them.
+    """
+    import soid_geo.core.complex as cc
+    from soid_geo.core.triangulation import triangulate
+    from soid_geo.scale.ties import canonical_ties
+
+    def with_rule(xy, backend="auto"):
+        t, nb, name = triangulate(xy, backend)
+        t, nb, _ = canonical_ties(xy, t, nb, np.arange(len(xy)))
+        return t, nb, name
+
+    monkeypatch.setattr(cc, "triangulate", with_rule)
+
+
+def test_lattice_ties_are_cut_the_same_everywhere(client, core_tie_rule):
+    rng = np.random.default_rng(5)
+    g = np.mgrid[0:45, 0:45].reshape(2, -1).T.astype(float)
+    xy = g[rng.random(len(g)) < 0.6] * 3.0 + 1000.0
+    gdf = _shuffled(gpd.GeoDataFrame(geometry=gpd.points_from_xy(*xy.T)))
+    ddf = dask_geopandas.from_geopandas(gdf, npartitions=3)
+    a, _ = _compare(ddf, mu=[0.8, 1.0, 1.3], npartitions=4)
+    b, _ = _compare(ddf, mu=[0.8, 1.0, 1.3], npartitions=9)
+    for ga, gb in zip(a.geometry, b.geometry):
+        assert shapely.symmetric_difference(ga, gb).area == 0.0
