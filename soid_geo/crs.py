@@ -13,7 +13,7 @@ points:
   distortion over the data is large enough to change mu noticeably
   (:data:`MAX_SHAPE_DISTORTION`);
 * no CRS means planar coordinates, with a warning when the coordinates look
-  like lon/lat;
+  like lon/lat (:func:`looks_like_lonlat` says when);
 * ``crs=`` overrides the choice with any projected CRS.
 
 Output vertices are the input points, so outputs are built from the source
@@ -50,6 +50,7 @@ __all__ = [
     "to_lonlat",
     "shape_distortion",
     "looks_like_lonlat",
+    "LONLAT_NULL_BOX",
     "geodesic_area_perimeter",
     "planar_area_perimeter",
     "ring_measures",
@@ -200,17 +201,38 @@ class WorkingFrame:
         return self.crs.to_string()
 
 
+#: Coordinates all within this many units of 0 are never taken for lon/lat:
+#: no land lies within 3 degrees of (0, 0) (the nearest, Ghana's coast, is at
+#: 4.7 N), while planar layers normalised to a unit or small square (the
+#: quartic sample's [-1.6, 2.4]^2, [0, 1]^2, [-1, 1]^2) are common.
+LONLAT_NULL_BOX = 3.0
+
+
 def looks_like_lonlat(xy):
     """True when coordinates without a CRS could be longitudes and latitudes.
 
-    Every x within [-180, 360], every y within [-90, 90], and the data not on
-    an integer pixel grid (image-derived dot patterns often are).
+    The rule, each part needed:
+
+    1. every x within [-180, 360] and every y within [-90, 90];
+    2. not all on an integer grid (image-derived dot patterns often are);
+    3. some coordinate farther than :data:`LONLAT_NULL_BOX` (3) from 0:
+       points all within 3 degrees of (0, 0) would lie in the Gulf of
+       Guinea, far from any land, so such data are taken as planar (a unit
+       or small normalised square).
+
+    The extent is not looked at: a lon/lat layer of one small site (a few
+    metres, 1e-4 degrees) must still be caught, as degrees are not metres
+    away from the equator and mu would be wrong.
 
     Examples
     --------
-    >>> looks_like_lonlat([[24.93, 60.17], [24.95, 60.16]])
+    >>> looks_like_lonlat([[24.93, 60.17], [24.95, 60.16]])       # Helsinki
     True
-    >>> looks_like_lonlat([[1200.5, 900.0], [13.0, 44.0]])
+    >>> looks_like_lonlat([[-0.127, 51.507], [-0.125, 51.509]])   # London
+    True
+    >>> looks_like_lonlat([[1200.5, 900.0], [13.0, 44.0]])        # beyond lon/lat
+    False
+    >>> looks_like_lonlat([[-1.6, 2.4], [0.37, -1.15]])          # a normalised square
     False
     """
     xy = np.asarray(xy, dtype=float).reshape(-1, 2)
@@ -219,7 +241,8 @@ def looks_like_lonlat(xy):
     x, y = xy[:, 0], xy[:, 1]
     in_range = (x.min() >= -180.0) and (x.max() <= 360.0) and (np.abs(y).max() <= 90.0)
     integral = np.all(xy == np.round(xy))
-    return bool(in_range and not integral)
+    off_null = np.abs(xy).max() > LONLAT_NULL_BOX
+    return bool(in_range and not integral and off_null)
 
 
 def shape_distortion(xy, crs):

@@ -2,6 +2,7 @@
 
 import warnings
 
+import geopandas as gpd
 import numpy as np
 import pyproj
 import pytest
@@ -16,6 +17,8 @@ from soid_geo.crs import (
     working_frame,
 )
 from soid_geo.errors import CRSError, ExtentError
+
+from .helpers import SAMPLES
 
 HELSINKI = np.array([[24.90, 60.15], [24.98, 60.17], [24.95, 60.21], [24.93, 60.19]])
 
@@ -74,6 +77,45 @@ def test_no_crs_is_planar_and_warns_only_on_lonlat_looking_data():
         working_frame(np.mgrid[0:5, 0:5].reshape(2, -1).T.astype(float), None)
     assert looks_like_lonlat(HELSINKI)
     assert not looks_like_lonlat(np.zeros((0, 2)))
+
+
+@pytest.mark.parametrize("name, lon, lat, span", [
+    ("Helsinki", 24.94, 60.17, 0.05),
+    ("London, on the prime meridian", -0.12, 51.5, 0.1),
+    ("Kampala, on the equator", 32.58, 0.31, 0.1),
+    ("Accra, near (0, 0)", -0.2, 5.6, 0.1),
+    ("a single building, 10 m", 2.35, 48.86, 1e-4),
+    ("across 180, as 0..360", 179.9, -16.8, 0.3),
+])
+def test_real_lonlat_without_crs_is_caught(name, lon, lat, span):
+    rng = np.random.default_rng(0)
+    xy = np.column_stack([lon + rng.uniform(0, span, 200), lat + rng.uniform(0, span, 200)])
+    xy[:, 0] %= 360  # longitudes written 0..360 are lon/lat too
+    assert looks_like_lonlat(xy), name
+    with pytest.warns(UserWarning, match="look like longitudes and latitudes"):
+        working_frame(xy, None)
+
+
+@pytest.mark.parametrize("name, xy", [
+    ("the quartic sample's [-1.6, 2.4] square", None),
+    ("unit square", np.random.default_rng(1).uniform(0, 1, (200, 2))),
+    ("[-3, 3] square", np.random.default_rng(2).uniform(-3, 3, (200, 2))),
+    ("integer pixel grid", np.mgrid[0:50, 0:50].reshape(2, -1).T.astype(float)),
+    ("map units beyond 360", np.random.default_rng(3).uniform(0, 1000, (200, 2))),
+])
+def test_planar_data_without_crs_is_left_alone(name, xy):
+    if xy is None:
+        for layer in ("r0_005", "r0_010", "r0_020"):
+            gdf = gpd.read_file(SAMPLES / "quartic_samples.gpkg", layer=layer)
+            assert not looks_like_lonlat(gdf.get_coordinates().to_numpy()), layer
+            with warnings.catch_warnings():
+                warnings.simplefilter("error")
+                assert gdf.soid.outline(mu=1.0).n_parts.iloc[0] == 2
+        return
+    assert not looks_like_lonlat(xy), name
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert working_frame(xy, None).kind == "planar"
 
 
 def test_override():
