@@ -157,7 +157,6 @@ class ExploreDock(QgsDockWidget):
         self.output_layer = None
         self.message = ""
         self._build_job = None
-        self._auto_job = None
         self._job = None
         self._wanted = None
         self._generation = 0
@@ -354,19 +353,8 @@ class ExploreDock(QgsDockWidget):
         note = tr(f" ({len(bad)} group(s) without diagram)") if bad else ""
         self._say(tr(f"{session.n_points} points in {len(session.groups)} group(s){note}."))
         self._set_ready(True)
-        self.auto_button.setEnabled(False)
         self.built.emit(True)
         self.set_mu(self.mu)
-
-        # the automatic mu can take as long as the diagram: find it afterwards
-        def auto_done(job):
-            if generation == self._generation:
-                self._auto_job = None
-                if not (job.error or job.cancelled):
-                    self._show_marks()
-                    self.auto_button.setEnabled(True)
-
-        self._auto_job = Job(tr("soid: automatic mu"), session.compute_auto, auto_done).start()
 
     def _show_marks(self):
         crit, auto = self.session.marks()
@@ -380,9 +368,6 @@ class ExploreDock(QgsDockWidget):
 
     def cancel(self):
         """Cancel the running build (the slider's own work is only ever one short job)."""
-        if self._auto_job is not None:
-            self._auto_job.cancel()
-            self._auto_job = None
         if self._build_job is not None:
             self._build_job.cancel()
             self._build_job = None
@@ -594,7 +579,7 @@ class ExploreDock(QgsDockWidget):
     # -- scripts and tests --------------------------------------------------------
     def busy(self):
         """Whether a build, a reconstruction or a save is running."""
-        return bool(self._build_job or self._auto_job or self._job or self._save_tasks)
+        return bool(self._build_job or self._job or self._save_tasks)
 
     def wait(self, timeout=600.0):
         """Process Qt events until no work is running (for scripts and tests).

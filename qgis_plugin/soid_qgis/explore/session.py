@@ -153,7 +153,7 @@ class Session:
 
     # -- building (once) ------------------------------------------------------
     def build(self, feedback=None):
-        """Read the points and build each group's Diagram and events.
+        """Read the points, build each group's Diagram and events, find the automatic mu.
 
         Parameters
         ----------
@@ -172,7 +172,7 @@ class Session:
             is unknown (the message says which).
         """
         feedback = feedback or QgsFeedback()
-        data = read_points(self.source, self.group_field, feedback, span=(0.0, 40.0))
+        data = read_points(self.source, self.group_field, feedback, span=(0.0, 30.0))
         if data is None:
             return False
         self.n_points = len(data.xy)
@@ -191,13 +191,15 @@ class Session:
                 grp.error = group_error_status(err)
             self.groups.append(grp)
             done += len(idx)
-            feedback.setProgress(40.0 + 60.0 * done / total)
-        return True
+            feedback.setProgress(30.0 + 40.0 * done / total)
+        return self.compute_auto(feedback, span=(70.0, 100.0))
 
-    def compute_auto(self, feedback=None):
-        """Find each group's automatic mu (slow where outliers need a triangulation of their own).
+    def compute_auto(self, feedback=None, span=(0.0, 100.0)):
+        """Find each group's automatic mu (the last step of :meth:`build`).
 
-        Kept out of :meth:`build` so the slider is usable first.  Returns
+        Where outliers are left out this triangulates the inliers again, and
+        scipy's Qhull holds Python's lock for seconds on a million points: so
+        it belongs to the build, while the slider is not in use yet.  Returns
         False when cancelled.
         """
         work = self.working
@@ -205,7 +207,7 @@ class Session:
             if feedback is not None:
                 if feedback.isCanceled():
                     return False
-                feedback.setProgress(100.0 * i / len(work))
+                feedback.setProgress(span[0] + (span[1] - span[0]) * i / len(work))
             grp.auto_mu = grp.diagram.auto_mu()
         return True
 
