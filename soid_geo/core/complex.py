@@ -18,6 +18,21 @@ __all__ = ["SoidComplex", "group_median"]
 
 _NEXT = np.array([1, 2, 0])
 _PREV = np.array([2, 0, 1])
+#: Half-edges per block where a pass would otherwise allocate big temporaries.
+_CHUNK = 1 << 20
+
+
+def _edge_lengths(xy, org, dst):
+    """Length of each half-edge, by 1-D takes in blocks (bounded temporaries)."""
+    x = np.ascontiguousarray(xy[:, 0])
+    y = np.ascontiguousarray(xy[:, 1])
+    out = np.empty(len(org))
+    for s in range(0, len(org), _CHUNK):
+        o, d = org[s : s + _CHUNK], dst[s : s + _CHUNK]
+        np.hypot(x.take(d) - x.take(o), y.take(d) - y.take(o), out=out[s : s + _CHUNK])
+    return out
+
+
 
 
 def index_dtype(n):
@@ -51,16 +66,24 @@ class SoidComplex:
         Distinct points, centred on the origin for precision.
     backend : str
         Triangulation backend, see :func:`soid_geo.core.triangulation.triangulate`.
+    rounding_scale : float, optional
+        Magnitude of the coordinates before centring (where the input was
+        rounded); defaults to that of ``xy``.
     """
 
-    def __init__(self, xy, backend="auto"):
+    def __init__(self, xy, backend="auto", *, rounding_scale=None):
         self.xy = xy
         n = len(xy)
         self.n = n
-        tri, nb, self.backend = triangulate(xy, backend)
+        # Backends see unit-extent coordinates: their predicates and
+        # tolerances then act the same at every scale (mu is scale-invariant;
+        # the faces must be too), and tiny or huge units cannot underflow.
+        extent = float(np.abs(xy).max()) or 1.0
+        rel = 1.0 if rounding_scale is None else max(1.0, rounding_scale / extent)
+        tri, nb, self.backend = triangulate(xy / extent, backend, rounding_scale=rel)
         idt = index_dtype(max(n, 3 * len(tri) + 1))
-        self.tri = tri.astype(idt)
-        self.nb = nb.astype(idt)  # face across half-edge (f, k)
+        self.tri = tri.astype(idt, copy=False)
+        self.nb = nb.astype(idt, copy=False)  # face across half-edge (f, k)
         m = len(tri)
         self.m = m
         # Half-edge endpoints.
@@ -71,23 +94,31 @@ class SoidComplex:
 
     def _thresholds(self, dropped):
         """Radii, edge, face and cover thresholds, ignoring ``dropped`` points."""
-        d = self.xy[self.he_dst] - self.xy[self.he_org]
-        length = np.hypot(d[:, 0], d[:, 1])
-        use = slice(None)
+        org, dst = self.he_org, self.he_dst
+        length = _edge_lengths(self.xy, org, dst)
+        use = None
         if dropped is not None:
-            use = ~(dropped[self.he_org] | dropped[self.he_dst])
+            use = ~(dropped[org] | dropped[dst])
         # A point's nearest neighbour is a Delaunay neighbour, so r comes
-        # from the edges in O(n).  Every edge is the half-edge of some face,
-        # and both of its endpoints are updated.  Points Qhull left out of
-        # every face keep r = inf and stay uncovered at every mu.
+        # from the edges in O(n): each corner of a face sees its two edges,
+        # and every edge is an edge of some face at both of its endpoints.
+        # Points the triangulation left out keep r = inf (never covered).
+        lf = length.reshape(self.m, 3)
+        if use is not None:
+            lf = np.where(use.reshape(self.m, 3), lf, np.inf)
+        corner = np.minimum(lf, lf[:, _PREV])
         r = np.full(self.n, np.inf)
-        np.minimum.at(r, self.he_org[use], length[use])
-        np.minimum.at(r, self.he_dst[use], length[use])
+        np.minimum.at(r, self.tri.ravel(), corner.ravel())
+        del corner, lf
         self.r = r
-        self.edge_mu = length / (r[self.he_org] + r[self.he_dst])
-        if dropped is not None:
+        # edge_mu = length / (r[org] + r[dst]), in place, block by block.
+        for s in range(0, len(org), _CHUNK):
+            length[s : s + _CHUNK] /= r.take(org[s : s + _CHUNK]) + r.take(dst[s : s + _CHUNK])
+        self.edge_mu = length
+        if use is not None:
             self.edge_mu[~use] = np.inf
-        self.face_mu = self.edge_mu.reshape(self.m, 3).max(axis=1)
+        e = self.edge_mu.reshape(self.m, 3)  # column-wise max: faster than max(axis=1)
+        self.face_mu = np.maximum(np.maximum(e[:, 0], e[:, 1]), e[:, 2])
         # The mu at which each point first lies on a kept face.
         cover = np.full(self.n, np.inf)
         np.minimum.at(cover, self.tri.ravel(), np.repeat(self.face_mu, 3))
@@ -96,15 +127,14 @@ class SoidComplex:
     # -- adjacency ---------------------------------------------------------
     def _twins(self):
         """Opposite half-edge of each half-edge, -1 on the convex hull."""
-        m = len(self.tri)
         g = self.nb.ravel()
-        twin = np.full(3 * m, -1, dtype=self.tri.dtype)
-        has = np.flatnonzero(g >= 0)
-        gf = g[has]
-        # The twin starts where this half-edge ends.
-        col = np.argmax(self.tri[gf] == self.he_dst[has, None], axis=1)
-        twin[has] = 3 * gf + col
-        return twin
+        base = 3 * np.maximum(g, 0)
+        t = self.tri.ravel()
+        # The twin starts where this half-edge ends: at column 0, 1 or 2 of g.
+        col = (t.take(base + 1) == self.he_dst).astype(base.dtype)
+        col += 2 * (t.take(base + 2) == self.he_dst)
+        base += col
+        return np.where(g >= 0, base, -1).astype(self.tri.dtype, copy=False)
 
     @staticmethod
     def next_he(h):

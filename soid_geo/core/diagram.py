@@ -114,7 +114,7 @@ def _merge(xy, snap):
     return rep, index_of_group[group]
 
 
-def _build_complex(xy, backend):
+def _build_complex(xy, backend, rounding_scale=None):
     """Triangulate distinct points, with a clear error for degenerate input."""
     if len(xy) < 3:
         raise DegenerateInputError(
@@ -128,7 +128,7 @@ def _build_complex(xy, backend):
             "(check the coordinate columns, or that the layer is not one road or transect)"
         )
     try:
-        return SoidComplex(xy, backend)
+        return SoidComplex(xy, backend, rounding_scale=rounding_scale)
     except DegenerateInputError:
         raise
     except Exception as err:  # Qhull's own errors on degenerate input
@@ -310,10 +310,34 @@ class Diagram:
         self.merge_tolerance = max(
             self.snap, DUPLICATE_TOLERANCE * (float(np.abs(xy).max()) or 1.0)
         )
-        cx = _build_complex(xy[rep], backend)
-        self._full = _View(cx, rep, vertex_of)
+        self._rounding = float(np.abs(pts).max())
+        cx = _build_complex(xy[rep], backend, self._rounding)
+        self._full = _View(cx, rep, self._absorb_orphans(cx, vertex_of))
         self._inliers = None
         self._auto_mu = {}
+
+    def _absorb_orphans(self, cx, input_vertex):
+        """Map input points whose vertex is in no face to the nearest vertex that is.
+
+        A triangulator may leave a point that is within its own precision of
+        another (or of a hull edge) out of every face; such a point is a
+        near-duplicate, so it is merged like one, and the merge tolerance
+        grows to say so.
+        """
+        orphan = ~np.isfinite(cx.cover_mu)
+        if not orphan.any() or orphan.all():
+            return input_vertex
+        from scipy.spatial import cKDTree
+
+        has = np.flatnonzero(~orphan)
+        dist, j = cKDTree(cx.xy[has]).query(cx.xy[orphan])
+        remap = np.arange(cx.n)
+        remap[orphan] = has[j]
+        self.merge_tolerance = max(self.merge_tolerance, float(dist.max()) * (1 + 1e-9))
+        out = input_vertex.copy()
+        ok = out >= 0  # -1: left out by the outlier policy
+        out[ok] = remap[out[ok]]
+        return out
 
     # -- basic facts ---------------------------------------------------------
     @property
@@ -379,14 +403,16 @@ class Diagram:
                     # inliers get a triangulation of their own, once (cached).
                     keep = np.flatnonzero(~bad)
                     try:
-                        sub = _build_complex(cx.xy[keep], cx.backend)
+                        sub = _build_complex(cx.xy[keep], cx.backend, self._rounding)
                     except DegenerateInputError:
                         sub = None  # the inliers alone enclose nothing: keep all
                     if sub is not None:
                         new_of_old = np.full(cx.n, -1, dtype=np.int64)
                         new_of_old[keep] = np.arange(len(keep))
                         self._inliers = _View(
-                            sub, full.vertex_input[keep], new_of_old[full.input_vertex]
+                            sub,
+                            full.vertex_input[keep],
+                            self._absorb_orphans(sub, new_of_old[full.input_vertex]),
                         )
         return self._inliers
 

@@ -26,9 +26,9 @@ __all__ = [
 
 _BACKENDS = {}
 
-#: Faces whose doubled area is below this fraction of their longest edge
-#: squared are treated as flat (collinear corners) and dropped.
-FLAT_TOLERANCE = 1e-12
+#: Faces whose doubled area is below this many rounding units
+#: (eps * |coordinates| * longest edge) are flat (collinear corners) and dropped.
+FLAT_ROUNDING = 16.0
 
 
 def register_backend(name, func, *, priority=0):
@@ -217,7 +217,7 @@ def spatial_order(points):
     return (key & np.uint64(0xFFFFFFFF)).astype(np.int64)
 
 
-def triangulate(points, backend="auto"):
+def triangulate(points, backend="auto", *, rounding_scale=1.0):
     """Delaunay triangulation of distinct, centred points.
 
     Parameters
@@ -226,6 +226,10 @@ def triangulate(points, backend="auto"):
         Distinct points, preferably centred on the origin.
     backend : str, default "auto"
         A registered backend name, or "auto" for the best one installed.
+    rounding_scale : float, default 1
+        Magnitude, in units of ``points``, at which the input coordinates
+        were rounded (before centring and scaling): it sets the bound under
+        which a face counts as flat.
 
     Returns
     -------
@@ -259,6 +263,13 @@ def triangulate(points, backend="auto"):
         except ImportError as err:  # library missing: try the next backend
             last_error = err
             continue
+        except Exception as err:  # noqa: BLE001 - a backend's own failure
+            # Under "auto" a failing fast backend gives way to the next one
+            # (scipy last, which raises its own clear errors); named, it fails.
+            if backend != "auto" or name == names[-1]:
+                raise
+            last_error = err
+            continue
         break
     else:
         raise InvalidParameterError(f"triangulation backend {backend!r} unavailable: {last_error}")
@@ -271,13 +282,16 @@ def triangulate(points, backend="auto"):
     # A face of (nearly) collinear corners is no region, and the sign of its
     # rounded area is noise: flipping it would overlap its neighbour.  Such
     # faces only occur on the hull (as Qhull's merged-facet slivers), so they
-    # are dropped, by a bound relative to the face's size.
+    # are dropped when the cross product is within its rounding error,
+    # about eps * |coordinates| * (longest edge); a thin but real triangle
+    # stays.
     x, y = points[:, 0], points[:, 1]
     size2 = np.zeros(len(triangles))
     for i in range(3):  # three vectorised passes, one per edge of every face
         a, b = triangles[:, i], triangles[:, (i + 1) % 3]
         np.maximum(size2, (x.take(a) - x.take(b)) ** 2 + (y.take(a) - y.take(b)) ** 2, out=size2)
-    flat = np.abs(cross) <= FLAT_TOLERANCE * size2
+    magnitude = max(float(np.abs(points).max()) if len(points) else 0.0, rounding_scale)
+    flat = np.abs(cross) <= FLAT_ROUNDING * np.finfo(float).eps * magnitude * np.sqrt(size2)
     if flat.any() or neighbours is None:
         # A zero-area face is no region; drop it and rebuild adjacency.
         triangles = triangles[~flat]

@@ -13,7 +13,11 @@ from .helpers import check_reconstruction, covers_all
 
 SETTINGS = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
-coords = st.floats(-1000, 1000, allow_nan=False, allow_infinity=False, width=64)
+# Magnitudes below 1e-30 are left out: GEOS's own predicates underflow there
+# (a triangle of side 1e-208 reads as self-intersecting), not our arithmetic.
+coords = st.floats(-1000, 1000, allow_nan=False, allow_infinity=False, width=64).filter(
+    lambda v: v == 0 or abs(v) > 1e-30
+)
 point_sets = st.integers(4, 60).flatmap(lambda n: arrays(np.float64, (n, 2), elements=coords))
 # Integer grids are full of cocircular quadruples and collinear triples.
 grid_sets = st.integers(4, 60).flatmap(
