@@ -397,7 +397,7 @@ class _Ticker:
         self.function = function
         self.total = len(groups) * n_mus
         weights = np.array([max(len(g.xy), 1) for g in groups], dtype=float)
-        self.share = weights / (weights.sum() * n_mus) if len(weights) else weights
+        self.share = (weights / (weights.sum() * n_mus)).tolist() if len(weights) else []
         self.count = 0
         self.done = 0.0
         self.labelled = len(groups) > 1 or (len(groups) == 1 and groups[0].label != "all")
