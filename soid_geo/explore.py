@@ -384,17 +384,27 @@ class Explorer:
             display(self.figure)
 
     def _draw_map(self):
+        from matplotlib.patches import PathPatch
+        from matplotlib.path import Path
+
         ax = self._map_ax
         ax.clear()
-        for g in self.groups:
-            ax.plot(g.xy[:, 0], g.xy[:, 1], ".", ms=1.5, color="0.25", zorder=3)
-        for geom in self.outline.geometry:
-            for poly in getattr(geom, "geoms", []):
-                x, y = poly.exterior.xy
-                ax.fill(x, y, facecolor="#7fb3d5", edgecolor="#1f4e79", lw=0.6, alpha=0.8)
-                for hole in poly.interiors:
-                    hx, hy = hole.xy
-                    ax.fill(hx, hy, facecolor="white", edgecolor="#1f4e79", lw=0.6)
+        xy = np.concatenate([g.xy for g in self.groups])
+        ax.plot(xy[:, 0], xy[:, 1], ".", ms=1.5, color="0.25", zorder=3)
+        # every ring of every part in one path (shells CCW, holes CW: the
+        # nonzero fill leaves the holes open): one artist on any number of parts
+        polys = shapely.get_parts(np.asarray(self.outline.geometry.values, dtype=object))
+        if len(polys):
+            rings = shapely.get_rings(shapely.orient_polygons(polys))
+            coords, which = shapely.get_coordinates(rings, return_index=True)
+            codes = np.full(len(coords), Path.LINETO, dtype=np.uint8)
+            first = np.concatenate([[True], which[1:] != which[:-1]])
+            codes[first] = Path.MOVETO
+            codes[np.concatenate([first[1:], [True]])] = Path.CLOSEPOLY
+            ax.add_patch(PathPatch(Path(coords, codes), facecolor="#7fb3d5",
+                                   edgecolor="#1f4e79", lw=0.6, alpha=0.8))  # fmt: skip
+        ax.update_datalim(xy)
+        ax.autoscale_view()
         c = self.counts
         ax.set_title(f"μ = {self._mu:.4g}: {c['n_parts']} parts, {c['n_holes']} holes, "
                      f"{c['n_free'] + c['n_nonman'] + c['n_uncov']} irregularities",
