@@ -15,6 +15,7 @@ from ..errors import (
 )
 from .boundary import extract_boundary
 from .complex import SoidComplex
+from .triangulation import spatial_order
 from .tuning import (
     AUTO_MIN_HOLE,
     AUTO_MIN_PART,
@@ -311,6 +312,13 @@ class Diagram:
             self.snap, DUPLICATE_TOLERANCE * (float(np.abs(xy).max()) or 1.0)
         )
         self._rounding = float(np.abs(pts).max())
+        # Number the distinct points along a Z-order curve: triangulating and
+        # every later gather then touch memory nearly in order (several times
+        # faster at 1M points).  Only internal numbering changes.
+        order = spatial_order(xy[rep])
+        rank = np.empty_like(order)
+        rank[order] = np.arange(len(order))
+        rep, vertex_of = rep[order], rank[vertex_of]
         cx = _build_complex(xy[rep], backend, self._rounding)
         self._full = _View(cx, rep, self._absorb_orphans(cx, vertex_of))
         self._inliers = None
