@@ -27,6 +27,7 @@ boundary comes back to the client):
    rings once (:mod:`.rings`) and builds the accessor's row.
 """
 
+import dataclasses
 import logging
 import math
 import time
@@ -267,16 +268,27 @@ def outline_layer(ddf, geometry, crs, mu, options, npartitions=None):
     n_sp = npartitions or max(ddf.npartitions,
                               math.ceil(n_points / Settings.points_per_partition))
     spatial = _spatial_partitions(pts, (*wmin, *wmax), n_sp)
+    del pts, done, exts  # only the spatial partitions stay in the cluster's memory
     parts = spatial.to_delayed()
     summaries = dask.compute(*[dask.delayed(part_summary)(p, tuple(offset)) for p in parts])
     hull = _global_hull(summaries)
     if hull is None:  # collinear or (nearly) so: the core decides, on the client
         return _on_client(ddf, mu, options)
     grid, h = _grid(summaries, offset, float(options["snap"]))
+    # the core's frame for its triangulations: unit, rounding scale, duplicate grid
+    from ..core.diagram import DUPLICATE_TOLERANCE
+
+    extent = float(max(np.abs(wmin - offset).max(), np.abs(wmax - offset).max())) or 1.0
+    rounding = float(max(np.abs(wmin).max(), np.abs(wmax).max()))
+    grid = dataclasses.replace(grid, norm=extent, rounding=max(1.0, rounding / extent),
+                               dup_unit=0.0 if float(options["snap"]) > 0
+                               else DUPLICATE_TOLERANCE * extent)
     clock("seconds_spatial")
 
-    run = _Run(parts, summaries, grid, h, hull)
+    run = _Run(parts, summaries, grid, h, hull, rounding)
     merge = run.snap_merge(float(options["snap"])) if float(options["snap"]) > 0 else None
+    if merge is not None:  # the core's unit is taken over the points kept
+        run.renorm(merge[0])
     full = run.patches(exclude=None, merge=merge)
     clock("seconds_proofs")
 
@@ -300,8 +312,10 @@ def outline_layer(ddf, geometry, crs, mu, options, npartitions=None):
             mu_val = auto_cache["mu"]
         else:
             view, mu_val = full, float(mu_in)
+        left_out = getattr(run, "outlier_points", None) if view is not full else None
         records.append(_at_mu(view, mu_val, float(min_hole), float(min_part),
-                              explode=bool(options["explode"])))
+                              explode=bool(options["explode"]), left_out=left_out,
+                              tol=grid.dup_unit))
     critical = _critical(full)
     clock("seconds_mu")
     out = _frame(records, mus, critical, n_points, n_skipped, crs, working, options)
@@ -310,6 +324,8 @@ def outline_layer(ddf, geometry, crs, mu, options, npartitions=None):
     out.attrs = attrs("outline", outline_params(mu, None, **options), crs, work, notes)
     global LAST_REPORT
     LAST_REPORT = dict(run.report(), n_points=n_points, cell=grid.size,
+                       occupied_cells=int(dask.compute(
+                           dask.delayed(_attr)(run.occ, "n_cells"))[0]),
                        halo_cells=[int(v) for v in run.h], **clock.laps)
     log.info("soid_geo.dask run: %s", LAST_REPORT)
     return out
@@ -444,7 +460,8 @@ def _build_occupancy(grid, *cells):
 class _Run:
     """The spatial partitions, their grid, and the rounds that prove their stars."""
 
-    def __init__(self, parts, summaries, grid, h, hull):
+    def __init__(self, parts, summaries, grid, h, hull, rounding):
+        self.rounding = rounding
         self.parts = parts
         self.summaries = summaries
         self.grid = grid
@@ -463,6 +480,13 @@ class _Run:
             self.regions[k] = dask.persist(
                 dask.delayed(make_region)(self.cells[k], self.grid, self.h[k]))[0]
         return self.regions[k]
+
+    def renorm(self, exclude):
+        """The core's unit over the points left after ``exclude`` (merged away, outliers)."""
+        got = dask.compute(*[dask.delayed(_max_abs)(p, self.grid, exclude) for p in self.parts])
+        norm = float(max(got)) or 1.0
+        self.grid = dataclasses.replace(self.grid, norm=norm,
+                                        rounding=max(1.0, self.rounding / norm))
 
     def _index(self, j):
         if self.index[j] is None:
@@ -585,11 +609,37 @@ class _Run:
         if n_distinct - len(flagged) < 3:
             return full
         self.log["outliers"] = int(len(flagged))
-        return self.patches(exclude=flagged, merge=merge)
+        got = dask.compute(*[dask.delayed(_owned_points)(p, flagged) for p in full])
+        self.outlier_points = (np.vstack([g[0] for g in got]), np.concatenate([g[1] for g in got]))
+        full_grid = self.grid
+        drop = flagged if merge is None else np.union1d(flagged, merge[0])
+        self.renorm(drop)
+        try:
+            return self.patches(exclude=flagged, merge=merge)
+        finally:
+            self.grid = full_grid
 
     def report(self):
         """What the run did: rounds, repairs, halo sizes (for benchmarks and docs)."""
         return dict(self.log)
+
+
+def _owned_points(p, gids):
+    """Offset coordinates and multiplicities of the owned vertices with these ids."""
+    pos = np.minimum(np.searchsorted(gids, p.gid), max(len(gids) - 1, 0))
+    hit = p.owned & (gids[pos] == p.gid) if len(gids) else np.zeros(len(p.gid), bool)
+    return p.xy[hit], p.mult[hit]
+
+
+def _max_abs(frame, grid, exclude):
+    if len(frame) == 0:
+        return 0.0
+    xy = grid.xy(frame)
+    if exclude is not None and len(exclude):
+        gid = frame["gid"].to_numpy(dtype=np.int64)
+        pos = np.minimum(np.searchsorted(exclude, gid), len(exclude) - 1)
+        xy = xy[exclude[pos] != gid]
+    return float(np.abs(xy).max()) if len(xy) else 0.0
 
 
 def _n_owned_vertices(p):
@@ -658,7 +708,7 @@ def _critical(patches):
     return float(max(vals)) if vals else float("nan")
 
 
-def _at_mu(patches, mu, min_hole, min_part, explode=False):
+def _at_mu(patches, mu, min_hole, min_part, explode=False, left_out=None, tol=0.0):
     recs = dask.compute(*[dask.delayed(patch_boundary)(p, mu) for p in patches])
     rings = assemble(recs, min_hole, min_part)
     n_uncov = sum(r["n_uncov"] for r in recs)
@@ -672,6 +722,18 @@ def _at_mu(patches, mu, min_hole, min_part, explode=False):
         polys = rings_to_polygons(rings.parts, rings.xy)
         got = dask.compute(*[dask.delayed(patch_part_counts)(p, polys) for p in patches])
         counts = np.sum(got, axis=0)
+        if left_out is not None and len(left_out[0]):
+            # points left out as outliers that fall inside (or within the duplicate
+            # tolerance of) a part belong to it, the lowest id winning, as in the core
+            import shapely
+
+            tree = shapely.STRtree(polys)
+            pi, gi = tree.query(shapely.points(left_out[0]), predicate="dwithin",
+                                distance=max(tol, 0.0))
+            lab = np.full(len(left_out[0]), len(polys), dtype=np.int64)
+            np.minimum.at(lab, pi, gi)
+            ok = lab < len(polys)
+            np.add.at(counts, lab[ok], left_out[1][ok])
     return {"mu": mu, "rings": rings, "n_free": sum(r["n_free"] for r in recs),
             "n_nonman": sum(r["n_nonman"] for r in recs), "n_uncov": int(n_uncov),
             "counts": counts}

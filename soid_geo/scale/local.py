@@ -69,6 +69,14 @@ class Grid:
         Side of a fine cell.
     nx, ny : int
         Fine cells along x and y.
+    norm : float
+        The core's unit: triangulations see offset coordinates divided by it
+        (the largest absolute offset coordinate of the points triangulated).
+    rounding : float
+        The core's rounding scale relative to ``norm`` (flat-face bound).
+    dup_unit : float
+        The core's near-duplicate grid: points whose offset coordinates round
+        to the same multiple of it are one point.
     """
 
     offset: tuple
@@ -76,6 +84,9 @@ class Grid:
     size: float
     nx: int
     ny: int
+    norm: float = 1.0
+    rounding: float = 1.0
+    dup_unit: float = 0.0
 
     def xy(self, frame):
         """Offset coordinates ``(n, 2)`` of a points frame (columns wx, wy)."""
@@ -272,30 +283,38 @@ def _vertices(own, halos, k, grid, exclude, merge):
     sxc, syc = ("sx", "sy") if "sx" in pts.columns else ("wx", "wy")
     src = np.column_stack([pts[sxc].to_numpy(), pts[syc].to_numpy()])
     n = len(gid)
-    # exact duplicates: one point, the smallest global id, at home where that one is
-    order = np.lexsort((gid, xy[:, 1], xy[:, 0]))
-    s = xy[order]
-    new = np.ones(n, dtype=bool)
-    if n > 1:
-        new[1:] = (s[1:] != s[:-1]).any(axis=1)
-    first = order[new]
-    mult = np.diff(np.append(np.flatnonzero(new), n))
-    keep = first
-    mult = mult.astype(np.int64)
     if merge is not None:
-        # snap= merging decided globally: drop merged-away points, count them on the kept one
+        # snap= merging decided globally (duplicates included): drop the merged-away
+        # points, count them on the one kept
         drop_gid, rep_gid, rep_extra = merge
-        alive = ~_in_sorted(gid[keep], drop_gid)
-        keep, mult = keep[alive], mult[alive]
-        pos = np.searchsorted(rep_gid, gid[keep])
-        pos = np.minimum(pos, max(len(rep_gid) - 1, 0))
-        hit = (len(rep_gid) > 0) & (rep_gid[pos] == gid[keep]) if len(rep_gid) else np.zeros(
-            len(keep), bool)
-        mult = mult + np.where(hit, rep_extra[pos] if len(rep_gid) else 0, 0)
+        keep = np.flatnonzero(~_in_sorted(gid, drop_gid))
+        mult = np.ones(len(keep), dtype=np.int64)
+        if len(rep_gid):
+            pos = np.minimum(np.searchsorted(rep_gid, gid[keep]), len(rep_gid) - 1)
+            hit = rep_gid[pos] == gid[keep]
+            mult += np.where(hit, rep_extra[pos], 0)
+    else:
+        # duplicates, and near-duplicates on the core's grid: one point, the smallest
+        # global id (its position), at home where that one is
+        key = _dup_key(xy, grid)
+        order = np.lexsort((gid, key[:, 1], key[:, 0]))
+        s = key[order]
+        new = np.ones(n, dtype=bool)
+        if n > 1:
+            new[1:] = (s[1:] != s[:-1]).any(axis=1)
+        keep = order[new]
+        mult = np.diff(np.append(np.flatnonzero(new), n)).astype(np.int64)
     if exclude is not None and len(exclude):
         alive = ~_in_sorted(gid[keep], exclude)
         keep, mult = keep[alive], mult[alive]
     return gid[keep], xy[keep], src[keep], home[keep], mult
+
+
+def _dup_key(xy, grid):
+    """The core's near-duplicate key (exact coordinates without a grid)."""
+    if grid.dup_unit > 0:
+        return np.round(xy / grid.dup_unit).astype(np.int64)
+    return xy
 
 
 def local_phase(own, halos, k, h, region, occ, hull, grid, exclude=None, merge=None,
@@ -326,6 +345,7 @@ def local_phase(own, halos, k, h, region, occ, hull, grid, exclude=None, merge=N
     """
     gid, xy, src, home, mult = _vertices(own, halos, k, grid, exclude, merge)
     st = State(k=k, h=h, gid=gid, xy=xy, src=src, home=home, mult=mult)
+    st.grid = grid
     st.n_halo = int(np.count_nonzero(home != k))
     st.unresolved = np.flatnonzero(home == k)
     if len(st.unresolved) == 0:
@@ -351,7 +371,10 @@ def _triangulate(st, sub, backend):
     try:
         if len(sub) < 3:
             raise ValueError("fewer than 3 points")
-        tri, nb, _ = triangulate(st.xy[sub], backend)
+        # the core's frame: offset coordinates over its unit, its rounding scale, so
+        # the backends and the flat-face test see the very same numbers
+        g = st.grid
+        tri, nb, _ = triangulate(st.xy[sub] / g.norm, backend, rounding_scale=g.rounding)
     except Exception as err:  # QhullError (collinear, too few): grow the region
         if type(err).__name__ not in ("QhullError", "ValueError", "DegenerateInputError"):
             raise
@@ -359,7 +382,7 @@ def _triangulate(st, sub, backend):
         return False
     st.degenerate = False
     # exactly cocircular cells cut one way everywhere (the fan from the first point)
-    tri, nb, n_cells = canonical_ties(st.xy[sub], tri, nb, st.gid[sub])
+    tri, nb, n_cells = canonical_ties(st.xy[sub] / g.norm, tri, nb, st.gid[sub])
     st.tri, st.nb = sub[tri], nb
     st.stats["tie_cells"] = st.stats.get("tie_cells", 0) + n_cells
     return True
@@ -512,7 +535,8 @@ def _window_misses(st, fidx, ccx, ccy, rad, he):
         rows, cand = rows[ok], cand[ok]
         if len(cand):
             abc = xy[tri[fidx[rows]]]
-            bad = incircle_sign(abc[:, 0], abc[:, 1], abc[:, 2], xy[cand]) >= 0
+            u = st.grid.norm  # in the triangulation's own numbers
+            bad = incircle_sign(abc[:, 0] / u, abc[:, 1] / u, abc[:, 2] / u, xy[cand] / u) >= 0
             miss.append(cand[bad])
         if (~fin).any():
             return np.flatnonzero(~inwin)
@@ -593,21 +617,30 @@ def answer_queries(index, grid, queries, regions, exclude=None):
             # a real conflict; at most the deepest _ANSWERS are sent per disk.
             dq = q["disk"]
             centres = np.column_stack([dq["cx"], dq["cy"]])
+            fin = np.flatnonzero(np.isfinite(dq["rad"]))
             kk = min(_ANSWERS, len(gid))
-            fin = np.isfinite(dq["rad"])
-            dist, idx = tree.query(centres[fin], k=kk, distance_upper_bound=np.inf)
-            dist = dist.reshape(-1, kk)
-            idx = idx.reshape(-1, kk)
-            rows = np.repeat(np.flatnonzero(fin), kk)
-            cand = idx.ravel()
-            ok = np.isfinite(dist.ravel()) & (dist.ravel() <= dq["rad"][rows])
-            rows, cand = rows[ok], cand[ok]
-            ok = mine[cand]
-            rows, cand = rows[ok], cand[ok]
-            if len(cand):
-                abc = dq["abc"][rows]
-                inside = incircle_sign(abc[:, 0], abc[:, 1], abc[:, 2], xy[cand]) >= 0
-                found.append(cand[inside])
+            while len(fin):
+                dist, idx = tree.query(centres[fin], k=kk)
+                dist = dist.reshape(-1, kk)
+                idx = idx.reshape(-1, kk)
+                within = dist <= dq["rad"][fin, None]
+                rows = np.repeat(fin, kk)[within.ravel()]
+                cand = idx.ravel()[within.ravel()]
+                ok = mine[cand]
+                rows, cand = rows[ok], cand[ok]
+                hits = np.zeros(len(fin), dtype=int)
+                if len(cand):
+                    abc = dq["abc"][rows]
+                    u = grid.norm  # in the triangulation's own numbers
+                    inside = incircle_sign(abc[:, 0] / u, abc[:, 1] / u, abc[:, 2] / u,
+                                           xy[cand] / u) >= 0
+                    found.append(cand[inside])
+                    np.add.at(hits, np.searchsorted(fin, rows[inside]), 1)
+                # every nearest point inside the disk but left out (the asker's own, or
+                # outliers): look further, or a conflict behind them would be missed
+                full = within.all(axis=1) & (hits < _ANSWERS) & (kk < len(gid))
+                fin = fin[full]
+                kk = min(kk * 4, len(gid))
             if (~fin).any():  # a flat face's disk: any points beyond will do
                 found.append(np.flatnonzero(mine)[:_ANSWERS])
         if "half" in q:
@@ -630,14 +663,20 @@ def answer_queries(index, grid, queries, regions, exclude=None):
                 found.append(best)
         if "nn" in q:
             nq = q["nn"]
-            kk = min(_ANSWERS, len(gid))
             res_g, res_d = [], []
             for i in range(len(nq["gid"])):
-                dist, idx = tree.query(nq["xy"][i], k=kk, distance_upper_bound=nq["rad"][i])
-                idx = np.atleast_1d(idx)[np.isfinite(np.atleast_1d(dist))]
-                idx = idx[mine[idx] & (gid[idx] != nq["gid"][i])]
-                if len(idx):
-                    dd = xy[idx] - nq["xy"][i]
+                kk = min(_ANSWERS, len(gid))
+                while True:
+                    dist, idx = tree.query(nq["xy"][i], k=kk, distance_upper_bound=nq["rad"][i])
+                    dist, idx = np.atleast_1d(dist), np.atleast_1d(idx)
+                    near = np.isfinite(dist)
+                    use = idx[near]
+                    use = use[mine[use] & (gid[use] != nq["gid"][i])]
+                    if len(use) or not near.all() or kk >= len(gid):
+                        break
+                    kk = min(kk * 4, len(gid))  # all nearest left out: look further
+                if len(use):
+                    dd = xy[use] - nq["xy"][i]
                     res_g.append(nq["gid"][i])
                     res_d.append(np.hypot(dd[:, 0], dd[:, 1]).min())
             ans = {"nn_gid": np.asarray(res_g, np.int64), "nn_dist": np.asarray(res_d, float)}
@@ -725,8 +764,13 @@ def _add_points(st, new, grid):
     tree_old = getattr(st, "_tree", None)
     if tree_old is None:
         tree_old = cKDTree(st.xy)
-    d0, _ = tree_old.query(xy_new, k=1, distance_upper_bound=1e-300)
-    keep &= ~np.isfinite(d0)
+    g = getattr(st, "grid", grid)
+    reach = 2.0 * g.dup_unit if g.dup_unit > 0 else 1e-300
+    d0, j0 = tree_old.query(xy_new, k=1, distance_upper_bound=reach)
+    near = np.isfinite(d0)
+    if near.any():  # same point on the core's duplicate grid as a local one
+        same = (_dup_key(xy_new[near], g) == _dup_key(st.xy[j0[near]], g)).all(axis=1)
+        keep[np.flatnonzero(near)[same]] = False
     pts, xy_new = pts[keep], xy_new[keep]
     if len(pts) == 0:
         return np.zeros(0, np.int64)

@@ -225,15 +225,18 @@ def core_tie_rule(monkeypatch):
     Workers are other processes: this patch does not reach them.
     """
     import soid_geo.core.complex as cc
+    import soid_geo.core.diagram as cd
     from soid_geo.core.triangulation import triangulate
     from soid_geo.scale.ties import canonical_ties
 
-    def with_rule(xy, backend="auto"):
-        t, nb, name = triangulate(xy, backend)
+    def with_rule(xy, backend="auto", **kw):
+        t, nb, name = triangulate(xy, backend, **kw)
         t, nb, _ = canonical_ties(xy, t, nb, np.arange(len(xy)))
         return t, nb, name
 
     monkeypatch.setattr(cc, "triangulate", with_rule)
+    # the rule ranks points by input order: keep the core's vertices in that order
+    monkeypatch.setattr(cd, "spatial_order", lambda pts: np.arange(len(pts)))
 
 
 def test_lattice_ties_are_cut_the_same_everywhere(client, core_tie_rule):
@@ -246,3 +249,13 @@ def test_lattice_ties_are_cut_the_same_everywhere(client, core_tie_rule):
     b, _ = _compare(ddf, mu=[0.8, 1.0, 1.3], npartitions=9)
     for ga, gb in zip(a.geometry, b.geometry):
         assert shapely.symmetric_difference(ga, gb).area == 0.0
+
+
+def test_explode_auto_counts_outliers_inside_parts(client):
+    gdf = blob_layer(seed=12)
+    xy = np.column_stack([gdf.geometry.x, gdf.geometry.y])
+    # a few points in a hole's middle and one far away: left out by the outlier policy
+    extra = np.array([[503.0, 2.0], [503.3, 2.2], [700.0, 90.0]])
+    g = gpd.GeoDataFrame(geometry=gpd.points_from_xy(*np.vstack([xy, extra]).T))
+    ddf = dask_geopandas.from_geopandas(_shuffled(g), npartitions=3)
+    _compare(ddf, mu="auto", explode=True, npartitions=5)
