@@ -16,7 +16,7 @@ cutting rounds (one per repeated vertex on the worst ring).
 """
 
 import numpy as np
-from scipy.sparse import coo_matrix
+from scipy.sparse import coo_matrix, csr_matrix
 from scipy.sparse.csgraph import connected_components
 
 __all__ = ["extract_boundary", "Boundary"]
@@ -119,11 +119,12 @@ def extract_boundary(cx, keep):
     Boundary
     """
     twin = cx.twin
-    he_keep = np.repeat(keep, 3)
-    tw_keep = np.zeros_like(he_keep)
-    has = twin >= 0
-    tw_keep[has] = he_keep[twin[has]]
-    bnd = he_keep & ~tw_keep
+    nb = cx.nb
+    # Whether the face across each half-edge is kept (False on the hull),
+    # per face and corner: one take, no (3m,) index arrays.
+    tw_keep = keep.take(np.maximum(nb, 0)) & (nb >= 0)
+    inner = keep[:, None] & tw_keep  # kept edges shared by two kept faces
+    bnd = (keep[:, None] & ~tw_keep).ravel()
     B = np.flatnonzero(bnd)
     if len(B) == 0:
         empty = np.zeros(0, dtype=np.int64)
@@ -186,15 +187,19 @@ def extract_boundary(cx, keep):
     ring_start = np.cumsum(counts) - counts
     area = _signed_areas(cx.xy, org, cx.he_dst[B], label, org[seq[ring_start]], n_cyc)
 
-    # Parts: kept faces joined across shared kept edges.
+    # Parts: kept faces joined across shared kept edges.  The face graph is
+    # built directly in CSR form, three slots per face (a self-loop where
+    # there is no kept neighbour); it is symmetric, so its strong components
+    # are the parts, found without the transpose an undirected pass makes.
     kf = np.flatnonzero(keep)
-    h = np.flatnonzero(he_keep & tw_keep)
-    a, b = h // 3, twin[h] // 3
-    fid = np.full(cx.m, -1, dtype=np.int64)
-    fid[kf] = np.arange(len(kf))
-    graph = coo_matrix((np.ones(len(h), dtype=np.int8), (fid[a], fid[b])), shape=(len(kf),) * 2)
-    n_comp, comp = connected_components(graph, directed=False)
-    ring_comp = comp[fid[B[seq[ring_start]] // 3]]
+    m = cx.m
+    slots = np.where(inner, nb, np.arange(m, dtype=nb.dtype)[:, None]).ravel()
+    graph = csr_matrix(
+        (np.ones(3 * m), slots, np.arange(0, 3 * m + 1, 3, dtype=nb.dtype)), shape=(m, m)
+    )
+    del slots
+    n_comp, comp = connected_components(graph, directed=True, connection="strong")
+    ring_comp = comp[B[seq[ring_start]] // 3]
 
     # Each part has exactly one outer ring (the split surface is a disk with
     # holes): the ring of largest signed area.  Choosing it by topology, not
@@ -212,5 +217,5 @@ def extract_boundary(cx, keep):
     comp_part[ring_comp[part_order]] = np.arange(len(part_order))
     ring_part = comp_part[ring_comp]
     face_part = np.full(cx.m, -1, dtype=np.int64)
-    face_part[kf] = comp_part[comp]
+    face_part[kf] = comp_part[comp[kf]]
     return Boundary(org[seq], ring_start, area, ring_part, part_order, face_part, B)
