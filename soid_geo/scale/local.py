@@ -218,15 +218,13 @@ def _in_sorted(keys, table):
 
 def _twin_halfedges(tri, nb):
     """Opposite half-edge of each half-edge (``3 f + k``), -1 where none."""
-    m = len(tri)
+    g = nb.ravel().astype(np.int64)
     dst = tri[:, _NEXT].ravel()
-    g = nb.ravel()
-    twin = np.full(3 * m, -1, dtype=np.int64)
-    has = np.flatnonzero(g >= 0)
-    gf = g[has]
-    col = np.argmax(tri[gf] == dst[has, None], axis=1)
-    twin[has] = 3 * gf + col
-    return twin
+    base = 3 * np.maximum(g, 0)
+    t = tri.ravel()
+    # the twin starts where this half-edge ends: column 0, 1 or 2 of face g
+    col = (t.take(base + 1) == dst).astype(np.int64) + 2 * (t.take(base + 2) == dst)
+    return np.where(g >= 0, base + col, -1)
 
 
 # ---------------------------------------------------------------------------
@@ -515,20 +513,14 @@ def _analyse(st, region, occ, hull, grid, backend, window=False):
 
 def _window_misses(st, fidx, ccx, ccy, rad, he):
     """Local points outside the window that break its faces or hull edges at open vertices."""
-    from scipy.spatial import cKDTree
-
     tri, xy = st.tri, st.xy
     inwin = np.zeros(len(xy), dtype=bool)
     inwin[tri.ravel()] = True
     miss = []
     if len(fidx):
-        tree = st._tree if getattr(st, "_tree", None) is not None else cKDTree(xy)
-        st._tree = tree
         fin = np.isfinite(rad)
         kk = min(_ANSWERS, len(xy))
-        dist, idx = tree.query(np.column_stack([ccx[fin], ccy[fin]]), k=kk)
-        idx = idx.reshape(-1, kk)
-        dist = dist.reshape(-1, kk)
+        dist, idx = _nearest(st, np.column_stack([ccx[fin], ccy[fin]]), kk)
         rows = np.repeat(np.flatnonzero(fin), kk)
         cand = idx.ravel()
         ok = (dist.ravel() <= rad[rows]) & ~inwin[cand]
@@ -726,7 +718,6 @@ def repair(st, answers, region, occ, hull, grid, home_of, backend="auto"):
     added = _add_points(st, new, grid)
     if len(added) == 0:
         # nothing new: the same triangulation, its open faces now proved (or asked again)
-        st._tree = None
         return _analyse(st, region, occ, hull, grid, backend)
     win = _window(st, added, grid)
     for _ in range(8):
@@ -737,10 +728,8 @@ def repair(st, answers, region, occ, hull, grid, home_of, backend="auto"):
         full = len(win) == len(st.gid)
         got = _analyse(st, region, occ, hull, grid, backend, window=not full)
         if isinstance(got, State):
-            st._tree = None
             return got
         win = np.union1d(win, got)
-    st._tree = None
     _triangulate(st, np.arange(len(st.gid)), backend)
     return _analyse(st, region, occ, hull, grid, backend)
 
@@ -761,13 +750,11 @@ def _add_points(st, new, grid):
     _, first = np.unique(xy_new, axis=0, return_index=True)
     keep = np.zeros(len(xy_new), dtype=bool)
     keep[first] = True
-    tree_old = getattr(st, "_tree", None)
-    if tree_old is None:
-        tree_old = cKDTree(st.xy)
     g = getattr(st, "grid", grid)
-    reach = 2.0 * g.dup_unit if g.dup_unit > 0 else 1e-300
-    d0, j0 = tree_old.query(xy_new, k=1, distance_upper_bound=reach)
-    near = np.isfinite(d0)
+    d0, j0 = _nearest(st, xy_new, 1)
+    d0, j0 = d0[:, 0], j0[:, 0]
+    reach = 2.0 * g.dup_unit if g.dup_unit > 0 else 0.0
+    near = d0 <= reach
     if near.any():  # same point on the core's duplicate grid as a local one
         same = (_dup_key(xy_new[near], g) == _dup_key(st.xy[j0[near]], g)).all(axis=1)
         keep[np.flatnonzero(near)[same]] = False
@@ -796,18 +783,46 @@ def _add_points(st, new, grid):
     if near.any():
         dd = st.xy[idx_new[j[near]]] - st.xy[np.flatnonzero(near)]
         r[np.flatnonzero(near)] = np.minimum(r[np.flatnonzero(near)], np.hypot(dd[:, 0], dd[:, 1]))
-    tree_all = cKDTree(st.xy)
-    kk = min(8, len(st.xy))
-    _, jj = tree_all.query(xy_new, k=kk)
-    jj = jj.reshape(len(xy_new), kk)
-    for c in range(kk):
-        other = jj[:, c]
-        ok = other != idx_new
+    # each newcomer's nearest local point (itself excluded)
+    dn, jn = _nearest(st, xy_new, 2)
+    for c in range(2):
+        other = jn[:, c]
+        ok = (other != idx_new) & np.isfinite(dn[:, c])
         dd = st.xy[other[ok]] - st.xy[idx_new[ok]]
         r[idx_new[ok]] = np.minimum(r[idx_new[ok]], np.hypot(dd[:, 0], dd[:, 1]))
     st.r_v = r
-    st._tree = tree_all  # the kd-tree of the grown local set, for the window checks
     return idx_new
+
+
+def _nearest(st, pts, k):
+    """The ``k`` local points nearest to each of ``pts``: ``(dist, index)``, (q, k) arrays.
+
+    A kd-tree of the points held after the local phase, built once per
+    partition, plus a direct look at the (few) points repairs added since.
+    """
+    from scipy.spatial import cKDTree
+
+    if getattr(st, "_tree_base", None) is None or len(st.xy) - st._n_base > 2048:
+        st._tree_base = cKDTree(st.xy)  # (again, once many points were added)
+        st._n_base = len(st.xy)
+    nb = st._n_base
+    kk = min(k, nb)
+    d, j = st._tree_base.query(pts, k=kk)
+    d = np.asarray(d, dtype=float).reshape(len(pts), kk)
+    j = np.asarray(j, dtype=np.int64).reshape(len(pts), kk)
+    extra = st.xy[nb:]
+    if len(extra):
+        de = np.hypot(pts[:, None, 0] - extra[None, :, 0], pts[:, None, 1] - extra[None, :, 1])
+        d = np.hstack([d, de])
+        j = np.hstack([j, np.broadcast_to(np.arange(nb, len(st.xy)), de.shape)])
+    order = np.argsort(d, axis=1, kind="stable")[:, :k]
+    d = np.take_along_axis(d, order, axis=1)
+    j = np.take_along_axis(j, order, axis=1)
+    if d.shape[1] < k:  # fewer local points than asked
+        pad = k - d.shape[1]
+        d = np.hstack([d, np.full((len(pts), pad), np.inf)])
+        j = np.hstack([j, np.zeros((len(pts), pad), np.int64)])
+    return d, j
 
 
 def _window(st, added, grid):
@@ -881,7 +896,7 @@ def make_patch(st):
     """The :class:`Patch` of a resolved partition: its proved faces, thresholds and radii."""
     owned_all = st.home == st.k
     faces = np.vstack(st.final) if st.final else np.zeros((0, 3), np.int64)
-    if len(faces):
+    if len(st.final) > 1:  # faces proved in several rounds may repeat
         faces = faces[_first_of_each(st.gid[faces])]
     # owned points in no face (Qhull leaves out none but numerically doubtful ones)
     # stay as vertices without faces: uncovered at every mu, as in the core

@@ -116,9 +116,8 @@ def canonical_ties(xy, tri, nb, order, faces=None):
     a = tri[f, k]
     b = tri[f, _NEXT[k]]
     c = tri[f, _NEXT[_NEXT[k]]]
-    # the corner of g not on the shared edge
-    d = tri[g][np.arange(len(g)), np.argmax((tri[g] != a[:, None]) & (tri[g] != b[:, None]),
-                                            axis=1)]
+    # the corner of g not on the shared edge (g's corners minus the edge's ends)
+    d = tri[g].sum(axis=1) - a - b
     tie = incircle_sign(xy[a], xy[b], xy[c], xy[d]) == 0
     if not tie.any():
         return tri, nb, 0
