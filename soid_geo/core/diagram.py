@@ -81,6 +81,33 @@ def _validate_points(points):
 DUPLICATE_TOLERANCE = 1e-12
 
 
+def _cells_merge(q):
+    """``(rep, vertex_of)`` for points grouped by identical integer cells ``q`` ((n, 2))."""
+    n = len(q)
+    # A 64-bit mix of both cells (wrapping multiply by an odd constant, the
+    # golden ratio in 64 bits): one sort of values shows whether any cell
+    # repeats (usually none does), instead of a two-key lexsort.
+    key = q[:, 0] * np.int64(-7046029254386353131) + q[:, 1]
+    ks = np.sort(key)
+    if not (ks[1:] == ks[:-1]).any():
+        return np.arange(n), np.arange(n)
+    order = np.argsort(key, kind="stable")
+    ks = key[order]
+    same = ks[1:] == ks[:-1]
+    member = np.zeros(n, dtype=bool)
+    member[1:] |= same
+    member[:-1] |= same
+    cand = order[member]
+    # Exact groups among the candidates (a key collision is no duplicate).
+    cand = cand[np.lexsort((cand, q[cand, 1], q[cand, 0]))]
+    qc = q[cand]
+    new = np.concatenate([[True], (qc[1:] != qc[:-1]).any(axis=1)])
+    root = np.arange(n)
+    root[cand] = cand[np.flatnonzero(new)][np.cumsum(new) - 1]  # smallest index of the group
+    is_rep = root == np.arange(n)
+    return np.flatnonzero(is_rep), (np.cumsum(is_rep) - 1)[root]
+
+
 def _merge(xy, snap):
     """Representatives of groups of coincident (or within ``snap``) points.
 
@@ -99,14 +126,10 @@ def _merge(xy, snap):
         _, group = connected_components(graph, directed=False)
     else:
         # Exact duplicates, and points equal to within DUPLICATE_TOLERANCE of
-        # the extent (same cell of that grid), found by one sort.
+        # the extent (same cell of that grid).
         extent = float(np.abs(xy).max()) or 1.0
         q = np.round(xy / (DUPLICATE_TOLERANCE * extent)).astype(np.int64)
-        order = np.lexsort((q[:, 1], q[:, 0]))
-        s = q[order]
-        new = np.concatenate([[True], (s[1:] != s[:-1]).any(axis=1)])
-        group = np.empty(n, dtype=np.int64)
-        group[order] = np.cumsum(new) - 1
+        return _cells_merge(q)
     first = np.full(group.max() + 1, n, dtype=np.int64)
     np.minimum.at(first, group, np.arange(n))
     rep = np.sort(first)
