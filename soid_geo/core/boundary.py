@@ -120,9 +120,9 @@ def extract_boundary(cx, keep):
     """
     twin = cx.twin
     nb = cx.nb
-    # Whether the face across each half-edge is kept (False on the hull),
-    # per face and corner: one take, no (3m,) index arrays.
-    tw_keep = keep.take(np.maximum(nb, 0)) & (nb >= 0)
+    # Whether the face across each half-edge is kept, per face and corner:
+    # one take, where the hull's -1 picks the appended False.
+    tw_keep = np.append(keep, False).take(nb)
     inner = keep[:, None] & tw_keep  # kept edges shared by two kept faces
     bnd = (keep[:, None] & ~tw_keep).ravel()
     B = np.flatnonzero(bnd)
@@ -137,9 +137,7 @@ def extract_boundary(cx, keep):
     while len(active):
         succ_he[active] = cx.next_he(twin[succ_he[active]])
         active = active[~bnd[succ_he[active]]]
-    pos = np.full(3 * cx.m, -1, dtype=np.int64)
-    pos[B] = np.arange(len(B))
-    succ = pos[succ_he]
+    succ = np.searchsorted(B, succ_he)  # position in B (sorted), no (3m,) map
     org = cx.he_org[B]
 
     # Cut rings that visit a vertex more than once into simple loops.  For a
@@ -191,12 +189,10 @@ def extract_boundary(cx, keep):
     # built directly in CSR form, three slots per face (a self-loop where
     # there is no kept neighbour); it is symmetric, so its strong components
     # are the parts, found without the transpose an undirected pass makes.
-    kf = np.flatnonzero(keep)
     m = cx.m
     slots = np.where(inner, nb, np.arange(m, dtype=nb.dtype)[:, None]).ravel()
-    graph = csr_matrix(
-        (np.ones(3 * m), slots, np.arange(0, 3 * m + 1, 3, dtype=nb.dtype)), shape=(m, m)
-    )
+    ones = np.broadcast_to(np.float64(1.0), (3 * m,))  # no 3m-long allocation
+    graph = csr_matrix((ones, slots, np.arange(0, 3 * m + 1, 3, dtype=nb.dtype)), shape=(m, m))
     del slots
     n_comp, comp = connected_components(graph, directed=True, connection="strong")
     ring_comp = comp[B[seq[ring_start]] // 3]
@@ -216,6 +212,5 @@ def extract_boundary(cx, keep):
     comp_part = np.full(n_comp, -1, dtype=np.int64)
     comp_part[ring_comp[part_order]] = np.arange(len(part_order))
     ring_part = comp_part[ring_comp]
-    face_part = np.full(cx.m, -1, dtype=np.int64)
-    face_part[kf] = comp_part[comp[kf]]
+    face_part = comp_part[comp]  # faces not kept are components of no ring: -1
     return Boundary(org[seq], ring_start, area, ring_part, part_order, face_part, B)
