@@ -136,6 +136,16 @@ class SoidComplex:
         base += col
         return np.where(g >= 0, base, -1).astype(self.tri.dtype, copy=False)
 
+    @property
+    def vertex_face(self):
+        """One face at each vertex (-1 for a vertex in no face), computed once."""
+        vf = self.__dict__.get("_vertex_face")
+        if vf is None:
+            vf = np.full(self.n, -1, dtype=self.tri.dtype)
+            vf[self.tri.ravel()] = np.repeat(np.arange(self.m, dtype=self.tri.dtype), 3)
+            self._vertex_face = vf
+        return vf
+
     @staticmethod
     def next_he(h):
         """Next half-edge in the same face."""

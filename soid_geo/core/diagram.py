@@ -560,9 +560,16 @@ class Diagram:
         kf = np.flatnonzero(keep)
         face_new = new_id[bd.face_part[kf]] if len(kf) else np.zeros(0, np.int64)
         big = np.iinfo(np.int64).max
-        lab = np.full(cx.n, big, dtype=np.int64)
         ok = face_new >= 0
-        np.minimum.at(lab, cx.tri[kf[ok]].ravel(), np.repeat(face_new[ok], 3))
+        # Every face at a vertex is kept and in one part, or the vertex starts
+        # a boundary half-edge in each fan of kept faces it has: so one face
+        # per vertex, then the lowest part over its boundary half-edges.
+        fnew = np.append(new_id, -1)[bd.face_part]
+        fnew = np.append(np.where(fnew >= 0, fnew, big), big)  # [-1]: no face
+        lab = fnew[cx.vertex_face]
+        b_org = cx.he_org[bd.boundary_he]
+        lab[b_org] = big
+        np.minimum.at(lab, b_org, fnew[bd.boundary_he // 3])
         in_dropped_part = np.zeros(cx.n, dtype=bool)
         in_dropped_part[cx.tri[kf[~ok]].ravel()] = True
         in_dropped_part &= lab == big
