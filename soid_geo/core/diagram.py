@@ -647,13 +647,12 @@ class Diagram:
     def _irregularities(self, view, keep, mu, bd, lab, in_dropped_part):
         cx = view.cx
         vin = view.vertex_input
-        h = np.arange(3 * cx.m)
-        tw = cx.twin
-        tw_keep = np.where(tw >= 0, keep[np.maximum(tw, 0) // 3], False)
-        free = (
-            ((tw < 0) | (h < tw)) & (cx.edge_mu <= mu) & ~keep[h // 3] & ~tw_keep
-        )
-        fh = np.flatnonzero(free)
+        # Only an edge of a face that is not kept can be free: look at those.
+        h = (3 * np.flatnonzero(~keep)[:, None] + np.arange(3)).ravel()
+        tw = cx.twin[h]
+        tw_keep = np.append(keep, False)[np.where(tw >= 0, tw // 3, -1)]
+        free = ((tw < 0) | (h < tw)) & (cx.edge_mu[h] <= mu) & ~tw_keep
+        fh = h[free]
         free_edges = np.column_stack([vin[cx.he_org[fh]], vin[cx.he_dst[fh]]])
         out_count = np.bincount(cx.he_org[bd.boundary_he], minlength=cx.n)
         nonman = vin[np.flatnonzero(out_count >= 2)]
