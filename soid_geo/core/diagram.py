@@ -246,11 +246,30 @@ class Reconstruction:
         self.rings = rings
         self.labels = labels
         self.irregularities = irregularities
-        self.kept_triangles = kept["triangles"]
-        self.kept_face_part = kept["part"]
-        self.kept_face_mu = kept["mu"]
+        self._kept = kept  # values, or functions computing them on first use
         self.parameters = parameters
         self._geometry = None
+
+    def _kept_value(self, key):
+        value = self._kept[key]
+        if callable(value):
+            value = self._kept[key] = value()
+        return value
+
+    @property
+    def kept_triangles(self):
+        """Kept faces as input indices ((k, 3) int, counter-clockwise)."""
+        return self._kept_value("triangles")
+
+    @property
+    def kept_face_part(self):
+        """Part id of each kept face ((k,) int)."""
+        return self._kept_value("part")
+
+    @property
+    def kept_face_mu(self):
+        """Threshold of each kept face ((k,) float)."""
+        return self._kept_value("mu")
 
     @property
     def n_parts(self):
@@ -637,10 +656,12 @@ class Diagram:
                 labels[out[inside]] = pid
         irr = self._irregularities(view, keep, mu, bd, lab, in_dropped_part)
         faces = kf[ok]
+        # Built on first use: most queries never look at the kept faces, and
+        # at 1M points they are a 6M-entry gather.
         kept = {
-            "triangles": vin[cx.tri[faces]],
-            "part": remap[merged_into[face_new[ok]]],
-            "mu": cx.face_mu[faces],
+            "triangles": lambda: vin[cx.tri[faces]],
+            "part": lambda: remap[merged_into[face_new[ok]]],
+            "mu": lambda: cx.face_mu[faces],
         }
         return Reconstruction(self, mu, auto, rings, labels, irr, kept, params)
 
