@@ -259,3 +259,15 @@ def test_explode_auto_counts_outliers_inside_parts(client):
     g = gpd.GeoDataFrame(geometry=gpd.points_from_xy(*np.vstack([xy, extra]).T))
     ddf = dask_geopandas.from_geopandas(_shuffled(g), npartitions=3)
     _compare(ddf, mu="auto", explode=True, npartitions=5)
+
+
+def test_geoseries_and_crs_override(client):
+    gdf = blob_layer(seed=13, offset=(0.0, 0.0))
+    x, y = gdf.geometry.x.to_numpy(), gdf.geometry.y.to_numpy()
+    ll = gpd.GeoSeries(gpd.points_from_xy(177.0 + x * 0.01, -16.0 + y * 0.01), crs="EPSG:4326")
+    ds = dask_geopandas.from_geopandas(ll, npartitions=3)
+    out = soid_geo.dask.outline(ds, mu=1.0, crs="EPSG:32760", npartitions=4)
+    ref = ds.compute().soid.outline(mu=1.0, crs="EPSG:32760")
+    assert_same_outline(out, ref)
+    assert out.attrs["soid_geo"]["working_crs"]["all"] == ref.attrs["soid_geo"]["working_crs"][
+        "all"]
