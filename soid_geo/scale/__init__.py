@@ -6,7 +6,8 @@
 * :mod:`.grid` -- the broadcast occupancy pyramid that proves circumdisks empty;
 * :mod:`.local` -- one spatial partition: halo, triangulation, certificates,
   owned stars;
-* :mod:`.rings` -- the driver's side: rings, parts and filters from the boundary
+* :mod:`.ties` -- one cut for exactly cocircular cells, whoever triangulates them;
+* :mod:`.rings` -- the client's side: rings, parts and filters from the boundary
   half-edges the partitions emit;
 * :mod:`.layer` -- one huge point set: the orchestration.
 
