@@ -164,13 +164,22 @@ def neighbours_from_triangles(triangles):
     return out.reshape(m, 3)
 
 
+#: Faces per block in whole-triangulation passes: small temporaries, reused
+#: from block to block (fresh large arrays cost page faults).
+_FACE_BLOCK = 1 << 17
+
+
 def _orient_ccw(points, triangles, neighbours):
-    # 1-D takes of each coordinate: much faster than 2-D fancy indexing.
+    # 1-D takes of each coordinate (much faster than 2-D fancy indexing), by
+    # blocks of faces.
     x = np.ascontiguousarray(points[:, 0])
     y = np.ascontiguousarray(points[:, 1])
-    x0, x1, x2 = (x.take(triangles[:, k]) for k in range(3))
-    y0, y1, y2 = (y.take(triangles[:, k]) for k in range(3))
-    cross = (x1 - x0) * (y2 - y0) - (y1 - y0) * (x2 - x0)
+    cross = np.empty(len(triangles))
+    for s in range(0, len(triangles), _FACE_BLOCK):
+        t = triangles[s : s + _FACE_BLOCK]
+        x0, x1, x2 = (x.take(t[:, k]) for k in range(3))
+        y0, y1, y2 = (y.take(t[:, k]) for k in range(3))
+        cross[s : s + _FACE_BLOCK] = (x1 - x0) * (y2 - y0) - (y1 - y0) * (x2 - x0)
     flip = cross < 0
     if flip.any():
         triangles = triangles.copy()
@@ -285,13 +294,18 @@ def triangulate(points, backend="auto", *, rounding_scale=1.0):
     # are dropped when the cross product is within its rounding error,
     # about eps * |coordinates| * (longest edge); a thin but real triangle
     # stays.
+    extent = float(np.abs(points).max()) if len(points) else 0.0
+    tol = FLAT_ROUNDING * np.finfo(float).eps * max(extent, rounding_scale)
+    # No edge is longer than 2 sqrt(2) * extent, so only faces with
+    # |cross| <= tol * 3 * extent can be flat: measure those few only.
+    cand = np.flatnonzero(np.abs(cross) <= tol * 3.0 * extent)
     x, y = points[:, 0], points[:, 1]
-    size2 = np.zeros(len(triangles))
-    for i in range(3):  # three vectorised passes, one per edge of every face
-        a, b = triangles[:, i], triangles[:, (i + 1) % 3]
+    size2 = np.zeros(len(cand))
+    for i in range(3):  # three vectorised passes, one per edge of each candidate
+        a, b = triangles[cand, i], triangles[cand, (i + 1) % 3]
         np.maximum(size2, (x.take(a) - x.take(b)) ** 2 + (y.take(a) - y.take(b)) ** 2, out=size2)
-    magnitude = max(float(np.abs(points).max()) if len(points) else 0.0, rounding_scale)
-    flat = np.abs(cross) <= FLAT_ROUNDING * np.finfo(float).eps * magnitude * np.sqrt(size2)
+    flat = np.zeros(len(triangles), dtype=bool)
+    flat[cand] = np.abs(cross[cand]) <= tol * np.sqrt(size2)
     if flat.any() or neighbours is None:
         # A zero-area face is no region; drop it and rebuild adjacency.
         triangles = triangles[~flat]
