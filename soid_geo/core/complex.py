@@ -18,21 +18,16 @@ __all__ = ["SoidComplex", "group_median"]
 
 _NEXT = np.array([1, 2, 0])
 _PREV = np.array([2, 0, 1])
-#: Half-edges per block where a pass would otherwise allocate big temporaries.
-_CHUNK = 1 << 20
+#: Faces per block in whole-complex passes: temporaries stay small and are
+#: reused from block to block (fresh large arrays cost page faults).
+_BLOCK = 1 << 17
 
 
-def _edge_lengths(xy, org, dst):
-    """Length of each half-edge, by 1-D takes in blocks (bounded temporaries)."""
-    x = np.ascontiguousarray(xy[:, 0])
-    y = np.ascontiguousarray(xy[:, 1])
-    out = np.empty(len(org))
-    for s in range(0, len(org), _CHUNK):
-        o, d = org[s : s + _CHUNK], dst[s : s + _CHUNK]
-        np.hypot(x.take(d) - x.take(o), y.take(d) - y.take(o), out=out[s : s + _CHUNK])
-    return out
-
-
+def _blocks(m):
+    """Face slices and the matching half-edge slices, block by block."""
+    for s in range(0, m, _BLOCK):
+        e = min(s + _BLOCK, m)
+        yield slice(s, e), slice(3 * s, 3 * e)
 
 
 def index_dtype(n):
@@ -94,8 +89,9 @@ class SoidComplex:
 
     def _thresholds(self, dropped):
         """Radii, edge, face and cover thresholds, ignoring ``dropped`` points."""
-        org, dst = self.he_org, self.he_dst
-        length = _edge_lengths(self.xy, org, dst)
+        org, dst, tri = self.he_org, self.he_dst, self.tri
+        x = np.ascontiguousarray(self.xy[:, 0])
+        y = np.ascontiguousarray(self.xy[:, 1])
         use = None
         if dropped is not None:
             use = ~(dropped[org] | dropped[dst])
@@ -103,38 +99,49 @@ class SoidComplex:
         # from the edges in O(n): each corner of a face sees its two edges,
         # and every edge is an edge of some face at both of its endpoints.
         # Points the triangulation left out keep r = inf (never covered).
-        lf = length.reshape(self.m, 3)
-        if use is not None:
-            lf = np.where(use.reshape(self.m, 3), lf, np.inf)
-        corner = np.minimum(lf, lf[:, _PREV])
+        length = np.empty(3 * self.m)
         r = np.full(self.n, np.inf)
-        np.minimum.at(r, self.tri.ravel(), corner.ravel())
-        del corner, lf
+        for f, h in _blocks(self.m):
+            o, d = org[h], dst[h]
+            np.hypot(x.take(d) - x.take(o), y.take(d) - y.take(o), out=length[h])
+            lf = length[h].reshape(-1, 3)
+            if use is not None:
+                lf = np.where(use[h].reshape(-1, 3), lf, np.inf)
+            np.minimum.at(r, tri[f].ravel(), np.minimum(lf, lf[:, _PREV]).ravel())
         self.r = r
-        # edge_mu = length / (r[org] + r[dst]), in place, block by block.
-        for s in range(0, len(org), _CHUNK):
-            length[s : s + _CHUNK] /= r.take(org[s : s + _CHUNK]) + r.take(dst[s : s + _CHUNK])
-        self.edge_mu = length
-        if use is not None:
-            self.edge_mu[~use] = np.inf
-        e = self.edge_mu.reshape(self.m, 3)  # column-wise max: faster than max(axis=1)
-        self.face_mu = np.maximum(np.maximum(e[:, 0], e[:, 1]), e[:, 2])
-        # The mu at which each point first lies on a kept face.
+        # edge_mu = length / (r[org] + r[dst]) in place; face_mu the largest
+        # of a face's three; cover_mu the mu at which each point first lies
+        # on a kept face.
+        face_mu = np.empty(self.m)
         cover = np.full(self.n, np.inf)
-        np.minimum.at(cover, self.tri.ravel(), np.repeat(self.face_mu, 3))
+        for f, h in _blocks(self.m):
+            em = length[h]
+            em /= r.take(org[h]) + r.take(dst[h])
+            if use is not None:
+                em[~use[h]] = np.inf
+            e = em.reshape(-1, 3)
+            np.maximum(np.maximum(e[:, 0], e[:, 1]), e[:, 2], out=face_mu[f])
+            np.minimum.at(cover, tri[f].ravel(), np.repeat(face_mu[f], 3))
+        self.edge_mu = length
+        self.face_mu = face_mu
         self.cover_mu = cover
 
     # -- adjacency ---------------------------------------------------------
     def _twins(self):
         """Opposite half-edge of each half-edge, -1 on the convex hull."""
-        g = self.nb.ravel()
-        base = 3 * np.maximum(g, 0)
+        nb = self.nb.ravel()
         t = self.tri.ravel()
-        # The twin starts where this half-edge ends: at column 0, 1 or 2 of g.
-        col = (t.take(base + 1) == self.he_dst).astype(base.dtype)
-        col += 2 * (t.take(base + 2) == self.he_dst)
-        base += col
-        return np.where(g >= 0, base, -1).astype(self.tri.dtype, copy=False)
+        twin = np.empty(3 * self.m, dtype=self.tri.dtype)
+        for _, h in _blocks(self.m):
+            g = nb[h]
+            base = 3 * np.maximum(g, 0)
+            dst = self.he_dst[h]
+            # The twin starts where this half-edge ends: column 0, 1 or 2 of g.
+            col = (t.take(base + 1) == dst).astype(base.dtype)
+            col += 2 * (t.take(base + 2) == dst)
+            base += col
+            twin[h] = np.where(g >= 0, base, -1)
+        return twin
 
     @property
     def vertex_face(self):
