@@ -19,6 +19,8 @@ import numpy as np
 from scipy.sparse import coo_matrix, csr_matrix
 from scipy.sparse.csgraph import connected_components
 
+from .complex import _blocks
+
 __all__ = ["extract_boundary", "Boundary"]
 
 
@@ -121,8 +123,12 @@ def extract_boundary(cx, keep):
     twin = cx.twin
     nb = cx.nb
     # Whether the face across each half-edge is kept, per face and corner:
-    # one take, where the hull's -1 picks the appended False.
-    tw_keep = np.append(keep, False).take(nb)
+    # a take where the hull's -1 picks the appended False, by blocks of
+    # faces (a whole-array take would convert nb to a fresh intp copy).
+    keep_x = np.append(keep, False)
+    tw_keep = np.empty(nb.shape, dtype=bool)
+    for f, _ in _blocks(cx.m):
+        keep_x.take(nb[f], out=tw_keep[f])
     inner = keep[:, None] & tw_keep  # kept edges shared by two kept faces
     bnd = (keep[:, None] & ~tw_keep).ravel()
     B = np.flatnonzero(bnd)

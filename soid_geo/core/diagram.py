@@ -583,8 +583,10 @@ class Diagram:
         # Every face at a vertex is kept and in one part, or the vertex starts
         # a boundary half-edge in each fan of kept faces it has: so one face
         # per vertex, then the lowest part over its boundary half-edges.
-        fnew = np.append(new_id, -1)[bd.face_part]
-        fnew = np.append(np.where(fnew >= 0, fnew, big), big)  # [-1]: no face
+        fnew = np.empty(cx.m + 1, dtype=np.int64)  # [-1]: no face
+        np.append(new_id, -1).take(bd.face_part, out=fnew[:-1])
+        fnew[-1] = -1
+        fnew[fnew < 0] = big
         lab = fnew[cx.vertex_face]
         b_org = cx.he_org[bd.boundary_he]
         lab[b_org] = big
