@@ -107,14 +107,39 @@ def _cdt_backend(points):
         cdt.VertexInsertionOrder.AUTO, cdt.IntersectingConstraintEdges.NOT_ALLOWED, 0.0
     )
     t.insert_vertices(np.ascontiguousarray(points, dtype=np.float64))
-    t.erase_super_triangle()
-    tt = t.triangles_array(copy=False)
-    if len(tt) == 0:
+    if t.vertices_count() == len(points) + 3:
+        tri, nb = _drop_super_triangle(t.triangles_array(copy=False))
+    else:  # pragma: no cover - a CDT whose layout differs: let it do the work
+        t.erase_super_triangle()
+        tt = t.triangles_array(copy=False)
+        # uint32 NO_NEIGHBOR (2**32 - 1) reads as -1 in int32.
+        tri = np.ascontiguousarray(tt["vertices"]).view(np.int32)
+        nb = np.ascontiguousarray(tt["neighbors"]).view(np.int32)
+    if len(tri) == 0:
         raise DegenerateInputError("the points could not be triangulated: all are collinear")
-    # uint32 NO_NEIGHBOR (2**32 - 1) reads as -1 in int32.
-    tri = np.ascontiguousarray(tt["vertices"]).view(np.int32)
-    nb = np.ascontiguousarray(tt["neighbors"]).view(np.int32)
     return tri, nb
+
+
+def _drop_super_triangle(tt):
+    """CDT's faces without its super-triangle, as ``erase_super_triangle`` leaves them.
+
+    The super-triangle's vertices are CDT's vertices 0, 1, 2 (input point i
+    is vertex i + 3): faces touching them go, the others keep their order,
+    and neighbours are renumbered (-1 for a removed face or none).  The same
+    result as CDT's own erase, several times faster at 1M points.
+    """
+    raw = tt.view(np.uint32).reshape(len(tt), 6)  # vertices 0:3, neighbours 3:6
+    keep = (raw[:, 0] >= 3) & (raw[:, 1] >= 3) & (raw[:, 2] >= 3)
+    rows = raw[keep]
+    tri = rows[:, :3].view(np.int32) - 3
+    new_id = np.cumsum(keep, dtype=np.int32) - 1
+    new_id[~keep] = -1
+    new_id = np.append(new_id, np.int32(-1))  # NO_NEIGHBOR (2**32 - 1) reads as -1
+    nb = np.empty((len(rows), 3), dtype=np.int32)
+    old = rows[:, 3:].view(np.int32)
+    for s in range(0, len(rows), _FACE_BLOCK):  # blocks: no fresh intp copy of old
+        new_id.take(old[s : s + _FACE_BLOCK], out=nb[s : s + _FACE_BLOCK])
+    return np.ascontiguousarray(tri), nb
 
 
 _cdt_backend.available = _has_module("pythoncdt")
