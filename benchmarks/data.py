@@ -70,8 +70,7 @@ def make_points(n, seed=0):
         xy, s = _hex_grid(reg, n, rng)
         info = {"sampler": "jittered hexagonal grid (10% jitter)", "spacing": s}
     else:
-        # The boundary adds a little to the saturation count: aim slightly low.
-        radius = np.sqrt(SATURATION_DENSITY * reg.area / n) * 1.008
+        radius = np.sqrt(SATURATION_DENSITY * reg.area / n)
         xy = poisson_disk_in(reg, radius, seed=seed)
         info = {"sampler": "maximal Poisson-disk (soid_geo.sampling.poisson_disk_in)",
                 "radius": radius}

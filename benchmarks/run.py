@@ -305,6 +305,8 @@ def main(argv=None):
     ap.add_argument("--repeat", type=int, default=1, help="runs per case; the fastest is kept")
     ap.add_argument("--timeout", type=float, default=600.0, help="seconds per soid_geo case")
     ap.add_argument("--peer-timeout", type=float, default=300.0, help="seconds per peer case")
+    ap.add_argument("--merge", action="store_true",
+                    help="add to the last results (e.g. --10m alone after the default sizes)")
     ap.add_argument("--docs", action="store_true",
                     help="write docs/benchmarks.md's results section and docs/img/bench_*")
     args = ap.parse_args(argv)
@@ -320,8 +322,19 @@ def main(argv=None):
         "n": {},
         "runs": {},
     }
+    out_json = data.cache_dir() / "results.json"
+    if args.merge and out_json.exists():
+        prev = json.loads(out_json.read_text())
+        results["cases"] = prev["cases"] + [c for c in cases if c not in prev["cases"]]
+        results["n"], results["runs"] = prev["n"], prev["runs"]
+        results["command"] = prev["command"] + "; " + results["command"]
+        sizes = sorted(set(sizes) | {int(s) for s in prev["n"]})
     gave_up = set()
     for s in sizes:
+        if args.merge and str(s) in results["runs"] and not args.ten_m:
+            continue
+        if args.merge and args.ten_m and s != 10_000_000:
+            continue
         meta = data.dataset(s)
         meta_path = data.cache_dir() / f"points_{s}_0.json"
         results["n"][str(s)] = meta["n"]
@@ -346,7 +359,6 @@ def main(argv=None):
             if best["status"] == "timeout":
                 gave_up.add(case)
             print(f"  {case:28s} {_fmt(best):>22s}  {best.get('note', '')}", file=sys.stderr)
-    out_json = data.cache_dir() / "results.json"
     out_json.write_text(json.dumps(results, indent=1))
     text = report(results, sizes)
     print(text)
