@@ -26,6 +26,13 @@ import data  # noqa: E402
 
 
 def _rss_mb(who=resource.RUSAGE_SELF):
+    if who == resource.RUSAGE_SELF:
+        # The high-water mark of this program's memory since exec: getrusage's
+        # ru_maxrss would carry over the parent's peak across fork + exec.
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 1024.0
     return resource.getrusage(who).ru_maxrss / 1024.0
 
 

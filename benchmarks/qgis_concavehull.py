@@ -21,6 +21,15 @@ os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
 sys.path.append("/usr/share/qgis/python/plugins")
 
 
+def _peak_mb():
+    # High-water mark since exec (ru_maxrss would include the parent's peak).
+    with open("/proc/self/status") as f:
+        for line in f:
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) / 1024
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
 def main(meta_path):
     with open(meta_path) as f:
         meta = json.load(f)
@@ -39,7 +48,7 @@ def main(meta_path):
     import processing
 
     layer = QgsVectorLayer(meta["gpkg"], "points", "ogr")
-    base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    base = _peak_mb()
     params = {"INPUT": layer, "ALPHA": 0.3, "HOLES": True, "NO_MULTIGEOMETRY": False,
               "OUTPUT": "TEMPORARY_OUTPUT"}
     t0 = time.perf_counter()
@@ -64,7 +73,7 @@ def main(meta_path):
             "params": "ALPHA=0.3 (default), HOLES=True",
             "qgis": Qgis.QGIS_VERSION,
         },
-        peak_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+        peak_mb=_peak_mb(),
         base_mb=base,
     )
     print(json.dumps(out))
