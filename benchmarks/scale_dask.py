@@ -127,7 +127,12 @@ def markdown(data, target):
            "single-threaded worker processes on this 2-core machine; wall time from the read "
            "to the returned GeoDataFrame.  Made and run with `python benchmarks/scale_dask.py "
            "make|run` (see its docstring).  `load` is the machine's load average when the run "
-           "started (other jobs share the machine, so wall times are noisy); `halo` is the "
+           "started: other jobs shared the machine, keeping it at 2 to 6 on 2 cores, so a second "
+           "worker process found little free CPU and the 1- and 2-worker wall times are close; "
+           "the cost per point, the halo overhead and the repair counts are what carries over to "
+           "a real cluster.  Same region: the symmetric difference with the single-machine "
+           "accessor's outline on the same points has no area (checked up to 1M points).  "
+           "`halo` is the "
            "fraction of points triangulated a second time as other partitions' halos, "
            "`repairs` the rounds of queries and the points they fetched.", "",
            "| points | workers | partitions | seconds | µs / point | single machine (s) | "
