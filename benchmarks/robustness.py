@@ -173,24 +173,37 @@ def run(markdown=False, timeout=60.0):
                 f"({row['diagram_s']:.2f} s)",
                 file=sys.stderr,
             )
+    lines = ["| case | backend | triangulate (raw coordinates) | Diagram + reconstruct(1) |",
+             "| --- | --- | --- | --- |"]
+    for r in rows:
+        lines.append(
+            f"| {r['case']} | {r['backend']} | {r['raw']} ({r['raw_s']:.2f} s) "
+            f"| {r['diagram']} ({r['diagram_s']:.2f} s) |"
+        )
     if markdown:
-        print("| case | backend | triangulate (raw coordinates) | Diagram + reconstruct(1) |")
-        print("| --- | --- | --- | --- |")
-        for r in rows:
-            print(
-                f"| {r['case']} | {r['backend']} | {r['raw']} ({r['raw_s']:.2f} s) "
-                f"| {r['diagram']} ({r['diagram_s']:.2f} s) |"
-            )
-    return rows
+        print("\n".join(lines))
+    return rows, "\n".join(lines)
+
+
+def write_docs(text):
+    """Put the table between the robustness markers of docs/benchmarks.md."""
+    doc = Path(__file__).resolve().parents[1] / "docs" / "benchmarks.md"
+    start, end = "<!-- robustness:start -->", "<!-- robustness:end -->"
+    body = doc.read_text()
+    pre, rest = body.split(start, 1)
+    doc.write_text(f"{pre}{start}\n{text}\n{end}{rest.split(end, 1)[1]}")
 
 
 if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--markdown", action="store_true", help="print a markdown table on stdout")
     ap.add_argument("--timeout", type=float, default=60.0, help="seconds per case and backend")
+    ap.add_argument("--docs", action="store_true", help="write the table into docs/benchmarks.md")
     ap.add_argument("--one", nargs=2, metavar=("CASE", "BACKEND"), help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.one:
         print(json.dumps(check_one(*args.one)))
     else:
-        run(args.markdown, args.timeout)
+        _, table = run(args.markdown, args.timeout)
+        if args.docs:
+            write_docs(table)
