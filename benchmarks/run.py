@@ -335,7 +335,7 @@ def main(argv=None):
             continue
         if args.merge and args.ten_m and s != 10_000_000:
             continue
-        meta = data.dataset(s)
+        meta = data.dataset(s, gpkg=bool({"cli", "qgis_concavehull"} & set(cases)))
         meta_path = data.cache_dir() / f"points_{s}_0.json"
         results["n"][str(s)] = meta["n"]
         results["sampler"] = meta["sampler"]
