@@ -654,24 +654,26 @@ def answer_queries(index, grid, queries, regions, exclude=None):
                 best = right[np.lexsort((gid[right], -tau))][:_ANSWERS]
                 found.append(best)
         if "nn" in q:
+            # the nearest point outside the asker's set within each radius: the k
+            # nearest of all at once, looking further only where all were left out
             nq = q["nn"]
-            res_g, res_d = [], []
-            for i in range(len(nq["gid"])):
-                kk = min(_ANSWERS, len(gid))
-                while True:
-                    dist, idx = tree.query(nq["xy"][i], k=kk, distance_upper_bound=nq["rad"][i])
-                    dist, idx = np.atleast_1d(dist), np.atleast_1d(idx)
-                    near = np.isfinite(dist)
-                    use = idx[near]
-                    use = use[mine[use] & (gid[use] != nq["gid"][i])]
-                    if len(use) or not near.all() or kk >= len(gid):
-                        break
-                    kk = min(kk * 4, len(gid))  # all nearest left out: look further
-                if len(use):
-                    dd = xy[use] - nq["xy"][i]
-                    res_g.append(nq["gid"][i])
-                    res_d.append(np.hypot(dd[:, 0], dd[:, 1]).min())
-            ans = {"nn_gid": np.asarray(res_g, np.int64), "nn_dist": np.asarray(res_d, float)}
+            best = np.full(len(nq["gid"]), np.inf)
+            todo = np.arange(len(nq["gid"]))
+            kk = min(_ANSWERS, len(gid))
+            while len(todo):
+                dist, idx = tree.query(nq["xy"][todo], k=kk)
+                dist = dist.reshape(len(todo), kk)
+                idx = idx.reshape(len(todo), kk)
+                within = np.isfinite(dist) & (dist <= nq["rad"][todo, None])
+                use = within & mine[idx] & (gid[idx] != nq["gid"][todo, None])
+                dd = np.hypot(xy[idx, 0] - nq["xy"][todo, None, 0],
+                              xy[idx, 1] - nq["xy"][todo, None, 1])
+                best[todo] = np.where(use, dd, np.inf).min(axis=1)
+                more = within.all(axis=1) & ~use.any(axis=1) & (kk < len(gid))
+                todo = todo[more]
+                kk = min(kk * 4, len(gid))
+            got = np.isfinite(best)
+            ans = {"nn_gid": nq["gid"][got].astype(np.int64), "nn_dist": best[got]}
         idx = np.unique(np.concatenate(found)) if found else np.zeros(0, np.int64)
         ans["points"] = frame.iloc[idx]
         out[asker] = ans
@@ -850,11 +852,14 @@ def _window(st, added, grid):
     n_cells = ((hi[0] - lo[0] + 1) * (hi[1] - lo[1] + 1)).sum()
     if n_cells > 4 * len(xy) + 10_000:  # a window as big as the partition: all of it
         return np.arange(len(xy))
-    keys = []
     ny = grid.ny
-    for x0, y0, x1, y1 in zip(lo[0], lo[1], hi[0], hi[1]):
-        gx, gy = np.meshgrid(np.arange(x0, x1 + 1), np.arange(y0, y1 + 1))
-        keys.append((gx * ny + gy).ravel())
+    # every cell of every box, vectorised: box b covers w_b * h_b cells
+    w = hi[0] - lo[0] + 1
+    h = hi[1] - lo[1] + 1
+    count = w * h
+    box = np.repeat(np.arange(len(w)), count)
+    j = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
+    keys = [(lo[0][box] + j % w[box]) * ny + (lo[1][box] + j // w[box])]
     keys = np.unique(np.concatenate(keys))
     cx, cy = grid.cells(xy)
     inside = _in_sorted(cx * ny + cy, keys)
