@@ -76,6 +76,12 @@ def _load():
         return None
 
 
+def _cpu():
+    """CPU seconds (user + system) of the calling worker process so far."""
+    t = os.times()
+    return t.user + t.system
+
+
 def run(n, data, workers, check, memory):
     import dask_geopandas
     import distributed
@@ -89,18 +95,21 @@ def run(n, data, workers, check, memory):
     for w in workers:
         cluster = distributed.LocalCluster(n_workers=w, threads_per_worker=1, processes=True,
                                            dashboard_address=":0", memory_limit=memory)
-        with cluster, distributed.Client(cluster):
+        with cluster, distributed.Client(cluster) as client:
             ddf = dask_geopandas.read_parquet(path)
             load = _load()
+            cpu0 = client.run(_cpu)
             t = time.perf_counter()
             out = soid_geo.dask.outline(ddf, mu=1.0)
             wall = time.perf_counter() - t
+            cpu1 = client.run(_cpu)
             rep = dict(layer.LAST_REPORT)
+            cpu = sorted(round(cpu1[k] - cpu0[k], 1) for k in cpu1)
         row = {"n": int(out.n_points.iloc[0]), "workers": w, "seconds": round(wall, 2),
                "us_per_point": round(1e6 * wall / out.n_points.iloc[0], 2),
                "load_before": load, "n_parts": int(out.n_parts.iloc[0]),
                "n_holes": int(out.n_holes.iloc[0]), "area_m2": float(out.area_m2.iloc[0]),
-               "report": rep, "when": time.strftime("%Y-%m-%d %H:%M")}
+               "report": rep, "worker_cpu": cpu, "when": time.strftime("%Y-%m-%d %H:%M")}
         if n <= check:
             gdf = dask_geopandas.read_parquet(path).compute()
             t = time.perf_counter()
@@ -128,16 +137,17 @@ def markdown(data, target):
            "to the returned GeoDataFrame.  Made and run with `python benchmarks/scale_dask.py "
            "make|run` (see its docstring).  `load` is the machine's load average when the run "
            "started: other jobs shared the machine, keeping it at 2 to 6 on 2 cores, so a second "
-           "worker process found little free CPU and the 1- and 2-worker wall times are close; "
+           "worker process found little free CPU and the 1- and 2-worker wall times are close "
+           "(`worker CPU` shows the work split evenly between the two processes); "
            "the cost per point, the halo overhead and the repair counts are what carries over to "
            "a real cluster.  Same region: the symmetric difference with the single-machine "
            "accessor's outline on the same points has no area (checked up to 1M points).  "
            "`halo` is the "
            "fraction of points triangulated a second time as other partitions' halos, "
            "`repairs` the rounds of queries and the points they fetched.", "",
-           "| points | workers | partitions | seconds | µs / point | single machine (s) | "
-           "same region | halo | repairs (rounds / points) | load |",
-           "| ---: | ---: | ---: | ---: | ---: | ---: | --- | ---: | ---: | ---: |"]
+           "| points | workers | partitions | seconds | µs / point | worker CPU (s) | "
+           "single machine (s) | same region | halo | repairs (rounds / points) | load |",
+           "| ---: | ---: | ---: | ---: | ---: | ---: | ---: | --- | ---: | ---: | ---: |"]
     for (n, w), r in sorted(latest.items()):
         rep = r["report"]
         same = ""
@@ -145,8 +155,9 @@ def markdown(data, target):
             same = "yes" if r["symdiff_rel"] <= 1e-9 else f"no ({r['symdiff_rel']:.1e})"
         single = f"{r['single_machine_seconds']:.1f}" if "single_machine_seconds" in r else ""
         halo = rep.get("halo_points", 0) / max(rep.get("owned_points", r["n"]), 1)
+        cpu = " + ".join(f"{c:.0f}" for c in r.get("worker_cpu", []))
         out.append(f"| {n:,} | {w} | {rep.get('partitions', '')} | {r['seconds']:.1f} | "
-                   f"{r['us_per_point']:.1f} | {single} | {same} | {100 * halo:.1f}% | "
+                   f"{r['us_per_point']:.1f} | {cpu} | {single} | {same} | {100 * halo:.1f}% | "
                    f"{rep.get('rounds', 0)} / {rep.get('added_points', 0):,} | "
                    f"{r['load_before']} |")
     phases = ["seconds_read", "seconds_frame", "seconds_spatial", "seconds_proofs",
