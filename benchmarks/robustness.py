@@ -48,6 +48,10 @@ def cases():
     near = np.concatenate([near, near + 1e-9])
     dup = rng.random((20_000, 2))
     return {
+        # shull 0.4 leaves (1, 0) out of every face (tests/core/test_backends.py).
+        "nearly collinear hull (6 points)": np.array(
+            [[7.0, 0], [5, 0], [12, 0], [1, 0], [0, 5.96046448e-08], [0, 0]]
+        ),
         "grid 300x300": _grid(300),
         "grid 300x300, UTM-sized (1 m at 500 km, 6700 km)": _grid(300, 1.0, (500_000, 6_700_000)),
         "grid 300x300, lon/lat-sized (1e-5 deg at 24.9, 60.1)": _grid(300, 1e-5, (24.9, 60.1)),

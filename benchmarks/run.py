@@ -173,14 +173,20 @@ def targets(results):
             f = sh["seconds"] / ol["seconds"]
             out.append(("outline >= 5x faster than shapely.concave_hull (1M)",
                         f"{f:.1f}x ({ol['seconds']:.2f} s vs {sh['seconds']:.2f} s)", f >= 5))
-        tris = [(ok(c)["seconds"], c) for c in ("tri_shull", "tri_shull_parallel",
-                                                 "tri_pythoncdt") if ok(c)]
-        if tris:
-            t, c = min(tris)
-            f = ol["seconds"] / t
+        # The fastest *robust* one: pythoncdt (shull drops points next to a
+        # nearly collinear hull, see docs/benchmarks.md), shown for reference.
+        cdt = ok("tri_pythoncdt")
+        if cdt:
+            f = ol["seconds"] / cdt["seconds"]
             out.append(("outline within 1.3x of the fastest robust triangulation (1M)",
-                        f"{f:.2f}x ({ol['seconds']:.2f} s vs {LABELS[c].split(': ')[1]} "
-                        f"{t:.2f} s)", f <= 1.3))
+                        f"{f:.2f}x ({ol['seconds']:.2f} s vs pythoncdt alone "
+                        f"{cdt['seconds']:.2f} s)", f <= 1.3))
+        sh, osh = ok("tri_shull"), ok("outline_shull")
+        if sh and osh:
+            f = osh["seconds"] / sh["seconds"]
+            out.append(("(reference) outline with backend=shull vs shull alone (1M)",
+                        f"{f:.2f}x ({osh['seconds']:.2f} s vs {sh['seconds']:.2f} s)",
+                        f <= 1.3))
         out.append((f"outline peak memory < 400 MB (1M, backend {be})",
                     f"{ol['peak_mb']:.0f} MB (of which {ol['base_mb']:.0f} MB before the work)",
                     ol["peak_mb"] < 400))
