@@ -21,7 +21,7 @@ from scipy.sparse.csgraph import connected_components
 
 from .complex import _blocks
 
-__all__ = ["extract_boundary", "Boundary"]
+__all__ = ["extract_boundary", "Boundary", "permutation_cycles", "points_in_ring"]
 
 
 class Boundary:
@@ -73,7 +73,7 @@ class Boundary:
         return int(np.count_nonzero(self.ring_area < 0))
 
 
-def _cycles(succ):
+def permutation_cycles(succ):
     """Label the cycles of a permutation and rank each element within its cycle.
 
     Cycle labels from a sparse connected-components pass; ranks by pointer
@@ -95,6 +95,20 @@ def _cycles(succ):
         rank = rank + np.where(is_root[ptr], 0, rank[ptr])
         ptr = ptr[ptr]
     return n_cyc, label, rank
+
+
+def points_in_ring(pts, ring_xy):
+    """Crossing-number test of points against one closed ring (vectorised)."""
+    a = ring_xy
+    b = np.roll(ring_xy, -1, axis=0)
+    px = pts[:, None, 0]
+    py = pts[:, None, 1]
+    straddle = (a[None, :, 1] > py) != (b[None, :, 1] > py)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        xcross = a[None, :, 0] + (py - a[None, :, 1]) * (b[None, :, 0] - a[None, :, 0]) / (
+            b[None, :, 1] - a[None, :, 1]
+        )
+    return (np.count_nonzero(straddle & (px < xcross), axis=1) % 2) == 1
 
 
 def _signed_areas(xy, org, dst, label, origin, n):
@@ -156,7 +170,7 @@ def extract_boundary(cx, keep):
     rounds = 0
     while True:
         rounds += 1
-        n_cyc, label, rank = _cycles(succ)
+        n_cyc, label, rank = permutation_cycles(succ)
         order = np.lexsort((rank, org, label))
         lo, vo = label[order], org[order]
         same = (lo[1:] == lo[:-1]) & (vo[1:] == vo[:-1])

@@ -13,7 +13,7 @@ from ..errors import (
     InvalidParameterError,
     InvalidPointsError,
 )
-from .boundary import extract_boundary
+from .boundary import extract_boundary, points_in_ring
 from .complex import SoidComplex
 from .triangulation import spatial_order
 from .tuning import (
@@ -179,20 +179,6 @@ class _View:
         starts = np.concatenate([np.zeros(len(cover)), fs, ns])
         ends = np.concatenate([cover, fe, ne])
         return first_regular_mu(starts, ends, mu_min)
-
-
-def _points_in_ring(pts, ring_xy):
-    """Crossing-number test of points against one closed ring (vectorised)."""
-    a = ring_xy
-    b = np.roll(ring_xy, -1, axis=0)
-    px = pts[:, None, 0]
-    py = pts[:, None, 1]
-    straddle = (a[None, :, 1] > py) != (b[None, :, 1] > py)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        xcross = a[None, :, 0] + (py - a[None, :, 1]) * (b[None, :, 0] - a[None, :, 0]) / (
-            b[None, :, 1] - a[None, :, 1]
-        )
-    return (np.count_nonzero(straddle & (px < xcross), axis=1) % 2) == 1
 
 
 def _points_on_ring(pts, ring_xy, tol):
@@ -611,13 +597,13 @@ class Diagram:
                 (lab == big) & (cx.xy >= lo).all(axis=1) & (cx.xy <= hi).all(axis=1)
             )
             if len(cand):
-                lab[cand[_points_in_ring(cx.xy[cand], hxy)]] = pid
+                lab[cand[points_in_ring(cx.xy[cand], hxy)]] = pid
             inbox = np.flatnonzero(
                 ~drop_part & ~island_drop & (probe >= lo).all(axis=1) & (probe <= hi).all(axis=1)
             )
             inbox = inbox[inbox != ring_part[hole]]
             if len(inbox):
-                islands = inbox[_points_in_ring(probe[inbox], hxy)]
+                islands = inbox[points_in_ring(probe[inbox], hxy)]
                 island_drop[islands] = True
                 lab[np.isin(lab, new_id[islands])] = pid
                 merged_into[new_id[islands]] = pid
@@ -651,10 +637,10 @@ class Diagram:
             for pid in range(len(rings) - 1, -1, -1):  # lowest id wins
                 part = rings[pid]
                 shell = self.points[part[0]]
-                inside = _points_in_ring(q, shell) | _points_on_ring(q, shell, tol)
+                inside = points_in_ring(q, shell) | _points_on_ring(q, shell, tol)
                 for hole in part[1:]:
                     hxy = self.points[hole]
-                    inside &= ~_points_in_ring(q, hxy) | _points_on_ring(q, hxy, tol)
+                    inside &= ~points_in_ring(q, hxy) | _points_on_ring(q, hxy, tol)
                 labels[out[inside]] = pid
         irr = self._irregularities(view, keep, mu, bd, lab, in_dropped_part)
         faces = kf[ok]

@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
+from ..core.boundary import points_in_ring
 from ..core.complex import group_median
 from ..core.triangulation import neighbours_from_triangles, triangulate
 from .grid import Region, cell_index
@@ -1019,7 +1020,7 @@ def patch_uncovered_in(p, mu, holes):
         sel = np.flatnonzero(~inside & (p.xy[cand] >= lo).all(axis=1)
                              & (p.xy[cand] <= hi).all(axis=1))
         if len(sel):
-            inside[sel] = _points_in_ring(p.xy[cand[sel]], ring)
+            inside[sel] = points_in_ring(p.xy[cand[sel]], ring)
     return int(p.mult[cand[inside]].sum())
 
 
@@ -1044,19 +1045,6 @@ def patch_part_counts(p, polys):
     ok = lab < len(polys)
     np.add.at(counts, lab[ok], p.mult[own[ok]])
     return counts
-
-
-def _points_in_ring(pts, ring_xy):
-    a = ring_xy
-    b = np.roll(ring_xy, -1, axis=0)
-    px = pts[:, None, 0]
-    py = pts[:, None, 1]
-    straddle = (a[None, :, 1] > py) != (b[None, :, 1] > py)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        xcross = a[None, :, 0] + (py - a[None, :, 1]) * (b[None, :, 0] - a[None, :, 0]) / (
-            b[None, :, 1] - a[None, :, 1]
-        )
-    return (np.count_nonzero(straddle & (px < xcross), axis=1) % 2) == 1
 
 
 def _merge_intervals(starts, ends):

@@ -20,8 +20,8 @@ core does not have; it could move there.
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
+
+from ..core.boundary import permutation_cycles, points_in_ring
 
 __all__ = ["Rings", "assemble"]
 
@@ -58,38 +58,6 @@ class Rings:
     def n_holes(self):
         """Holes of the surviving parts."""
         return sum(len(p) - 1 for p in self.parts)
-
-
-def _cycles(succ):
-    """Label the cycles of a permutation; rank elements from each cycle's smallest."""
-    b = len(succ)
-    graph = coo_matrix((np.ones(b, dtype=np.int8), (np.arange(b), succ)), shape=(b, b))
-    n_cyc, label = connected_components(graph, directed=True, connection="weak")
-    root = np.full(n_cyc, b, dtype=np.int64)
-    np.minimum.at(root, label, np.arange(b))
-    is_root = np.zeros(b, dtype=bool)
-    is_root[root] = True
-    pred = np.empty(b, dtype=np.int64)
-    pred[succ] = np.arange(b)
-    ptr = np.where(is_root, np.arange(b), pred)
-    rank = (~is_root).astype(np.int64)
-    while not is_root[ptr].all():  # pointer jumping: log2(longest ring) rounds
-        rank = rank + np.where(is_root[ptr], 0, rank[ptr])
-        ptr = ptr[ptr]
-    return n_cyc, label, rank
-
-
-def _points_in_ring(pts, ring_xy):
-    a = ring_xy
-    b = np.roll(ring_xy, -1, axis=0)
-    px = pts[:, None, 0]
-    py = pts[:, None, 1]
-    straddle = (a[None, :, 1] > py) != (b[None, :, 1] > py)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        xcross = a[None, :, 0] + (py - a[None, :, 1]) * (b[None, :, 0] - a[None, :, 0]) / (
-            b[None, :, 1] - a[None, :, 1]
-        )
-    return (np.count_nonzero(straddle & (px < xcross), axis=1) % 2) == 1
 
 
 def _cat(records, name, shape=()):
@@ -151,7 +119,7 @@ def assemble(records, min_hole, min_part):
 
     # cut rings visiting a vertex twice, as the core does
     while True:
-        n_cyc, label, rank = _cycles(succ)
+        n_cyc, label, rank = permutation_cycles(succ)
         k2 = label.astype(np.int64) * nv + o
         so = np.argsort(k2, kind="stable")
         ks = k2[so]
@@ -205,7 +173,7 @@ def assemble(records, min_hole, min_part):
                                & (part_probe <= hi).all(axis=1))
         inbox = inbox[inbox != ring_part[hole]]
         if len(inbox):
-            island[inbox[_points_in_ring(part_probe[inbox], hxy_ring)]] = True
+            island[inbox[points_in_ring(part_probe[inbox], hxy_ring)]] = True
 
     parts = [[] for _ in range(n_parts)]
     for s in part_order:
