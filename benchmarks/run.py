@@ -333,7 +333,10 @@ def main(argv=None):
         prev = json.loads(out_json.read_text())
         results["cases"] = prev["cases"] + [c for c in cases if c not in prev["cases"]]
         results["n"], results["runs"] = prev["n"], prev["runs"]
-        results["command"] = prev["command"] + "; " + results["command"]
+        if prev["command"] not in results["command"]:
+            results["command"] = prev["command"] + "; " + results["command"]
+        results["sampler"] = prev.get("sampler", "")
+        results["load"] = prev["load"] if not args.ten_m else prev["load"] + "; " + results["load"]
         sizes = sorted(set(sizes) | {int(s) for s in prev["n"]})
     gave_up = set()
     for s in sizes:
