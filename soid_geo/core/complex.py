@@ -14,7 +14,7 @@ import numpy as np
 
 from .triangulation import triangulate
 
-__all__ = ["SoidComplex", "group_median"]
+__all__ = ["SoidComplex", "group_median", "fan_count_intervals"]
 
 _NEXT = np.array([1, 2, 0])
 _PREV = np.array([2, 0, 1])
@@ -50,6 +50,29 @@ def group_median(groups, values, n_groups):
     has = counts > 0
     out[has] = values[order[starts[has] + counts[has] // 2]]
     return out
+
+
+def fan_count_intervals(vs, ts, dsorted):
+    """Intervals of mu on which a vertex has two or more fans.
+
+    ``vs``, ``ts``, ``dsorted``: fan-count events (vertex, threshold, change
+    of its fan count) sorted by vertex, then threshold and tie order.  A
+    running sum restarted at each vertex gives the fan count between
+    consecutive events.  Returns ``(start, end, vertex)`` of the non-empty
+    intervals with a count of at least two.
+    """
+    dsorted = dsorted.astype(np.int32)
+    running = np.cumsum(dsorted)
+    group_start = np.concatenate([[True], vs[1:] != vs[:-1]])
+    # Restart the running sum at each vertex: subtract the sum before the
+    # first event of its group.
+    first = np.maximum.accumulate(np.where(group_start, np.arange(len(vs)), 0))
+    fans = running - (running - dsorted)[first]
+    nxt_t = np.concatenate([ts[1:], [np.inf]])
+    last = np.concatenate([vs[1:] != vs[:-1], [True]])
+    nxt_t[last] = np.inf
+    bad = (fans >= 2) & (nxt_t > ts)
+    return ts[bad], nxt_t[bad], vs[bad]
 
 
 class SoidComplex:
@@ -246,17 +269,4 @@ class SoidComplex:
         face_rank = np.empty(m, dtype=np.int64)
         face_rank[np.argsort(t, kind="stable")] = np.arange(m)
         order = np.argsort(v.astype(np.int64) * m + face_rank[f])
-        vs = v[order]
-        ts = t[f][order]
-        dsorted = delta[order].astype(np.int32)
-        running = np.cumsum(dsorted)
-        group_start = np.concatenate([[True], vs[1:] != vs[:-1]])
-        # Restart the running sum at each vertex: subtract the sum before
-        # the first event of its group.
-        first = np.maximum.accumulate(np.where(group_start, np.arange(len(vs)), 0))
-        fans = running - (running - dsorted)[first]
-        nxt_t = np.concatenate([ts[1:], [np.inf]])
-        last = np.concatenate([vs[1:] != vs[:-1], [True]])
-        nxt_t[last] = np.inf
-        bad = (fans >= 2) & (nxt_t > ts)
-        return ts[bad], nxt_t[bad], vs[bad]
+        return fan_count_intervals(v[order], t[f][order], delta[order])

@@ -35,7 +35,7 @@ import numpy as np
 import pandas as pd
 
 from ..core.boundary import points_in_ring
-from ..core.complex import group_median
+from ..core.complex import fan_count_intervals, group_median
 from ..core.triangulation import neighbours_from_triangles, triangulate
 from .grid import Region, cell_index
 from .ties import canonical_ties, incircle_sign
@@ -1103,19 +1103,9 @@ def patch_intervals(p, mu_min):
 
         delta = 1 - earlier(g1).astype(np.int8) - earlier(g2).astype(np.int8)
         order = np.lexsort((fk[f], t[f], v))
-        vs = v[order]
-        ts = t[f][order]
-        dsorted = delta[order].astype(np.int32)
-        running = np.cumsum(dsorted)
-        group_start = np.concatenate([[True], vs[1:] != vs[:-1]])
-        first = np.maximum.accumulate(np.where(group_start, np.arange(len(vs)), 0))
-        fans = running - (running - dsorted)[first]
-        nxt_t = np.concatenate([ts[1:], [np.inf]])
-        last = np.concatenate([vs[1:] != vs[:-1], [True]])
-        nxt_t[last] = np.inf
-        bad = (fans >= 2) & (nxt_t > ts)
-        starts.append(ts[bad])
-        ends.append(nxt_t[bad])
+        start, end, _ = fan_count_intervals(v[order], t[f][order], delta[order])
+        starts.append(start)
+        ends.append(end)
     s, e = _merge_intervals(np.concatenate(starts), np.concatenate(ends))
     keep = e >= mu_min
     return s[keep], e[keep], critical
