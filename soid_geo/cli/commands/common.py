@@ -10,8 +10,8 @@ import click
 from ... import io
 from ...errors import InvalidParameterError
 
-__all__ = ["read_points", "check_field", "check_not_input", "command_line", "provenance",
-           "progress_span"]
+__all__ = ["open_input", "read_points", "check_field", "check_not_input", "command_line",
+           "provenance", "progress_span"]
 
 
 def read_points(path, *, layer=None, where=None, engine="pyogrio", s_srs=None,
@@ -27,6 +27,51 @@ def read_points(path, *, layer=None, where=None, engine="pyogrio", s_srs=None,
         attrs = dict(gdf.attrs)
         gdf = gdf.set_crs(s_srs, allow_override=True)
         gdf.attrs.update(attrs)
+    return gdf
+
+
+def open_input(path, *, by=None, layer=None, where=None, engine="pyogrio", s_srs=None,
+                open_options=None):
+    """Open the INPUT of a command: the checked point layer, with its ``--by`` field.
+
+    The one place the commands read their input, so every command selects
+    the engine, assigns ``-s_srs`` and reports a bad input or an unknown
+    ``--by`` field the same way (one-line errors from :mod:`soid_geo.io`).
+
+    Parameters
+    ----------
+    path : str or path-like
+        The input dataset.
+    by : str or None
+        The ``--by`` field, which must be a column of the layer.
+    layer, where, engine, s_srs, open_options
+        As for :func:`read_points`.
+
+    Returns
+    -------
+    geopandas.GeoDataFrame
+        The points, with ``attrs["layer"]`` naming the layer read.
+
+    Raises
+    ------
+    soid_geo.io.FieldNotFoundError
+        When ``by`` is not a field of the layer (after a successful read).
+
+    Examples
+    --------
+    >>> import geopandas as gpd, shapely, tempfile, os
+    >>> path = os.path.join(tempfile.mkdtemp(), "p.gpkg")
+    >>> gpd.GeoDataFrame({"g": [1]}, geometry=[shapely.Point(0, 0)], crs=3857).to_file(path)
+    >>> open_input(path, by="g").attrs["layer"]
+    'p'
+    >>> open_input(path, by="G")
+    Traceback (most recent call last):
+    ...
+    soid_geo.io.FieldNotFoundError: --by: no field 'G' in layer 'p'; did you mean 'g'? (fields: g)
+    """
+    gdf = read_points(path, layer=layer, where=where, engine=engine, s_srs=s_srs,
+                      open_options=open_options)
+    check_field(gdf, by)
     return gdf
 
 

@@ -43,14 +43,7 @@ from ..options import (
     where_opt,
 )
 from ..util import LOG, CliError, Progress, handle_errors, setup_logging, soid_path
-from .common import (
-    check_field,
-    check_not_input,
-    command_line,
-    progress_span,
-    provenance,
-    read_points,
-)
+from .common import check_not_input, command_line, open_input, progress_span, provenance
 
 EXAMPLES = """\b
 Examples:
@@ -221,9 +214,8 @@ def outline(ctx, input_path, output, mu, by, min_hole, min_part, snap, outlier_f
             check_not_input(input_path, path)
         plans = _plan_outputs(output, driver, layer_name, aux, if_exists, engine)
         bar(0.02)
-        gdf = read_points(input_path, layer=layer, where=where, engine=engine, s_srs=s_srs,
-                          open_options=open_options)
-        check_field(gdf, by)
+        gdf = open_input(input_path, by=by, layer=layer, where=where, engine=engine,
+                         s_srs=s_srs, open_options=open_options)
         bar(0.2)
         LOG.info("read %d features from layer '%s' of '%s'", len(gdf), gdf.attrs["layer"],
                  input_path)

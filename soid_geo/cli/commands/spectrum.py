@@ -30,7 +30,7 @@ from ..options import (
     where_opt,
 )
 from ..util import LOG, Progress, handle_errors, setup_logging
-from .common import check_field, progress_span, read_points
+from .common import open_input, progress_span
 
 EXAMPLES = """\b
 Examples:
@@ -190,9 +190,8 @@ def spectrum(ctx, input_path, plot_path, mus, as_csv, by, snap, outlier_factor, 
         bar = Progress(progress and not quiet)
         if plot_path is not None:
             _check_plot(plot_path, overwrite)
-        gdf = read_points(input_path, layer=layer, where=where, engine=engine, s_srs=s_srs,
-                          open_options=open_options)
-        check_field(gdf, by)
+        gdf = open_input(input_path, by=by, layer=layer, where=where, engine=engine,
+                         s_srs=s_srs, open_options=open_options)
         bar(0.2)
         table = gdf.soid.spectrum(mus, by=by, snap=snap, crs=crs, outlier_factor=outlier_factor,
                                   progress=progress_span(bar, 0.2, 0.8))
