@@ -46,3 +46,32 @@ def dotpatterns():
         return np.loadtxt(folder / f"{name}.txt")
 
     return load
+
+
+@pytest.fixture
+def diagram_calls(monkeypatch):
+    """Count the Diagrams the accessor builds and the reconstructions asked of them.
+
+    Yields a dict ``{"diagram": int, "reconstruct": int}`` updated as the
+    accessor (and so the CLI over it) works.  The accessor's cache is
+    emptied before and after, so every count starts from a cold cache.
+    """
+    # imported here: the core tests must not import the accessor (geopandas)
+    import soid_geo
+    from soid_geo import accessor
+
+    counts = {"diagram": 0, "reconstruct": 0}
+
+    class Counting(soid_geo.Diagram):
+        def __init__(self, *args, **kwargs):
+            counts["diagram"] += 1
+            super().__init__(*args, **kwargs)
+
+        def reconstruct(self, *args, **kwargs):
+            counts["reconstruct"] += 1
+            return super().reconstruct(*args, **kwargs)
+
+    monkeypatch.setattr(accessor, "Diagram", Counting)
+    accessor.clear_cache()
+    yield counts
+    accessor.clear_cache()

@@ -4,8 +4,6 @@ import geopandas as gpd
 import pytest
 from click.testing import CliRunner
 
-import soid_geo
-from soid_geo import accessor
 from soid_geo.cli import util
 from soid_geo.cli.commands import outline as outline_cmd
 from soid_geo.cli.commands import spectrum as spectrum_cmd
@@ -20,33 +18,15 @@ def run(*args):
     return CliRunner().invoke(cli, [str(a) for a in args], catch_exceptions=False)
 
 
-@pytest.fixture
-def calls(monkeypatch):
-    """Count the Diagrams the accessor builds and the reconstructions asked of them."""
-    counts = {"diagram": 0, "reconstruct": 0}
-
-    class Counting(soid_geo.Diagram):
-        def __init__(self, *args, **kwargs):
-            counts["diagram"] += 1
-            super().__init__(*args, **kwargs)
-
-        def reconstruct(self, *args, **kwargs):
-            counts["reconstruct"] += 1
-            return super().reconstruct(*args, **kwargs)
-
-    monkeypatch.setattr(accessor, "Diagram", Counting)
-    return counts
-
-
 @pytest.mark.parametrize("mu, n_mu", [("1", 1), ("1,auto,1.2", 3)])
-def test_all_outputs_from_one_triangulation_per_group(calls, tmp_path, mu, n_mu):
+def test_all_outputs_from_one_triangulation_per_group(diagram_calls, tmp_path, mu, n_mu):
     out = tmp_path / "out.gpkg"
     r = run("outline", COUNTRIES, out, "--by", "name", "--mu", mu, "--labels", out,
             "--diagram", out, "--irregularities", out)
     assert r.exit_code == 0, r.output
     n_groups = gpd.read_file(COUNTRIES).name.nunique()
-    assert calls["diagram"] == n_groups  # was 4 per group (one per output)
-    assert calls["reconstruct"] == n_groups * n_mu  # each kept for the other outputs
+    assert diagram_calls["diagram"] == n_groups  # was 4 per group (one per output)
+    assert diagram_calls["reconstruct"] == n_groups * n_mu  # each kept for the other outputs
     layers = {name: gpd.read_file(out, layer=name) for name in
               ("out", "out_labels", "out_diagram", "out_irregularities")}
     assert len(layers["out"]) == n_groups * n_mu

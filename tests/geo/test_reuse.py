@@ -8,31 +8,10 @@ import numpy as np
 import pytest
 import shapely
 
-import soid_geo
 from soid_geo import accessor
 from soid_geo.errors import InvalidParameterError
 
 from .helpers import SAMPLES
-
-
-@pytest.fixture
-def calls(monkeypatch):
-    """Count the Diagrams the accessor builds and the reconstructions it asks for."""
-    counts = {"diagram": 0, "reconstruct": 0}
-
-    class Counting(soid_geo.Diagram):
-        def __init__(self, *args, **kwargs):
-            counts["diagram"] += 1
-            super().__init__(*args, **kwargs)
-
-        def reconstruct(self, *args, **kwargs):
-            counts["reconstruct"] += 1
-            return super().reconstruct(*args, **kwargs)
-
-    monkeypatch.setattr(accessor, "Diagram", Counting)
-    accessor.clear_cache()
-    yield counts
-    accessor.clear_cache()
 
 
 @pytest.fixture
@@ -46,42 +25,42 @@ def _all_methods(soid, mu=1.0, **options):
             soid.spectrum([mu], **options))
 
 
-def test_repeated_calls_triangulate_once(calls, countries):
+def test_repeated_calls_triangulate_once(diagram_calls, countries):
     out, lab, tri, irr, spec = _all_methods(countries.soid, by="name")
     n_groups = countries.name.nunique()
-    assert calls["diagram"] == n_groups  # not 5 per group
-    assert calls["reconstruct"] == n_groups  # one mu: outline's reconstruction reused
+    assert diagram_calls["diagram"] == n_groups  # not 5 per group
+    assert diagram_calls["reconstruct"] == n_groups  # one mu: outline's reconstruction reused
     assert accessor.cache_info() == {"layers": 1, "points": len(countries),
                                      "diagrams": n_groups}
     # the same results as a fresh, uncached preparation
     accessor.clear_cache()
     again = _all_methods(countries.soid, by="name")
-    assert calls["diagram"] == 2 * n_groups
+    assert diagram_calls["diagram"] == 2 * n_groups
     assert out.geometry.geom_equals(again[0].geometry).all()
     assert (lab == again[1]).all()
     assert tri.geometry.geom_equals(again[2].geometry).all()
     assert irr.equals(again[3]) and spec.equals(again[4])
 
 
-def test_other_options_or_groups_prepare_again(calls, countries):
+def test_other_options_or_groups_prepare_again(diagram_calls, countries):
     countries.soid.outline(by="name")
     countries.soid.outline(by="name", snap=10.0)
     countries.soid.outline(by="name", outlier_factor=None)
     countries.soid.outline(by="name", crs="EPSG:3857")
-    assert calls["diagram"] == 4 * 4
+    assert diagram_calls["diagram"] == 4 * 4
     countries.soid.outline(by="iso_a3")  # the same groups under other keys
-    assert calls["diagram"] == 5 * 4
+    assert diagram_calls["diagram"] == 5 * 4
     for kw in ({"by": "name"}, {"by": "name", "snap": 10.0}, {"by": "iso_a3"}):
         countries.soid.labels(**kw)
-    assert calls["diagram"] == 5 * 4  # all still cached (5 entries of one frame)
+    assert diagram_calls["diagram"] == 5 * 4  # all still cached (5 entries of one frame)
 
 
-def test_a_frame_changed_in_place_is_prepared_again(calls, countries):
+def test_a_frame_changed_in_place_is_prepared_again(diagram_calls, countries):
     first = countries.soid.outline(by="name")
     spain = np.flatnonzero(countries.name == "Spain")
     countries.loc[countries.index[spain[:200]], "geometry"] = None  # drop 200 points
     second = countries.soid.outline(by="name")
-    assert calls["diagram"] == 8
+    assert diagram_calls["diagram"] == 8
     assert (second.set_index("name").n_skipped["Spain"] == 200
             and first.set_index("name").n_skipped["Spain"] == 0)
     # renaming a group in place changes the keys, not the points: prepared again too
@@ -103,12 +82,12 @@ def test_cache_keeps_no_frame_alive():
     assert accessor.cache_info()["layers"] == 0
 
 
-def test_cache_bounds(calls, countries, monkeypatch):
+def test_cache_bounds(diagram_calls, countries, monkeypatch):
     small = countries.iloc[:500]
     monkeypatch.setattr(accessor, "CACHE_MAX_POINTS", 400)  # too large to cache
     small.soid.outline(by="name")
     small.soid.outline(by="name")
-    assert calls["diagram"] == 2 * small.name.nunique()
+    assert diagram_calls["diagram"] == 2 * small.name.nunique()
     assert accessor.cache_info()["layers"] == 0
     monkeypatch.setattr(accessor, "CACHE_MAX_POINTS", 10**6)
     monkeypatch.setattr(accessor, "CACHE_MAX_LAYERS", 1)
@@ -116,32 +95,32 @@ def test_cache_bounds(calls, countries, monkeypatch):
     small.soid.outline()
     other.soid.outline()  # evicts `small`, least recently used
     small.soid.outline()
-    assert calls["diagram"] == 2 * small.name.nunique() + 3
+    assert diagram_calls["diagram"] == 2 * small.name.nunique() + 3
     assert accessor.cache_info()["layers"] == 1
 
 
-def test_prepared_layer_is_a_snapshot(calls, countries):
+def test_prepared_layer_is_a_snapshot(diagram_calls, countries):
     layer = countries.soid.prepare(by="name")
-    assert layer.n_built == 0 and calls["diagram"] == 0
+    assert layer.n_built == 0 and diagram_calls["diagram"] == 0
     before = layer.outline(mu=[1.0, "auto"])
     layer.labels(mu="auto")
     layer.diagram(mu=1.0)
     layer.irregularities(mu="auto")
-    assert calls["diagram"] == layer.n_built == 4
-    assert calls["reconstruct"] == 8  # each (group, mu) once
+    assert diagram_calls["diagram"] == layer.n_built == 4
+    assert diagram_calls["reconstruct"] == 8  # each (group, mu) once
     countries.loc[countries.name == "Spain", "geometry"] = None
     assert layer.outline(mu=[1.0, "auto"]).equals(before)  # unchanged: a snapshot
     assert countries.soid.outline(by="name").set_index("name").n_points["Spain"] == 0
 
 
-def test_reconstructions_kept_are_bounded(calls, countries):
+def test_reconstructions_kept_are_bounded(diagram_calls, countries):
     layer = countries[countries.name == "Cyprus"].soid.prepare()
     mus = [1.0 + 0.1 * i for i in range(accessor.RECONSTRUCTIONS_KEPT + 1)]
     for mu in mus + mus[-accessor.RECONSTRUCTIONS_KEPT:]:
         layer.labels(mu=mu)
-    assert calls["reconstruct"] == len(mus)  # the last ones reused
+    assert diagram_calls["reconstruct"] == len(mus)  # the last ones reused
     layer.labels(mu=mus[0])  # the oldest was let go
-    assert calls["reconstruct"] == len(mus) + 1
+    assert diagram_calls["reconstruct"] == len(mus) + 1
 
 
 def test_options_checked_before_any_work(countries):
@@ -189,7 +168,7 @@ def test_progress_is_weighted_by_points(countries):
     assert steps == pytest.approx((counts / counts.sum()).to_numpy())
 
 
-def test_progress_can_stop_the_work(calls, countries):
+def test_progress_can_stop_the_work(diagram_calls, countries):
     class Stop(Exception):
         pass
 
@@ -199,7 +178,7 @@ def test_progress_can_stop_the_work(calls, countries):
 
     with pytest.raises(Stop, match="Cyprus"):
         countries.soid.outline(by="name", progress=stop_after_first)
-    assert calls["diagram"] == 1  # the other groups were never triangulated
+    assert diagram_calls["diagram"] == 1  # the other groups were never triangulated
 
 
 def test_progress_without_groups():
