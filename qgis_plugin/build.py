@@ -241,6 +241,77 @@ def project_version():
     return m.group(1)
 
 
+# metadata.txt key <- the [project.urls] labels naming it (case-insensitive),
+# in order of preference: pyproject.toml stays the one place the URLs live.
+URL_KEYS = {
+    "homepage": ("homepage", "home"),
+    "tracker": ("issues", "tracker", "bug tracker", "bugs"),
+    "repository": ("repository", "source", "source code", "code"),
+}
+
+
+def project_urls(text):
+    r"""Return the plugin's ``homepage``, ``tracker`` and ``repository`` from [project.urls].
+
+    Parameters
+    ----------
+    text : str
+        The text of pyproject.toml.
+
+    Returns
+    -------
+    dict
+        Only the keys pyproject.toml gives a URL for (empty without a
+        [project.urls] table).
+
+    Examples
+    --------
+    >>> project_urls('[project.urls]\nHomepage = "https://a.org"\n'
+    ...              '"Bug Tracker" = "https://a.org/i"\n[tool.x]\nSource = "no"\n')
+    {'homepage': 'https://a.org', 'tracker': 'https://a.org/i'}
+    >>> project_urls('[project]\nname = "soid_geo"\n')
+    {}
+    """
+    m = re.search(r"^\[project\.urls\][ \t]*\n(.*?)(?=^\[|\Z)", text, flags=re.M | re.S)
+    if not m:
+        return {}
+    given = {
+        label.strip().strip("\"'").lower(): url
+        for label, url in re.findall(r'^([^=\n#]+?)\s*=\s*"([^"]*)"', m.group(1), flags=re.M)
+    }
+    urls = {}
+    for key, labels in URL_KEYS.items():
+        found = [given[label] for label in labels if given.get(label)]
+        if found:
+            urls[key] = found[0]
+    return urls
+
+
+def stamp_metadata(text, version, urls):
+    r"""Return metadata.txt with ``version=`` and the URL keys set (the zip's copy).
+
+    Examples
+    --------
+    >>> text = "[general]\nname=x\nversion=0\n"
+    >>> print(stamp_metadata(text, "1.2", {"homepage": "https://a.org"}))
+    [general]
+    name=x
+    version=1.2
+    homepage=https://a.org
+    <BLANKLINE>
+    """
+    text = re.sub(r"^version=.*$", f"version={version}", text, flags=re.M)
+    for key in reversed(list(URL_KEYS)):
+        if key not in urls:
+            continue
+        line = f"{key}={urls[key]}"
+        if re.search(rf"^{key}=", text, flags=re.M):
+            text = re.sub(rf"^{key}=.*$", line, text, flags=re.M)
+        else:  # next to version=, where QGIS's own plugin template has them
+            text = re.sub(r"^(version=.*)$", rf"\1\n{line}", text, count=1, flags=re.M)
+    return text
+
+
 def vendor():
     """Copy the core into ``soid_qgis/soid_geo_core`` with rewritten imports."""
     sources = sorted(CORE.glob("*.py")) + EXTRA
@@ -277,6 +348,7 @@ def _zip_entry(zf, arcname, data):
 def package(output):
     """Write the plugin folder (with the vendored core) into ``output``."""
     version = project_version()
+    urls = project_urls((REPO / "pyproject.toml").read_text(encoding="utf-8"))
     output.parent.mkdir(parents=True, exist_ok=True)
     files = sorted(
         p for p in PLUGIN.rglob("*")
@@ -293,9 +365,7 @@ def package(output):
             data = p.read_bytes()
             rel = p.relative_to(PLUGIN).as_posix()
             if rel == "metadata.txt":
-                text = re.sub(r"^version=.*$", f"version={version}", data.decode("utf-8"),
-                              flags=re.M)
-                data = text.encode("utf-8")
+                data = stamp_metadata(data.decode("utf-8"), version, urls).encode("utf-8")
             _zip_entry(zf, f"soid_qgis/{rel}", data)
         _zip_entry(zf, "soid_qgis/LICENSE", (REPO / "LICENSE").read_bytes())
     tmp.replace(output)

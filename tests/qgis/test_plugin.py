@@ -38,6 +38,38 @@ def test_metadata_version_is_the_project_version(qgis):
     assert meta["general"]["version"] == version
 
 
+def _build_script():
+    """qgis_plugin/build.py as a module (standard library only, so Debian's Python runs it)."""
+    import importlib.util
+
+    from helpers import REPO
+
+    spec = importlib.util.spec_from_file_location("soid_build", REPO / "qgis_plugin" / "build.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_metadata_urls_are_the_project_urls(qgis):
+    from helpers import REPO
+
+    build = _build_script()
+    urls = build.project_urls((REPO / "pyproject.toml").read_text(encoding="utf-8"))
+    meta = configparser.ConfigParser(interpolation=None)
+    meta.read(plugin_dir() / "metadata.txt", encoding="utf-8")
+    # absent where pyproject.toml has none: never a placeholder
+    assert {k: meta["general"].get(k) for k in build.URL_KEYS} == {
+        k: urls.get(k) for k in build.URL_KEYS}
+
+
+def test_build_script_examples():
+    import doctest
+
+    result = doctest.testmod(_build_script())
+    assert result.attempted >= 8
+    assert result.failed == 0
+
+
 def test_provider_and_algorithms_are_registered(qgis):
     from qgis.core import QgsApplication
 
