@@ -54,6 +54,9 @@ def qgis():
     sys.path.insert(0, PLUGIN_DIR)
     from qgis.core import QgsApplication
 
+    # The PyQGIS cookbook's standalone pattern, False being its "no GUI" flag:
+    # under Qt5 a QApplication is made either way, so the explore dock's
+    # widgets work offscreen.  No setPrefixPath: Debian's built-in /usr is right.
     app = QgsApplication([], False)
     app.initQgis()
     sys.path.append(os.path.join(QgsApplication.pkgDataPath(), "python", "plugins"))
@@ -73,6 +76,9 @@ def qgis():
     plugin.initProcessing()
     yield Qgis(app, plugin, messages)
     plugin.unload()
+    # No app.exitQgis(), which the standalone-script pattern ends with: here it
+    # segfaults at exit (QGIS objects the tests made outlive it); the process
+    # ends right after anyway.
 
 
 @pytest.fixture()
