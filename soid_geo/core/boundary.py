@@ -135,13 +135,14 @@ def extract_boundary(cx, keep):
     Boundary
     """
     twin = cx.twin
-    nb = cx.nb
-    # Whether the face across each half-edge is kept, per face and corner:
-    # a take where the hull's -1 picks the appended False, by blocks of
-    # faces (a whole-array take would convert nb to a fresh intp copy).
+    # The face across each half-edge (twin // 3; the hull's -1 stays -1) and
+    # whether it is kept (-1 picks the appended False), by blocks of faces:
+    # small temporaries, no whole-array intp copy.
+    nb = np.empty((cx.m, 3), dtype=twin.dtype)
     keep_x = np.append(keep, False)
     tw_keep = np.empty(nb.shape, dtype=bool)
-    for f, _ in _blocks(cx.m):
+    for f, h in _blocks(cx.m):
+        np.floor_divide(twin[h].reshape(-1, 3), 3, out=nb[f])
         keep_x.take(nb[f], out=tw_keep[f])
     inner = keep[:, None] & tw_keep  # kept edges shared by two kept faces
     bnd = (keep[:, None] & ~tw_keep).ravel()
@@ -203,17 +204,18 @@ def extract_boundary(cx, keep):
     seq = np.lexsort((rank, label))
     counts = np.bincount(label, minlength=n_cyc)
     ring_start = np.cumsum(counts) - counts
-    area = _signed_areas(cx.xy, org, cx.he_dst[B], label, org[seq[ring_start]], n_cyc)
+    area = _signed_areas(cx.xy, org, cx.dst_of(B), label, org[seq[ring_start]], n_cyc)
 
     # Parts: kept faces joined across shared kept edges.  The face graph is
     # built directly in CSR form, three slots per face (a self-loop where
     # there is no kept neighbour); it is symmetric, so its strong components
     # are the parts, found without the transpose an undirected pass makes.
     m = cx.m
-    slots = np.where(inner, nb, np.arange(m, dtype=nb.dtype)[:, None]).ravel()
+    np.copyto(nb, np.arange(m, dtype=nb.dtype)[:, None], where=~inner)  # in place
+    slots = nb.ravel()
     ones = np.broadcast_to(np.float64(1.0), (3 * m,))  # no 3m-long allocation
     graph = csr_matrix((ones, slots, np.arange(0, 3 * m + 1, 3, dtype=nb.dtype)), shape=(m, m))
-    del slots
+    del slots, nb
     n_comp, comp = connected_components(graph, directed=True, connection="strong")
     ring_comp = comp[B[seq[ring_start]] // 3]
 
@@ -229,8 +231,8 @@ def extract_boundary(cx, keep):
     area = np.where(is_shell, np.abs(area), -np.abs(area))
     # Order parts by decreasing shell area (largest first), ties by ring id.
     part_order = shells[np.lexsort((shells, -area[shells]))]
-    comp_part = np.full(n_comp, -1, dtype=np.int64)
+    comp_part = np.full(n_comp, -1, dtype=np.int32)  # parts < faces < 2**31
     comp_part[ring_comp[part_order]] = np.arange(len(part_order))
-    ring_part = comp_part[ring_comp]
+    ring_part = comp_part[ring_comp].astype(np.int64)
     face_part = comp_part[comp]  # faces not kept are components of no ring: -1
     return Boundary(org[seq], ring_start, area, ring_part, part_order, face_part, B)

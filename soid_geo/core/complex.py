@@ -101,23 +101,34 @@ class SoidComplex:
         tri, nb, self.backend = triangulate(xy / extent, backend, rounding_scale=rel)
         idt = index_dtype(max(n, 3 * len(tri) + 1))
         self.tri = tri.astype(idt, copy=False)
-        self.nb = nb.astype(idt, copy=False)  # face across half-edge (f, k)
         m = len(tri)
         self.m = m
-        # Half-edge endpoints.
-        self.he_org = self.tri.ravel()
-        self.he_dst = self.tri[:, _NEXT].ravel()
-        self.twin = self._twins()
-        self._thresholds(None)
+        self.he_org = self.tri.ravel()  # a view: half-edge h starts at he_org[h]
+        # Only the twins are kept: the face across a half-edge is twin // 3,
+        # so a separate neighbour array would be 12 bytes per face for nothing.
+        self.twin = self._twins(nb.astype(idt, copy=False))
+        del nb
+        self._thresholds()
 
-    def _thresholds(self, dropped):
-        """Radii, edge, face and cover thresholds, ignoring ``dropped`` points."""
-        org, dst, tri = self.he_org, self.he_dst, self.tri
+    @property
+    def nb(self):
+        """Face across each half-edge ((m, 3), -1 on the hull), from the twins on each access."""
+        return (self.twin // 3).reshape(-1, 3)  # -1 // 3 is -1: the hull stays -1
+
+    @property
+    def he_dst(self):
+        """End vertex of each half-edge ((3m,)), built on each access (not stored)."""
+        return self.tri[:, _NEXT].ravel()
+
+    def dst_of(self, h):
+        """End vertex of half-edges ``h``: the start of the next half-edge of its face."""
+        return self.he_org[self.next_he(h)]
+
+    def _thresholds(self):
+        """Radii, edge, face and cover thresholds."""
+        org, tri = self.he_org, self.tri
         x = np.ascontiguousarray(self.xy[:, 0])
         y = np.ascontiguousarray(self.xy[:, 1])
-        use = None
-        if dropped is not None:
-            use = ~(dropped[org] | dropped[dst])
         # A point's nearest neighbour is a Delaunay neighbour, so r comes
         # from the edges in O(n): each corner of a face sees its two edges,
         # and every edge is an edge of some face at both of its endpoints.
@@ -125,11 +136,9 @@ class SoidComplex:
         length = np.empty(3 * self.m)
         r = np.full(self.n, np.inf)
         for f, h in _blocks(self.m):
-            o, d = org[h], dst[h]
+            o, d = org[h], tri[f][:, _NEXT].ravel()
             np.hypot(x.take(d) - x.take(o), y.take(d) - y.take(o), out=length[h])
             lf = length[h].reshape(-1, 3)
-            if use is not None:
-                lf = np.where(use[h].reshape(-1, 3), lf, np.inf)
             np.minimum.at(r, tri[f].ravel(), np.minimum(lf, lf[:, _PREV]).ravel())
         self.r = r
         # edge_mu = length / (r[org] + r[dst]) in place; face_mu the largest
@@ -139,9 +148,7 @@ class SoidComplex:
         cover = np.full(self.n, np.inf)
         for f, h in _blocks(self.m):
             em = length[h]
-            em /= r.take(org[h]) + r.take(dst[h])
-            if use is not None:
-                em[~use[h]] = np.inf
+            em /= r.take(org[h]) + r.take(tri[f][:, _NEXT].ravel())
             e = em.reshape(-1, 3)
             np.maximum(np.maximum(e[:, 0], e[:, 1]), e[:, 2], out=face_mu[f])
             np.minimum.at(cover, tri[f].ravel(), np.repeat(face_mu[f], 3))
@@ -150,15 +157,15 @@ class SoidComplex:
         self.cover_mu = cover
 
     # -- adjacency ---------------------------------------------------------
-    def _twins(self):
+    def _twins(self, nb):
         """Opposite half-edge of each half-edge, -1 on the convex hull."""
-        nb = self.nb.ravel()
+        nb = nb.ravel()
         t = self.tri.ravel()
         twin = np.empty(3 * self.m, dtype=self.tri.dtype)
-        for _, h in _blocks(self.m):
+        for f, h in _blocks(self.m):
             g = nb[h]
             base = 3 * np.maximum(g, 0)
-            dst = self.he_dst[h]
+            dst = self.tri[f][:, _NEXT].ravel()
             # The twin starts where this half-edge ends: column 0, 1 or 2 of g.
             col = (t.take(base + 1) == dst).astype(base.dtype)
             col += 2 * (t.take(base + 2) == dst)
@@ -172,7 +179,9 @@ class SoidComplex:
         vf = self.__dict__.get("_vertex_face")
         if vf is None:
             vf = np.full(self.n, -1, dtype=self.tri.dtype)
-            vf[self.tri.ravel()] = np.repeat(np.arange(self.m, dtype=self.tri.dtype), 3)
+            faces = np.arange(self.m, dtype=self.tri.dtype)
+            for k in range(3):  # three column passes: no 3m-long temporary
+                vf[self.tri[:, k]] = faces
             self._vertex_face = vf
         return vf
 
@@ -200,8 +209,9 @@ class SoidComplex:
         """
         # Each undirected edge once per direction.
         h = np.flatnonzero((self.twin < 0) | (np.arange(3 * self.m) < self.twin))
-        src = np.concatenate([self.he_org[h], self.he_dst[h]])
-        dst = np.concatenate([self.he_dst[h], self.he_org[h]])
+        dst_h = self.dst_of(h)
+        src = np.concatenate([self.he_org[h], dst_h])
+        dst = np.concatenate([dst_h, self.he_org[h]])
         flagged = np.zeros(self.n, dtype=bool)
         finite = np.isfinite(self.r)
         while True:
@@ -253,8 +263,10 @@ class SoidComplex:
         f = np.repeat(np.arange(m), 3)
         k = np.tile(np.arange(3), m)
         v = self.tri.ravel()
-        g1 = self.nb[f, k]  # across the edge leaving v
-        g2 = self.nb[f, _PREV[k]]  # across the edge entering v
+        nb = self.nb
+        g1 = nb[f, k]  # across the edge leaving v
+        g2 = nb[f, _PREV[k]]  # across the edge entering v
+        del nb
 
         def earlier(g):
             gg = np.maximum(g, 0)

@@ -560,16 +560,17 @@ class Diagram:
 
         # Labels: lowest surviving part id among each vertex's kept faces.
         n_keep_parts = bd.n_parts - int(drop_part.sum())
-        new_id = np.full(bd.n_parts, -1, dtype=np.int64)
+        # int32 part ids (fewer than faces): half the memory of per-face int64.
+        new_id = np.full(bd.n_parts, -1, dtype=np.int32)
         new_id[~drop_part] = np.arange(n_keep_parts)
         kf = np.flatnonzero(keep)
-        face_new = new_id[bd.face_part[kf]] if len(kf) else np.zeros(0, np.int64)
-        big = np.iinfo(np.int64).max
+        face_new = new_id[bd.face_part[kf]] if len(kf) else np.zeros(0, np.int32)
+        big = np.iinfo(np.int32).max
         ok = face_new >= 0
         # Every face at a vertex is kept and in one part, or the vertex starts
         # a boundary half-edge in each fan of kept faces it has: so one face
         # per vertex, then the lowest part over its boundary half-edges.
-        fnew = np.empty(cx.m + 1, dtype=np.int64)  # [-1]: no face
+        fnew = np.empty(cx.m + 1, dtype=np.int32)  # [-1]: no face
         np.append(new_id, -1).take(bd.face_part, out=fnew[:-1])
         fnew[-1] = -1
         fnew[fnew < 0] = big
@@ -662,7 +663,7 @@ class Diagram:
         tw_keep = np.append(keep, False)[np.where(tw >= 0, tw // 3, -1)]
         free = ((tw < 0) | (h < tw)) & (cx.edge_mu[h] <= mu) & ~tw_keep
         fh = h[free]
-        free_edges = np.column_stack([vin[cx.he_org[fh]], vin[cx.he_dst[fh]]])
+        free_edges = np.column_stack([vin[cx.he_org[fh]], vin[cx.dst_of(fh)]])
         out_count = np.bincount(cx.he_org[bd.boundary_he], minlength=cx.n)
         nonman = vin[np.flatnonzero(out_count >= 2)]
         uncovered = np.flatnonzero((lab < 0) & ~in_dropped_part)

@@ -66,8 +66,9 @@ def _fan_rows(cx):
     f = np.repeat(np.arange(m), 3)
     k = np.tile(np.arange(3), m)
     v = cx.tri.ravel()
-    g1 = cx.nb[f, k]
-    g2 = cx.nb[f, (k + 2) % 3]
+    nb = cx.nb  # built from the twins on access: once here
+    g1 = nb[f, k]
+    g2 = nb[f, (k + 2) % 3]
 
     def earlier(g):
         gg = np.maximum(g, 0)

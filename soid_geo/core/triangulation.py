@@ -121,25 +121,43 @@ def _cdt_backend(points):
 
 
 def _drop_super_triangle(tt):
-    """CDT's faces without its super-triangle, as ``erase_super_triangle`` leaves them.
+    """CDT's faces without its super-triangle, with neighbours renumbered.
 
     The super-triangle's vertices are CDT's vertices 0, 1, 2 (input point i
-    is vertex i + 3): faces touching them go, the others keep their order,
-    and neighbours are renumbered (-1 for a removed face or none).  The same
-    result as CDT's own erase, several times faster at 1M points.
+    is vertex i + 3).  Only the few faces touching them (about as many as
+    hull edges) go: each removed face below the new end is filled with a
+    kept face from beyond it, so only the neighbours of removed and moved
+    faces need renumbering and no full-size index map is built (several
+    times faster than CDT's own erase at 1M points).  Neighbour -1 means
+    none (CDT's NO_NEIGHBOR, 2**32 - 1, reads as -1 in int32).
     """
     raw = tt.view(np.uint32).reshape(len(tt), 6)  # vertices 0:3, neighbours 3:6
-    keep = (raw[:, 0] >= 3) & (raw[:, 1] >= 3) & (raw[:, 2] >= 3)
-    rows = raw[keep]
-    tri = rows[:, :3].view(np.int32) - 3
-    new_id = np.cumsum(keep, dtype=np.int32) - 1
-    new_id[~keep] = -1
-    new_id = np.append(new_id, np.int32(-1))  # NO_NEIGHBOR (2**32 - 1) reads as -1
-    nb = np.empty((len(rows), 3), dtype=np.int32)
-    old = rows[:, 3:].view(np.int32)
-    for s in range(0, len(rows), _FACE_BLOCK):  # blocks: no fresh intp copy of old
-        new_id.take(old[s : s + _FACE_BLOCK], out=nb[s : s + _FACE_BLOCK])
-    return np.ascontiguousarray(tri), nb
+    gone = np.flatnonzero(np.minimum(np.minimum(raw[:, 0], raw[:, 1]), raw[:, 2]) < 3)
+    m = len(raw) - len(gone)
+    holes = gone[gone < m]  # slots to fill ...
+    tail = np.setdiff1d(np.arange(m, len(raw)), gone)  # ... with these kept faces
+    tri = np.empty((m, 3), dtype=np.int32)
+    nb = np.empty((m, 3), dtype=np.int32)
+    np.subtract(raw[:m, :3].view(np.int32), 3, out=tri)
+    nb[...] = raw[:m, 3:].view(np.int32)
+    tri[holes] = raw[tail, :3].view(np.int32) - 3
+    nb[holes] = raw[tail, 3:].view(np.int32)
+    # Faces pointing at a removed or moved face are neighbours of one.
+    old_ids = np.concatenate([gone, tail]).astype(np.int32)
+    new_ids = np.concatenate([np.full(len(gone), -1), holes]).astype(np.int32)
+    touched = raw[old_ids, 3:].view(np.int32).ravel()
+    touched = np.unique(touched[touched >= 0])
+    # Where each touched face now is (moved ones sit in a hole; removed: skip).
+    order = np.argsort(old_ids)
+    old_sorted, new_sorted = old_ids[order], new_ids[order]
+    pos = np.searchsorted(old_sorted, touched).clip(max=len(old_sorted) - 1)
+    special = old_sorted[pos] == touched
+    rows = np.where(special, new_sorted[pos], touched)
+    rows = rows[rows >= 0]
+    sub = nb[rows]
+    pos = np.searchsorted(old_sorted, sub).clip(max=len(old_sorted) - 1)
+    nb[rows] = np.where(old_sorted[pos] == sub, new_sorted[pos], sub)
+    return tri, nb
 
 
 _cdt_backend.available = _has_module("pythoncdt")
