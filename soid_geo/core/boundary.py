@@ -16,7 +16,7 @@ cutting rounds (one per repeated vertex on the worst ring).
 """
 
 import numpy as np
-from scipy.sparse import coo_matrix, csr_matrix
+from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 
 from .complex import _blocks
@@ -81,14 +81,18 @@ def permutation_cycles(succ):
     smallest element of each cycle.
     """
     b = len(succ)
-    graph = coo_matrix((np.ones(b, dtype=np.int8), (np.arange(b), succ)), shape=(b, b))
-    n_cyc, label = connected_components(graph, directed=True, connection="weak")
+    pred = np.empty(b, dtype=np.int64)
+    pred[succ] = np.arange(b)
+    # Each element joined to its successor and predecessor: a symmetric graph
+    # whose components are the cycles.
+    idt = np.int32 if b < 2**31 - 1 else np.int64
+    both = np.column_stack([succ, pred]).astype(idt).ravel()
+    n_cyc, label = _symmetric_components(both, np.arange(0, 2 * b + 1, 2, dtype=idt), b)
+    del both
     root = np.full(n_cyc, b, dtype=np.int64)
     np.minimum.at(root, label, np.arange(b))
     is_root = np.zeros(b, dtype=bool)
     is_root[root] = True
-    pred = np.empty(b, dtype=np.int64)
-    pred[succ] = np.arange(b)
     ptr = np.where(is_root, np.arange(b), pred)
     rank = (~is_root).astype(np.int64)
     while not is_root[ptr].all():
@@ -109,6 +113,41 @@ def points_in_ring(pts, ring_xy):
             b[None, :, 1] - a[None, :, 1]
         )
     return (np.count_nonzero(straddle & (px < xcross), axis=1) % 2) == 1
+
+
+def _labelling_kernel():
+    # scipy's undirected labelling takes a graph and its transpose; for a
+    # symmetric graph both are the graph itself, which skips the transpose
+    # (a full CSR conversion) that the public ``directed=False`` makes and
+    # is 2.5x faster than the public strong-components pass.  It is a
+    # private function (scipy >= 1.11), so it is used only when present and
+    # checked on a small graph; otherwise the public pass runs.
+    try:
+        from scipy.sparse.csgraph import _traversal
+
+        kernel = _traversal._connected_components_undirected
+        ind = np.array([1, 0, 2], dtype=np.int32)
+        labels = np.empty(3, dtype=np.int32)
+        n = kernel(ind, np.arange(4, dtype=np.int32), ind, np.arange(4, dtype=np.int32), labels)
+        if n == 2 and labels[0] == labels[1] != labels[2]:
+            return kernel
+    except Exception:  # noqa: BLE001 - absent or changed: use the public API
+        pass
+    return None
+
+
+_SYMMETRIC_KERNEL = _labelling_kernel()
+
+
+def _symmetric_components(indices, indptr, m, *, kernel=_SYMMETRIC_KERNEL):
+    """Connected components of a symmetric graph given in CSR form: ``(count, labels)``."""
+    if kernel is not None and indices.dtype == np.int32 and indptr.dtype == np.int32:
+        labels = np.empty(m, dtype=np.int32)
+        return int(kernel(indices, indptr, indices, indptr, labels)), labels
+    ones = np.broadcast_to(np.float64(1.0), indices.shape)  # no full-size allocation
+    graph = csr_matrix((ones, indices, indptr), shape=(m, m))
+    # Symmetric: its strong components are the components.
+    return connected_components(graph, directed=True, connection="strong")
 
 
 def _signed_areas(xy, org, dst, label, origin, n):
@@ -208,15 +247,13 @@ def extract_boundary(cx, keep):
 
     # Parts: kept faces joined across shared kept edges.  The face graph is
     # built directly in CSR form, three slots per face (a self-loop where
-    # there is no kept neighbour); it is symmetric, so its strong components
-    # are the parts, found without the transpose an undirected pass makes.
+    # there is no kept neighbour), in place of the neighbour array.
     m = cx.m
     np.copyto(nb, np.arange(m, dtype=nb.dtype)[:, None], where=~inner)  # in place
     slots = nb.ravel()
-    ones = np.broadcast_to(np.float64(1.0), (3 * m,))  # no 3m-long allocation
-    graph = csr_matrix((ones, slots, np.arange(0, 3 * m + 1, 3, dtype=nb.dtype)), shape=(m, m))
-    del slots, nb
-    n_comp, comp = connected_components(graph, directed=True, connection="strong")
+    indptr = np.arange(0, 3 * m + 1, 3, dtype=nb.dtype)
+    n_comp, comp = _symmetric_components(slots, indptr, m)
+    del slots, nb, indptr
     ring_comp = comp[B[seq[ring_start]] // 3]
 
     # Each part has exactly one outer ring (the split surface is a disk with

@@ -12,6 +12,7 @@ with face ``f`` on its left (faces are counter-clockwise).
 
 import numpy as np
 
+from .arrays import abs_max
 from .triangulation import triangulate
 
 __all__ = ["SoidComplex", "group_median", "fan_count_intervals"]
@@ -96,7 +97,7 @@ class SoidComplex:
         # Backends see unit-extent coordinates: their predicates and
         # tolerances then act the same at every scale (mu is scale-invariant;
         # the faces must be too), and tiny or huge units cannot underflow.
-        extent = float(np.abs(xy).max()) or 1.0
+        extent = abs_max(xy) or 1.0
         rel = 1.0 if rounding_scale is None else max(1.0, rounding_scale / extent)
         tri, nb, self.backend = triangulate(xy / extent, backend, rounding_scale=rel)
         idt = index_dtype(max(n, 3 * len(tri) + 1))
@@ -127,8 +128,13 @@ class SoidComplex:
     def _thresholds(self):
         """Radii, edge, face and cover thresholds."""
         org, tri = self.he_org, self.tri
-        x = np.ascontiguousarray(self.xy[:, 0])
-        y = np.ascontiguousarray(self.xy[:, 1])
+        # Lengths in coordinates scaled by a power of two (exact) to at most
+        # 1: then sqrt(dx^2 + dy^2) can neither overflow nor underflow (points
+        # that close are merged), and it is several times faster than hypot.
+        # mu is a ratio of lengths, so only r is scaled back.
+        scale = 2.0 ** -np.frexp(abs_max(self.xy) or 1.0)[1]
+        x = self.xy[:, 0] * scale
+        y = self.xy[:, 1] * scale
         # A point's nearest neighbour is a Delaunay neighbour, so r comes
         # from the edges in O(n): each corner of a face sees its two edges,
         # and every edge is an edge of some face at both of its endpoints.
@@ -137,10 +143,15 @@ class SoidComplex:
         r = np.full(self.n, np.inf)
         for f, h in _blocks(self.m):
             o, d = org[h], tri[f][:, _NEXT].ravel()
-            np.hypot(x.take(d) - x.take(o), y.take(d) - y.take(o), out=length[h])
+            dx = x.take(d)
+            dx -= x.take(o)
+            dy = y.take(d)
+            dy -= y.take(o)
+            dx *= dx
+            dy *= dy
+            np.sqrt(np.add(dx, dy, out=dx), out=length[h])
             lf = length[h].reshape(-1, 3)
             np.minimum.at(r, tri[f].ravel(), np.minimum(lf, lf[:, _PREV]).ravel())
-        self.r = r
         # edge_mu = length / (r[org] + r[dst]) in place; face_mu the largest
         # of a face's three; cover_mu the mu at which each point first lies
         # on a kept face.
@@ -155,6 +166,7 @@ class SoidComplex:
         self.edge_mu = length
         self.face_mu = face_mu
         self.cover_mu = cover
+        self.r = r / scale  # exact: a power of two
 
     # -- adjacency ---------------------------------------------------------
     def _twins(self, nb):

@@ -13,6 +13,7 @@ from ..errors import (
     InvalidParameterError,
     InvalidPointsError,
 )
+from .arrays import abs_max
 from .boundary import extract_boundary, points_in_ring
 from .complex import SoidComplex
 from .triangulation import spatial_order
@@ -66,8 +67,10 @@ def _validate_points(points):
         )
     if len(pts) == 0:
         raise InvalidPointsError("no points given: the input is empty")
-    bad = ~np.isfinite(pts).all(axis=1)
-    if bad.any():
+    # min and max are NaN if any value is, +-inf if any is infinite: two
+    # fast reductions before any per-row work.
+    if not (np.isfinite(pts.min()) and np.isfinite(pts.max())):
+        bad = ~np.isfinite(pts).all(axis=1)
         rows = np.flatnonzero(bad)
         raise InvalidPointsError(
             f"{len(rows)} point(s) have NaN or infinite coordinates (first at row {rows[0]}); "
@@ -127,7 +130,7 @@ def _merge(xy, snap):
     else:
         # Exact duplicates, and points equal to within DUPLICATE_TOLERANCE of
         # the extent (same cell of that grid).
-        extent = float(np.abs(xy).max()) or 1.0
+        extent = abs_max(xy) or 1.0
         q = np.round(xy / (DUPLICATE_TOLERANCE * extent)).astype(np.int64)
         return _cells_merge(q)
     first = np.full(group.max() + 1, n, dtype=np.int64)
@@ -138,15 +141,32 @@ def _merge(xy, snap):
     return rep, index_of_group[group]
 
 
+def _collinear(xy):
+    """Whether all points lie on one line, to within rounding."""
+    scale = abs_max(xy) or 1.0
+    mean = xy.mean(axis=0)
+    # The 2x2 Gram matrix of the centred points (BLAS, by blocks: no
+    # full-size temporaries) settles the common case: a spread off the best
+    # line far above rounding.  Its eigenvalues are squared singular values,
+    # so near the 1e-12 tolerance only the SVD is exact.
+    gram = np.zeros((2, 2))
+    for s in range(0, len(xy), 1 << 18):
+        c = (xy[s : s + (1 << 18)] - mean) / scale
+        gram += c.T @ c
+    lam = np.linalg.eigvalsh(gram)
+    if lam[0] > 1e-8 * lam[1]:
+        return False
+    sv = np.linalg.svd((xy - mean) / scale, compute_uv=False)
+    return bool(sv[1] <= 1e-12 * sv[0] * np.sqrt(len(xy)))
+
+
 def _build_complex(xy, backend, rounding_scale=None):
     """Triangulate distinct points, with a clear error for degenerate input."""
     if len(xy) < 3:
         raise DegenerateInputError(
             f"need at least 3 distinct points to outline a region, got {len(xy)}"
         )
-    scale = np.abs(xy).max() or 1.0
-    sv = np.linalg.svd((xy - xy.mean(axis=0)) / scale, compute_uv=False)
-    if sv[1] <= 1e-12 * sv[0] * np.sqrt(len(xy)):
+    if _collinear(xy):
         raise DegenerateInputError(
             "all points lie on one line: they enclose no region "
             "(check the coordinate columns, or that the layer is not one road or transect)"
@@ -337,9 +357,9 @@ class Diagram:
         rep, vertex_of = _merge(xy, self.snap)
         #: Points closer than about this are one point of the diagram.
         self.merge_tolerance = max(
-            self.snap, DUPLICATE_TOLERANCE * (float(np.abs(xy).max()) or 1.0)
+            self.snap, DUPLICATE_TOLERANCE * (abs_max(xy) or 1.0)
         )
-        self._rounding = float(np.abs(pts).max())
+        self._rounding = abs_max(pts)
         # Number the distinct points along a Z-order curve: triangulating and
         # every later gather then touch memory nearly in order (several times
         # faster at 1M points).  Only internal numbering changes.

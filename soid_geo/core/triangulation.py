@@ -14,6 +14,7 @@ backends plug in through :func:`register_backend`.
 import numpy as np
 
 from ..errors import DegenerateInputError, InvalidParameterError
+from .arrays import abs_max
 
 __all__ = [
     "triangulate",
@@ -124,40 +125,61 @@ def _drop_super_triangle(tt):
     """CDT's faces without its super-triangle, with neighbours renumbered.
 
     The super-triangle's vertices are CDT's vertices 0, 1, 2 (input point i
-    is vertex i + 3).  Only the few faces touching them (about as many as
-    hull edges) go: each removed face below the new end is filled with a
-    kept face from beyond it, so only the neighbours of removed and moved
-    faces need renumbering and no full-size index map is built (several
-    times faster than CDT's own erase at 1M points).  Neighbour -1 means
-    none (CDT's NO_NEIGHBOR, 2**32 - 1, reads as -1 in int32).
+    is vertex i + 3); only the few faces touching them (about as many as
+    hull edges) go, by :func:`remove_faces`: several times faster than CDT's
+    own erase at 1M points.  CDT's NO_NEIGHBOR (2**32 - 1) reads as -1 in
+    int32.
     """
     raw = tt.view(np.uint32).reshape(len(tt), 6)  # vertices 0:3, neighbours 3:6
     gone = np.flatnonzero(np.minimum(np.minimum(raw[:, 0], raw[:, 1]), raw[:, 2]) < 3)
-    m = len(raw) - len(gone)
+    tri = raw[:, :3].view(np.int32) - 3
+    nb = np.ascontiguousarray(raw[:, 3:].view(np.int32))
+    return remove_faces(tri, nb, gone)
+
+
+def remove_faces(tri, nb, gone):
+    """Remove faces ``gone`` (sorted, unique) from a triangulation, in place.
+
+    Each removed face below the new end is filled with a kept face from
+    beyond it, so only the neighbours of removed and moved faces are
+    renumbered (-1 where the neighbour was removed): the cost is in the few
+    removed faces, not in the whole triangulation, and nothing full-size is
+    allocated.  Returns prefix views ``tri[:m], nb[:m]`` (still contiguous).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> tri = np.array([[0, 1, 2], [2, 1, 3], [3, 1, 4]])
+    >>> nb = np.array([[-1, 1, -1], [0, 2, -1], [1, -1, -1]])
+    >>> t, n = remove_faces(tri, nb, np.array([0]))
+    >>> t.tolist(), n.tolist()
+    ([[3, 1, 4], [2, 1, 3]], [[1, -1, -1], [-1, 0, -1]])
+    """
+    m_all = len(tri)
+    m = m_all - len(gone)
+    if len(gone) == 0:
+        return tri, nb
     holes = gone[gone < m]  # slots to fill ...
-    tail = np.setdiff1d(np.arange(m, len(raw)), gone)  # ... with these kept faces
-    tri = np.empty((m, 3), dtype=np.int32)
-    nb = np.empty((m, 3), dtype=np.int32)
-    np.subtract(raw[:m, :3].view(np.int32), 3, out=tri)
-    nb[...] = raw[:m, 3:].view(np.int32)
-    tri[holes] = raw[tail, :3].view(np.int32) - 3
-    nb[holes] = raw[tail, 3:].view(np.int32)
+    tail = np.setdiff1d(np.arange(m, m_all), gone)  # ... with these kept faces
     # Faces pointing at a removed or moved face are neighbours of one.
-    old_ids = np.concatenate([gone, tail]).astype(np.int32)
-    new_ids = np.concatenate([np.full(len(gone), -1), holes]).astype(np.int32)
-    touched = raw[old_ids, 3:].view(np.int32).ravel()
+    touched = np.concatenate([nb[gone].ravel(), nb[tail].ravel()])
     touched = np.unique(touched[touched >= 0])
-    # Where each touched face now is (moved ones sit in a hole; removed: skip).
+    tri[holes] = tri[tail]
+    nb[holes] = nb[tail]
+    old_ids = np.concatenate([gone, tail]).astype(nb.dtype)
+    new_ids = np.concatenate([np.full(len(gone), -1), holes]).astype(nb.dtype)
     order = np.argsort(old_ids)
     old_sorted, new_sorted = old_ids[order], new_ids[order]
-    pos = np.searchsorted(old_sorted, touched).clip(max=len(old_sorted) - 1)
-    special = old_sorted[pos] == touched
-    rows = np.where(special, new_sorted[pos], touched)
-    rows = rows[rows >= 0]
-    sub = nb[rows]
-    pos = np.searchsorted(old_sorted, sub).clip(max=len(old_sorted) - 1)
-    nb[rows] = np.where(old_sorted[pos] == sub, new_sorted[pos], sub)
-    return tri, nb
+
+    def renumber(ids):
+        pos = np.searchsorted(old_sorted, ids).clip(max=len(old_sorted) - 1)
+        return np.where(old_sorted[pos] == ids, new_sorted[pos], ids)
+
+    # Rows to fix: the touched faces where they now are (removed ones: none).
+    rows = renumber(touched)
+    rows = rows[(rows >= 0) & (rows < m)]
+    nb[rows] = renumber(nb[rows])
+    return tri[:m], nb[:m]
 
 
 _cdt_backend.available = _has_module("pythoncdt")
@@ -337,7 +359,7 @@ def triangulate(points, backend="auto", *, rounding_scale=1.0):
     # are dropped when the cross product is within its rounding error,
     # about eps * |coordinates| * (longest edge); a thin but real triangle
     # stays.
-    extent = float(np.abs(points).max()) if len(points) else 0.0
+    extent = abs_max(points)
     tol = FLAT_ROUNDING * np.finfo(float).eps * max(extent, rounding_scale)
     # No edge is longer than 2 sqrt(2) * extent, so only faces with
     # |cross| <= tol * 3 * extent can be flat: measure those few only.
@@ -349,8 +371,11 @@ def triangulate(points, backend="auto", *, rounding_scale=1.0):
         np.maximum(size2, (x.take(a) - x.take(b)) ** 2 + (y.take(a) - y.take(b)) ** 2, out=size2)
     flat = np.zeros(len(triangles), dtype=bool)
     flat[cand] = np.abs(cross[cand]) <= tol * np.sqrt(size2)
-    if flat.any() or neighbours is None:
-        # A zero-area face is no region; drop it and rebuild adjacency.
+    if neighbours is None:
         triangles = triangles[~flat]
         neighbours = neighbours_from_triangles(triangles).astype(triangles.dtype)
+    elif flat.any():  # a zero-area face is no region: remove it, locally
+        if not (triangles.flags.writeable and neighbours.flags.writeable):
+            triangles, neighbours = triangles.copy(), neighbours.copy()
+        triangles, neighbours = remove_faces(triangles, neighbours, np.flatnonzero(flat))
     return triangles, neighbours, name
