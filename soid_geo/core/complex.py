@@ -21,7 +21,7 @@ _NEXT = np.array([1, 2, 0])
 _PREV = np.array([2, 0, 1])
 #: Faces per block in whole-complex passes: temporaries stay small and are
 #: reused from block to block (fresh large arrays cost page faults).
-_BLOCK = 1 << 17
+_BLOCK = 1 << 14
 
 
 def _blocks(m):
@@ -29,6 +29,33 @@ def _blocks(m):
     for s in range(0, m, _BLOCK):
         e = min(s + _BLOCK, m)
         yield slice(s, e), slice(3 * s, 3 * e)
+
+
+def _face_lengths(z, tri):
+    """Lengths of the edges k -> k+1 of faces ``tri`` ((b, 3)), points as complex ``z``.
+
+    One gather of the three corners per face (x and y of a point share a
+    cache line), instead of four per edge: the hot gather of every pass.
+    """
+    c = z[tri]
+    d = np.empty_like(c)  # C-ordered (an indexed copy need not be)
+    d[:, :2] = c[:, 1:]
+    d[:, 2] = c[:, 0]
+    d -= c
+    v = d.view(np.float64)  # (b, 6): dx, dy of each edge
+    v *= v
+    return np.sqrt(np.add(v[:, 0::2], v[:, 1::2]))
+
+
+def _lengths_at(xy, s, o, d):
+    """Lengths of edges ``o -> d`` in coordinates ``xy * s``, bit for bit as the faces' are."""
+    dx = xy[d, 0] * s
+    dx -= xy[o, 0] * s
+    dy = xy[d, 1] * s
+    dy -= xy[o, 1] * s
+    dx *= dx
+    dy *= dy
+    return np.sqrt(np.add(dx, dy, out=dx), out=dx)
 
 
 def index_dtype(n):
@@ -126,62 +153,65 @@ class SoidComplex:
         return self.he_org[self.next_he(h)]
 
     def _thresholds(self):
-        """Radii, edge, face and cover thresholds."""
-        org, tri = self.he_org, self.tri
+        """Radii, face and cover thresholds (edge thresholds are computed on demand)."""
+        tri = self.tri
         # Lengths in coordinates scaled by a power of two (exact) to at most
         # 1: then sqrt(dx^2 + dy^2) can neither overflow nor underflow (points
         # that close are merged), and it is several times faster than hypot.
         # mu is a ratio of lengths, so only r is scaled back.
-        scale = 2.0 ** -np.frexp(abs_max(self.xy) or 1.0)[1]
-        x = self.xy[:, 0] * scale
-        y = self.xy[:, 1] * scale
+        self._scale = 2.0 ** -np.frexp(abs_max(self.xy) or 1.0)[1]
+        z = np.ascontiguousarray(self.xy * self._scale).view(np.complex128).ravel()
         # A point's nearest neighbour is a Delaunay neighbour, so r comes
         # from the edges in O(n): each corner of a face sees its two edges,
         # and every edge is an edge of some face at both of its endpoints.
         # Points the triangulation left out keep r = inf (never covered).
-        length = np.empty(3 * self.m)
         r = np.full(self.n, np.inf)
-        for f, h in _blocks(self.m):
-            o, d = org[h], tri[f][:, _NEXT].ravel()
-            dx = x.take(d)
-            dx -= x.take(o)
-            dy = y.take(d)
-            dy -= y.take(o)
-            dx *= dx
-            dy *= dy
-            np.sqrt(np.add(dx, dy, out=dx), out=length[h])
-            lf = length[h].reshape(-1, 3)
+        for f, _ in _blocks(self.m):
+            lf = _face_lengths(z, tri[f])
             np.minimum.at(r, tri[f].ravel(), np.minimum(lf, lf[:, _PREV]).ravel())
-        # edge_mu = length / (r[org] + r[dst]) in place; face_mu the largest
-        # of a face's three; cover_mu the mu at which each point first lies
-        # on a kept face.
+        # face_mu: the largest edge_mu = length / (r[org] + r[dst]) of a face
+        # (lengths again, block by block: cheaper than a stored 3m-float
+        # array's fresh pages); cover_mu: the mu at which each point first
+        # lies on a kept face.
         face_mu = np.empty(self.m)
         cover = np.full(self.n, np.inf)
-        for f, h in _blocks(self.m):
-            em = length[h]
-            em /= r.take(org[h]) + r.take(tri[f][:, _NEXT].ravel())
-            e = em.reshape(-1, 3)
-            np.maximum(np.maximum(e[:, 0], e[:, 1]), e[:, 2], out=face_mu[f])
+        for f, _ in _blocks(self.m):
+            em = _face_lengths(z, tri[f])
+            rc = r[tri[f]]
+            em /= rc + rc[:, _NEXT]
+            np.maximum(np.maximum(em[:, 0], em[:, 1]), em[:, 2], out=face_mu[f])
             np.minimum.at(cover, tri[f].ravel(), np.repeat(face_mu[f], 3))
-        self.edge_mu = length
         self.face_mu = face_mu
         self.cover_mu = cover
-        self.r = r / scale  # exact: a power of two
+        self._r_scaled = r
+        self.r = r / self._scale  # exact: a power of two
+
+    def edge_mu(self, h):
+        """Threshold of half-edges ``h``: length / (r[org] + r[dst]), as the faces' were computed.
+
+        Computed on demand (not stored: 24 bytes per face at 10M points).
+        """
+        h = np.asarray(h)
+        o, d = self.he_org[h], self.dst_of(h)
+        em = _lengths_at(self.xy, self._scale, o, d)
+        em /= self._r_scaled[o] + self._r_scaled[d]
+        return em
 
     # -- adjacency ---------------------------------------------------------
     def _twins(self, nb):
         """Opposite half-edge of each half-edge, -1 on the convex hull."""
         nb = nb.ravel()
-        t = self.tri.ravel()
-        twin = np.empty(3 * self.m, dtype=self.tri.dtype)
+        tri = self.tri
+        twin = np.empty(3 * self.m, dtype=tri.dtype)
         for f, h in _blocks(self.m):
             g = nb[h]
             base = 3 * np.maximum(g, 0)
-            dst = self.tri[f][:, _NEXT].ravel()
-            # The twin starts where this half-edge ends: column 0, 1 or 2 of g.
-            col = (t.take(base + 1) == dst).astype(base.dtype)
-            col += 2 * (t.take(base + 2) == dst)
-            base += col
+            dst = tri[f][:, _NEXT].ravel()
+            # The twin starts where this half-edge ends: column 0, 1 or 2 of
+            # g (whole rows gathered: a face's corners share a cache line).
+            rows = tri[np.maximum(g, 0)]
+            base += rows[:, 1] == dst
+            base += 2 * (rows[:, 2] == dst)
             twin[h] = np.where(g >= 0, base, -1)
         return twin
 
@@ -255,7 +285,7 @@ class SoidComplex:
         left = self.face_mu[h // 3]
         tw = self.twin[h]
         right = np.where(tw >= 0, self.face_mu[np.maximum(tw, 0) // 3], np.inf)
-        start = self.edge_mu[h]
+        start = self.edge_mu(h)
         end = np.minimum(left, right)
         keep = end > start
         return start[keep], end[keep]
@@ -272,25 +302,22 @@ class SoidComplex:
         """
         m = self.m
         t = self.face_mu
-        f = np.repeat(np.arange(m), 3)
-        k = np.tile(np.arange(3), m)
-        v = self.tri.ravel()
-        nb = self.nb
-        g1 = nb[f, k]  # across the edge leaving v
-        g2 = nb[f, _PREV[k]]  # across the edge entering v
-        del nb
-
-        def earlier(g):
-            gg = np.maximum(g, 0)
-            return (g >= 0) & ((t[gg] < t[f]) | ((t[gg] == t[f]) & (gg < f)))
-
-        delta = 1 - earlier(g1).astype(np.int8) - earlier(g2).astype(np.int8)
-        # Corners that do not change the fan count only split an interval
-        # of constant count in two: leave them out.
-        ch = np.flatnonzero(delta)
-        f, v, delta = f[ch], v[ch], delta[ch]
-        # One integer key: vertex, then the face's rank in (threshold, index).
-        face_rank = np.empty(m, dtype=np.int64)
+        # Rank of each face in (threshold, index) order: "entered earlier" is
+        # then one integer comparison, ties broken by face index.
+        face_rank = np.empty(m + 1, dtype=np.int64)
         face_rank[np.argsort(t, kind="stable")] = np.arange(m)
+        face_rank[m] = m  # no face (the hull): never earlier
+        nb = self.nb  # (m, 3): the face across the edge leaving corner k
+        earlier = face_rank[np.where(nb >= 0, nb, m)] < face_rank[:m, None]
+        del nb
+        # The face across the edge entering corner k is across edge k - 1.
+        delta = 1 - earlier.astype(np.int8) - earlier[:, _PREV]
+        # The fan count is (#+1 events) - (#-1 events) so far: a vertex whose
+        # only +1 event is its first face never has two fans, so only
+        # vertices with two or more +1 events are followed.  Corners that do
+        # not change the count (delta 0) would only split an interval.
+        starts = np.bincount(self.tri[delta == 1], minlength=self.n)
+        f, k = np.nonzero((delta != 0) & (starts >= 2)[self.tri])
+        v = self.tri[f, k]
         order = np.argsort(v.astype(np.int64) * m + face_rank[f])
-        return fan_count_intervals(v[order], t[f][order], delta[order])
+        return fan_count_intervals(v[order], t[f][order], delta[f, k][order])

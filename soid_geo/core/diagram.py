@@ -84,16 +84,24 @@ def _validate_points(points):
 DUPLICATE_TOLERANCE = 1e-12
 
 
-def _cells_merge(q):
-    """``(rep, vertex_of)`` for points grouped by identical integer cells ``q`` ((n, 2))."""
-    n = len(q)
+def _cells_merge(xy, cell):
+    """``(rep, vertex_of)`` for points grouped by identical cells ``round(xy / cell)``.
+
+    ``None`` when every point has a cell of its own (the usual case).
+    """
+    n = len(xy)
     # A 64-bit mix of both cells (wrapping multiply by an odd constant, the
     # golden ratio in 64 bits): one sort of values shows whether any cell
-    # repeats (usually none does), instead of a two-key lexsort.
-    key = q[:, 0] * np.int64(-7046029254386353131) + q[:, 1]
+    # repeats (usually none does), instead of a two-key lexsort.  Built by
+    # blocks: no (n, 2) integer array.
+    key = np.empty(n, dtype=np.int64)
+    for s in range(0, n, 1 << 16):
+        q = np.round(xy[s : s + (1 << 16)] / cell).astype(np.int64)
+        np.add(q[:, 0] * np.int64(-7046029254386353131), q[:, 1], out=key[s : s + (1 << 16)])
     ks = np.sort(key)
     if not (ks[1:] == ks[:-1]).any():
-        return np.arange(n), np.arange(n)
+        return None
+    del ks
     order = np.argsort(key, kind="stable")
     ks = key[order]
     same = ks[1:] == ks[:-1]
@@ -102,8 +110,9 @@ def _cells_merge(q):
     member[:-1] |= same
     cand = order[member]
     # Exact groups among the candidates (a key collision is no duplicate).
-    cand = cand[np.lexsort((cand, q[cand, 1], q[cand, 0]))]
-    qc = q[cand]
+    qc = np.round(xy[cand] / cell).astype(np.int64)
+    by_cell = np.lexsort((cand, qc[:, 1], qc[:, 0]))
+    cand, qc = cand[by_cell], qc[by_cell]
     new = np.concatenate([[True], (qc[1:] != qc[:-1]).any(axis=1)])
     root = np.arange(n)
     root[cand] = cand[np.flatnonzero(new)][np.cumsum(new) - 1]  # smallest index of the group
@@ -116,7 +125,8 @@ def _merge(xy, snap):
 
     Returns ``(rep, vertex_of)``: ``rep`` the input index of each distinct
     point (the smallest index of its group, ascending), ``vertex_of`` the
-    distinct point of each input point.
+    distinct point of each input point; ``None`` when all points are
+    distinct.
     """
     n = len(xy)
     if snap > 0:
@@ -130,9 +140,7 @@ def _merge(xy, snap):
     else:
         # Exact duplicates, and points equal to within DUPLICATE_TOLERANCE of
         # the extent (same cell of that grid).
-        extent = abs_max(xy) or 1.0
-        q = np.round(xy / (DUPLICATE_TOLERANCE * extent)).astype(np.int64)
-        return _cells_merge(q)
+        return _cells_merge(xy, DUPLICATE_TOLERANCE * (abs_max(xy) or 1.0))
     first = np.full(group.max() + 1, n, dtype=np.int64)
     np.minimum.at(first, group, np.arange(n))
     rep = np.sort(first)
@@ -354,7 +362,7 @@ class Diagram:
         # Centre on the bounding box so UTM-sized coordinates keep precision.
         self.offset = (pts.min(axis=0) + pts.max(axis=0)) / 2.0
         xy = pts - self.offset
-        rep, vertex_of = _merge(xy, self.snap)
+        merged = _merge(xy, self.snap)
         #: Points closer than about this are one point of the diagram.
         self.merge_tolerance = max(
             self.snap, DUPLICATE_TOLERANCE * (abs_max(xy) or 1.0)
@@ -363,11 +371,17 @@ class Diagram:
         # Number the distinct points along a Z-order curve: triangulating and
         # every later gather then touch memory nearly in order (several times
         # faster at 1M points).  Only internal numbering changes.
-        order = spatial_order(xy[rep])
+        order = spatial_order(xy if merged is None else xy[merged[0]])
         rank = np.empty_like(order)
         rank[order] = np.arange(len(order))
-        rep, vertex_of = rep[order], rank[vertex_of]
-        cx = _build_complex(xy[rep], backend, self._rounding)
+        if merged is None:  # all distinct: the permutation is the whole map
+            rep, vertex_of = order, rank
+        else:
+            rep, vertex_of = merged[0][order], rank[merged[1]]
+        cxy = xy[rep]
+        del xy, order, rank, merged  # not held while the backend works
+        cx = _build_complex(cxy, backend, self._rounding)
+        del cxy
         self._full = _View(cx, rep, self._absorb_orphans(cx, vertex_of))
         self._inliers = None
         self._auto_mu = {}
@@ -681,8 +695,8 @@ class Diagram:
         h = (3 * np.flatnonzero(~keep)[:, None] + np.arange(3)).ravel()
         tw = cx.twin[h]
         tw_keep = np.append(keep, False)[np.where(tw >= 0, tw // 3, -1)]
-        free = ((tw < 0) | (h < tw)) & (cx.edge_mu[h] <= mu) & ~tw_keep
-        fh = h[free]
+        cand = h[((tw < 0) | (h < tw)) & ~tw_keep]
+        fh = cand[cx.edge_mu(cand) <= mu]
         free_edges = np.column_stack([vin[cx.he_org[fh]], vin[cx.dst_of(fh)]])
         out_count = np.bincount(cx.he_org[bd.boundary_he], minlength=cx.n)
         nonman = vin[np.flatnonzero(out_count >= 2)]

@@ -155,7 +155,7 @@ class TopologyEvents:
         left = fmu[und // 3]
         right = np.where(tw[und] >= 0, fmu[np.maximum(tw[und], 0) // 3], np.inf)
         first_face = np.minimum(left, right)
-        estart = cx.edge_mu[und]
+        estart = cx.edge_mu(und)
         free = first_face > estart
         self._free_start = np.sort(estart[free])
         self._free_end = np.sort(first_face[free])

@@ -231,22 +231,31 @@ def neighbours_from_triangles(triangles):
 
 #: Faces per block in whole-triangulation passes: small temporaries, reused
 #: from block to block (fresh large arrays cost page faults).
-_FACE_BLOCK = 1 << 17
+_FACE_BLOCK = 1 << 14
 
 
-def _orient_ccw(points, triangles, neighbours):
-    # 1-D takes of each coordinate (much faster than 2-D fancy indexing), by
-    # blocks of faces.
-    x = np.ascontiguousarray(points[:, 0])
-    y = np.ascontiguousarray(points[:, 1])
-    cross = np.empty(len(triangles))
+def _orient_ccw(points, triangles, neighbours, near):
+    """Turn clockwise faces counter-clockwise; find the faces with ``|cross| <= near``.
+
+    Returns ``(triangles, neighbours, cand, cross_cand)``: the few faces
+    whose doubled area is at most ``near`` (flat candidates) and their
+    cross products.  By blocks of faces, with the three corners of a face
+    gathered at once as complex numbers (x and y share a cache line); no
+    full-size cross-product array is kept.
+    """
+    z = np.ascontiguousarray(points, dtype=np.float64).view(np.complex128).ravel()
+    flips, cands, crosses = [], [], []
     for s in range(0, len(triangles), _FACE_BLOCK):
-        t = triangles[s : s + _FACE_BLOCK]
-        x0, x1, x2 = (x.take(t[:, k]) for k in range(3))
-        y0, y1, y2 = (y.take(t[:, k]) for k in range(3))
-        cross[s : s + _FACE_BLOCK] = (x1 - x0) * (y2 - y0) - (y1 - y0) * (x2 - x0)
-    flip = cross < 0
-    if flip.any():
+        c = z[triangles[s : s + _FACE_BLOCK]]
+        e1 = c[:, 1] - c[:, 0]
+        e2 = c[:, 2] - c[:, 0]
+        cross = e1.real * e2.imag - e1.imag * e2.real
+        flips.append(np.flatnonzero(cross < 0) + s)
+        near_here = np.flatnonzero(np.abs(cross) <= near)
+        cands.append(near_here + s)
+        crosses.append(cross[near_here])
+    flip = np.concatenate(flips) if flips else np.zeros(0, dtype=np.int64)
+    if len(flip):
         triangles = triangles.copy()
         triangles[flip] = triangles[flip][:, [0, 2, 1]]
         if neighbours is not None:
@@ -254,7 +263,9 @@ def _orient_ccw(points, triangles, neighbours):
             # across new edge k is the one across old edge (2, 1, 0)[k].
             neighbours = neighbours.copy()
             neighbours[flip] = neighbours[flip][:, [2, 1, 0]]
-    return triangles, neighbours, cross
+    if not cands:
+        return triangles, neighbours, np.zeros(0, dtype=np.int64), np.zeros(0)
+    return triangles, neighbours, np.concatenate(cands), np.concatenate(crosses)
 
 
 def spatial_order(points):
@@ -275,7 +286,6 @@ def spatial_order(points):
     n = len(points)
     lo = points.min(axis=0)
     span = float((points.max(axis=0) - lo).max()) or 1.0
-    q = ((points - lo) * (65535.0 / span)).astype(np.uint64)
 
     def spread(v):  # 16 bits to the even bits of 32
         v = (v | (v << np.uint64(8))) & np.uint64(0x00FF00FF)
@@ -283,11 +293,22 @@ def spatial_order(points):
         v = (v | (v << np.uint64(2))) & np.uint64(0x33333333)
         return (v | (v << np.uint64(1))) & np.uint64(0x55555555)
 
-    key = spread(q[:, 0]) | (spread(q[:, 1]) << np.uint64(1))
-    if n >= 2**32:  # pragma: no cover - beyond any sample that fits in memory
+    # Unique keys (code, index) built by blocks (small temporaries): a plain
+    # in-place sort of values, no argsort needed.
+    key = np.empty(n, dtype=np.uint64)
+    step = 1 << 16
+    for s in range(0, n, step):
+        q = ((points[s : s + step] - lo) * (65535.0 / span)).astype(np.uint64)
+        code = spread(q[:, 0]) | (spread(q[:, 1]) << np.uint64(1))
+        if n >= 2**32:  # pragma: no cover - beyond any sample that fits in memory
+            key[s : s + step] = code
+        else:
+            key[s : s + step] = (code << np.uint64(32)) | np.arange(
+                s, s + len(q), dtype=np.uint64
+            )
+    if n >= 2**32:  # pragma: no cover
         return np.argsort(key, kind="stable")
-    # Unique keys (code, index): a plain sort of values, no argsort needed.
-    key = np.sort((key << np.uint64(32)) | np.arange(n, dtype=np.uint64))
+    key.sort()
     return (key & np.uint64(0xFFFFFFFF)).astype(np.int64)
 
 
@@ -352,7 +373,6 @@ def triangulate(points, backend="auto", *, rounding_scale=1.0):
     triangles = np.asarray(triangles, dtype=idt)
     if neighbours is not None:
         neighbours = np.asarray(neighbours, dtype=idt)
-    triangles, neighbours, cross = _orient_ccw(points, triangles, neighbours)
     # A face of (nearly) collinear corners is no region, and the sign of its
     # rounded area is noise: flipping it would overlap its neighbour.  Such
     # faces only occur on the hull (as Qhull's merged-facet slivers), so they
@@ -363,14 +383,16 @@ def triangulate(points, backend="auto", *, rounding_scale=1.0):
     tol = FLAT_ROUNDING * np.finfo(float).eps * max(extent, rounding_scale)
     # No edge is longer than 2 sqrt(2) * extent, so only faces with
     # |cross| <= tol * 3 * extent can be flat: measure those few only.
-    cand = np.flatnonzero(np.abs(cross) <= tol * 3.0 * extent)
+    triangles, neighbours, cand, cross = _orient_ccw(
+        points, triangles, neighbours, tol * 3.0 * extent
+    )
     x, y = points[:, 0], points[:, 1]
     size2 = np.zeros(len(cand))
     for i in range(3):  # three vectorised passes, one per edge of each candidate
         a, b = triangles[cand, i], triangles[cand, (i + 1) % 3]
         np.maximum(size2, (x.take(a) - x.take(b)) ** 2 + (y.take(a) - y.take(b)) ** 2, out=size2)
     flat = np.zeros(len(triangles), dtype=bool)
-    flat[cand] = np.abs(cross[cand]) <= tol * np.sqrt(size2)
+    flat[cand] = np.abs(cross) <= tol * np.sqrt(size2)
     if neighbours is None:
         triangles = triangles[~flat]
         neighbours = neighbours_from_triangles(triangles).astype(triangles.dtype)
