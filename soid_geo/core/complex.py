@@ -160,7 +160,7 @@ class SoidComplex:
         # that close are merged), and it is several times faster than hypot.
         # mu is a ratio of lengths, so only r is scaled back.
         self._scale = 2.0 ** -np.frexp(abs_max(self.xy) or 1.0)[1]
-        z = np.ascontiguousarray(self.xy * self._scale).view(np.complex128).ravel()
+        z = self._scaled_points()
         # A point's nearest neighbour is a Delaunay neighbour, so r comes
         # from the edges in O(n): each corner of a face sees its two edges,
         # and every edge is an edge of some face at both of its endpoints.
@@ -175,16 +175,26 @@ class SoidComplex:
         # lies on a kept face.
         face_mu = np.empty(self.m)
         cover = np.full(self.n, np.inf)
+        self._r_scaled = r
         for f, _ in _blocks(self.m):
-            em = _face_lengths(z, tri[f])
-            rc = r[tri[f]]
-            em /= rc + rc[:, _NEXT]
+            em = self._face_edge_mu(z, f)
             np.maximum(np.maximum(em[:, 0], em[:, 1]), em[:, 2], out=face_mu[f])
             np.minimum.at(cover, tri[f].ravel(), np.repeat(face_mu[f], 3))
         self.face_mu = face_mu
         self.cover_mu = cover
-        self._r_scaled = r
         self.r = r / self._scale  # exact: a power of two
+
+    def _scaled_points(self):
+        """The points times the power-of-two scale, as complex numbers (x + iy)."""
+        return np.ascontiguousarray(self.xy * self._scale).view(np.complex128).ravel()
+
+    def _face_edge_mu(self, z, f):
+        """edge_mu of the half-edges of faces ``f`` (a slice), as a (b, 3) array."""
+        t = self.tri[f]
+        em = _face_lengths(z, t)
+        rc = self._r_scaled[t]
+        em /= rc + rc[:, _NEXT]
+        return em
 
     def edge_mu(self, h):
         """Threshold of half-edges ``h``: length / (r[org] + r[dst]), as the faces' were computed.
@@ -249,26 +259,33 @@ class SoidComplex:
         The median is only needed where ``r`` exceeds ``factor`` times the
         smallest neighbouring radius, so it is taken for those few points.
         """
-        # Each undirected edge once per direction.
-        h = np.flatnonzero((self.twin < 0) | (np.arange(3 * self.m) < self.twin))
-        dst_h = self.dst_of(h)
-        src = np.concatenate([self.he_org[h], dst_h])
-        dst = np.concatenate([dst_h, self.he_org[h]])
-        flagged = np.zeros(self.n, dtype=bool)
+        tri, n = self.tri, self.n
+        flagged = np.zeros(n, dtype=bool)
         finite = np.isfinite(self.r)
         while True:
-            use = ~flagged[dst]
-            low = np.full(self.n, np.inf)
-            np.minimum.at(low, src[use], self.r[dst[use]])
+            # Smallest radius among each point's unflagged Delaunay
+            # neighbours: over the faces at it, the other two corners (every
+            # edge is an edge of a face), by blocks.
+            r_use = np.where(flagged, np.inf, self.r)
+            low = np.full(n, np.inf)
+            for f, _ in _blocks(self.m):
+                rt = r_use[tri[f]]
+                np.minimum.at(low, tri[f].ravel(), np.minimum(rt[:, _NEXT], rt[:, _PREV]).ravel())
             with np.errstate(invalid="ignore"):
                 cand = finite & ~flagged & ~(self.r <= factor * low)
-            sel = use & cand[src]
-            ref = group_median(src[sel], self.r[dst[sel]], self.n)
+            # The candidates' neighbours, each once: from their faces' corners.
+            fc, kc = np.nonzero(cand[tri])
+            src = np.repeat(tri[fc, kc], 2)
+            nbr = np.column_stack([tri[fc, _NEXT[kc]], tri[fc, _PREV[kc]]]).ravel()
+            pair = np.unique(src.astype(np.int64) * n + nbr)
+            src, nbr = pair // n, pair % n
+            keep = ~flagged[nbr]
+            ref = group_median(src[keep], self.r[nbr[keep]], n)
             with np.errstate(invalid="ignore"):
                 # NaN reference (every neighbour flagged): isolated too.
                 now = flagged | (cand & ~(self.r <= factor * ref))
-            if 2 * now.sum() >= self.n:
-                return np.zeros(self.n, dtype=bool)
+            if 2 * now.sum() >= n:
+                return np.zeros(n, dtype=bool)
             if (now == flagged).all():
                 return flagged
             flagged = now
@@ -281,16 +298,23 @@ class SoidComplex:
         when the first of its (at most two) faces enters.  Returns arrays
         ``(start, end)`` over undirected edges, empty intervals removed.
         """
-        h = np.flatnonzero((self.twin < 0) | (np.arange(3 * self.m) < self.twin))
-        left = self.face_mu[h // 3]
-        tw = self.twin[h]
-        right = np.where(tw >= 0, self.face_mu[np.maximum(tw, 0) // 3], np.inf)
-        start = self.edge_mu(h)
-        end = np.minimum(left, right)
-        keep = end > start
-        return start[keep], end[keep]
+        z = self._scaled_points()
+        fmu = np.append(self.face_mu, np.inf)  # [-1]: no face beyond the hull
+        starts, ends = [], []
+        for f, h in _blocks(self.m):  # by blocks: no 3m-long index arrays
+            em = self._face_edge_mu(z, f)
+            tw = self.twin[h].reshape(-1, 3)
+            # Each undirected edge once: on the hull, or from its lower half-edge.
+            once = (tw < 0) | (np.arange(h.start, h.stop).reshape(-1, 3) < tw)
+            end = np.minimum(self.face_mu[f][:, None], fmu[np.where(tw >= 0, tw // 3, -1)])
+            sel = once & (end > em)
+            starts.append(em[sel])
+            ends.append(end[sel])
+        if not starts:
+            return np.zeros(0), np.zeros(0)
+        return np.concatenate(starts), np.concatenate(ends)
 
-    def nonmanifold_intervals(self):
+    def nonmanifold_intervals(self, mu_min=None):
         """Intervals ``[start, end)`` of mu on which a vertex is non-manifold.
 
         Around a vertex, kept faces form fans (runs in the cyclic order of its
@@ -299,9 +323,16 @@ class SoidComplex:
         cumulative sum over the vertex's faces sorted by threshold gives the
         fan count between consecutive events; two or more fans mean a
         non-manifold vertex.  Ties are broken by face index, consistently.
+
+        With ``mu_min``, only what happens from ``mu_min`` on is reported:
+        the events up to it are summed per vertex into one event at
+        ``mu_min`` (intervals that end by then are left out, one covering
+        ``mu_min`` starts there).  That is all an automatic mu needs, and at
+        mu >= 1 few faces are still to enter, so there is little to sort.
         """
-        m = self.m
-        t = self.face_mu
+        m, t = self.m, self.face_mu
+        if mu_min is not None:
+            return self._nonmanifold_from(float(mu_min))
         # Rank of each face in (threshold, index) order: "entered earlier" is
         # then one integer comparison, ties broken by face index.
         face_rank = np.empty(m + 1, dtype=np.int64)
@@ -321,3 +352,40 @@ class SoidComplex:
         v = self.tri[f, k]
         order = np.argsort(v.astype(np.int64) * m + face_rank[f])
         return fan_count_intervals(v[order], t[f][order], delta[f, k][order])
+
+    def _nonmanifold_from(self, mu_min):
+        """:meth:`nonmanifold_intervals` from ``mu_min`` on."""
+        m, n, t, tri = self.m, self.n, self.face_mu, self.tri
+        nb = self.nb
+        kept = t <= mu_min
+        kept_x = np.append(kept, False)  # [-1]: no face beyond the hull
+        # Fans at mu_min without any ordering: kept faces at a vertex minus
+        # kept edges between two of them (each edge at v leaves v in exactly
+        # one of its faces), plus one for a closed ring of kept faces.
+        inner = kept[:, None] & kept_x[nb]
+        n_kept = np.bincount(tri[kept].ravel(), minlength=n)
+        n_inner = np.bincount(tri[inner], minlength=n)
+        on_hull = np.zeros(n, dtype=bool)
+        on_hull[tri[nb < 0]] = True
+        closed = ~on_hull & (n_kept == np.bincount(tri.ravel(), minlength=n))
+        before = n_kept - n_inner + closed
+        # Faces still to enter, ranked among themselves in (threshold, index)
+        # order; a face kept at mu_min entered before all of them.
+        late = np.flatnonzero(~kept)
+        rank = np.full(m + 1, np.iinfo(np.int64).max)  # [-1]: the hull, never earlier
+        rank[late[np.argsort(t[late], kind="stable")]] = np.arange(len(late))
+        rank[:m][kept] = -1
+        g = nb[late]
+        earlier = rank[g] < rank[late][:, None]
+        delta = 1 - earlier.astype(np.int8) - earlier[:, _PREV]
+        vl = tri[late]
+        follow = before + np.bincount(vl[delta == 1], minlength=n) >= 2
+        i, k = np.nonzero((delta != 0) & follow[vl])
+        v0 = np.flatnonzero(follow & (before != 0))
+        v = np.concatenate([v0, vl[i, k]]).astype(np.int64)
+        # The summed event at mu_min sorts before every later one of its vertex.
+        r = np.concatenate([np.full(len(v0), -1), rank[late[i]]])
+        ts = np.concatenate([np.full(len(v0), mu_min), t[late[i]]])
+        d = np.concatenate([before[v0], delta[i, k]])
+        order = np.argsort(v * (len(late) + 1) + r)
+        return fan_count_intervals(v[order], ts[order], d[order])

@@ -203,7 +203,7 @@ class _View:
         cx = self.cx
         cover = cx.cover_mu[np.isfinite(cx.cover_mu)]
         fs, fe = cx.free_edge_intervals()
-        ns, ne, _ = cx.nonmanifold_intervals()
+        ns, ne, _ = cx.nonmanifold_intervals(mu_min)
         starts = np.concatenate([np.zeros(len(cover)), fs, ns])
         ends = np.concatenate([cover, fe, ne])
         return first_regular_mu(starts, ends, mu_min)

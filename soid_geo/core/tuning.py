@@ -63,16 +63,16 @@ def first_regular_mu(starts, ends, mu_min=AUTO_MU_MIN):
     """
     starts = np.asarray(starts, dtype=float)
     ends = np.asarray(ends, dtype=float)
-    keep = ends > starts
+    # Intervals ending at or below mu_min cannot cover an answer.
+    keep = (ends > starts) & (ends > mu_min)
     starts, ends = starts[keep], ends[keep]
-    if len(starts) == 0:
-        return float(mu_min)
     order = np.argsort(starts, kind="stable")
     s = starts[order]
-    reach = np.maximum.accumulate(ends[order])
-    cand = np.concatenate([[mu_min], ends[ends >= mu_min]])
-    cand = np.unique(cand)
-    k = np.searchsorted(s, cand, side="right")
-    covered = (k > 0) & (reach[np.maximum(k - 1, 0)] > cand)
-    free = cand[~covered]
-    return float(free[0]) if len(free) else float("inf")
+    reach = np.maximum.accumulate(ends[order])  # end of the union so far
+    k = int(np.searchsorted(s, mu_min, side="right"))  # intervals starting <= mu_min
+    if k == 0 or reach[k - 1] <= mu_min:
+        return float(mu_min)
+    # mu_min is covered: the answer is where the union around it first ends,
+    # at the first interval starting beyond everything before it.
+    gap = np.flatnonzero(s[k:] > reach[k - 1 : -1])
+    return float(reach[k - 1 + gap[0]] if len(gap) else reach[-1])
