@@ -18,3 +18,68 @@ def abs_max(a):
     if a.size == 0:
         return 0.0
     return float(max(-a.min(), a.max()))
+
+
+#: Below this many faces a pass runs in the calling thread: thread start-up
+#: would cost more than it saves.
+PARALLEL_MIN_FACES = 1 << 19
+
+
+def _workers():
+    import os
+
+    return max(1, min(4, os.cpu_count() or 1))
+
+
+def run_blocks(fn, m, block, *, local=None):
+    """Call ``fn(faces, half_edges, acc)`` for every block of ``m`` faces, on all cores.
+
+    numpy releases the GIL in its gathers and arithmetic, so blocks of a
+    large pass run in a few threads.  Each block must write only its own
+    slices of shared outputs; scatter reductions go to ``acc``, a per-thread
+    accumulator made by ``local()`` (``None`` without it).  Returns the
+    accumulators, to be combined by the caller (with an exact, order-free
+    reduction such as ``np.minimum``, so the result does not depend on the
+    threads).  Small passes run in the calling thread.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> out = np.zeros(10)
+    >>> def double(f, h, acc):
+    ...     out[f] = 2 * np.arange(10)[f]
+    >>> _ = run_blocks(double, 10, 4)
+    >>> out.tolist()
+    [0.0, 2.0, 4.0, 6.0, 8.0, 10.0, 12.0, 14.0, 16.0, 18.0]
+    """
+    slices = [
+        (slice(s, min(s + block, m)), slice(3 * s, 3 * min(s + block, m)))
+        for s in range(0, m, block)
+    ]
+    workers = _workers() if m >= PARALLEL_MIN_FACES else 1
+    if workers == 1:
+        acc = local() if local else None
+        for f, h in slices:
+            fn(f, h, acc)
+        return [acc] if local else []
+    import threading
+    from concurrent.futures import ThreadPoolExecutor
+
+    mine = threading.local()
+    accs = []
+    lock = threading.Lock()
+
+    def task(fh):
+        acc = None
+        if local:
+            acc = getattr(mine, "acc", None)
+            if acc is None:
+                acc = mine.acc = local()
+                with lock:
+                    accs.append(acc)
+        fn(fh[0], fh[1], acc)
+
+    with ThreadPoolExecutor(workers) as pool:
+        for _ in pool.map(task, slices):
+            pass
+    return accs

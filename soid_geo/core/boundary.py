@@ -19,7 +19,8 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 
-from .complex import _blocks
+from .arrays import run_blocks
+from .complex import _BLOCK
 
 __all__ = ["extract_boundary", "Boundary", "permutation_cycles", "points_in_ring"]
 
@@ -180,9 +181,12 @@ def extract_boundary(cx, keep):
     nb = np.empty((cx.m, 3), dtype=twin.dtype)
     keep_x = np.append(keep, False)
     tw_keep = np.empty(nb.shape, dtype=bool)
-    for f, h in _blocks(cx.m):
+
+    def block(f, h, _, nb=nb):  # bound now: nb is deleted later
         np.floor_divide(twin[h].reshape(-1, 3), 3, out=nb[f])
         keep_x.take(nb[f], out=tw_keep[f])
+
+    run_blocks(block, cx.m, _BLOCK)
     inner = keep[:, None] & tw_keep  # kept edges shared by two kept faces
     bnd = (keep[:, None] & ~tw_keep).ravel()
     B = np.flatnonzero(bnd)

@@ -12,10 +12,10 @@ with face ``f`` on its left (faces are counter-clockwise).
 
 import numpy as np
 
-from .arrays import abs_max
+from .arrays import abs_max, run_blocks
 from .triangulation import triangulate
 
-__all__ = ["SoidComplex", "group_median", "fan_count_intervals"]
+__all__ = ["SoidComplex", "group_median", "fan_count_intervals", "distance"]
 
 _NEXT = np.array([1, 2, 0])
 _PREV = np.array([2, 0, 1])
@@ -29,6 +29,22 @@ def _blocks(m):
     for s in range(0, m, _BLOCK):
         e = min(s + _BLOCK, m)
         yield slice(s, e), slice(3 * s, 3 * e)
+
+
+def distance(dx, dy):
+    """Length of vectors ``(dx, dy)`` exactly as the core's thresholds use it.
+
+    ``sqrt(dx * dx + dy * dy)``: the core computes it on coordinates scaled
+    by a power of two, which changes no bit (absent underflow), so code
+    that must reproduce the core's radii and thresholds bit for bit (the
+    dask partitions) uses this.  Several times faster than ``np.hypot``.
+
+    Examples
+    --------
+    >>> distance(np.array([3.0]), np.array([4.0]))
+    array([5.])
+    """
+    return np.sqrt(dx * dx + dy * dy)
 
 
 def _face_lengths(z, tri):
@@ -165,24 +181,38 @@ class SoidComplex:
         # from the edges in O(n): each corner of a face sees its two edges,
         # and every edge is an edge of some face at both of its endpoints.
         # Points the triangulation left out keep r = inf (never covered).
-        r = np.full(self.n, np.inf)
-        for f, _ in _blocks(self.m):
+        def radii(f, _, r):
             lf = _face_lengths(z, tri[f])
             np.minimum.at(r, tri[f].ravel(), np.minimum(lf, lf[:, _PREV]).ravel())
+
+        r = self._min_over_blocks(radii)
         # face_mu: the largest edge_mu = length / (r[org] + r[dst]) of a face
         # (lengths again, block by block: cheaper than a stored 3m-float
         # array's fresh pages); cover_mu: the mu at which each point first
         # lies on a kept face.
         face_mu = np.empty(self.m)
-        cover = np.full(self.n, np.inf)
         self._r_scaled = r
-        for f, _ in _blocks(self.m):
+
+        def faces(f, _, cover):
             em = self._face_edge_mu(z, f)
             np.maximum(np.maximum(em[:, 0], em[:, 1]), em[:, 2], out=face_mu[f])
             np.minimum.at(cover, tri[f].ravel(), np.repeat(face_mu[f], 3))
+
+        self.cover_mu = self._min_over_blocks(faces)
         self.face_mu = face_mu
-        self.cover_mu = cover
         self.r = r / self._scale  # exact: a power of two
+
+    def _min_over_blocks(self, fn):
+        """Minimum over all blocks of ``fn(faces, half_edges, acc)``'s scatters.
+
+        The per-thread ``(n,)`` accumulators are combined elementwise: exact,
+        so independent of how the blocks fell to the threads.
+        """
+        accs = run_blocks(fn, self.m, _BLOCK, local=lambda: np.full(self.n, np.inf))
+        out = accs[0]
+        for other in accs[1:]:
+            np.minimum(out, other, out=out)
+        return out
 
     def _scaled_points(self):
         """The points times the power-of-two scale, as complex numbers (x + iy)."""
@@ -213,7 +243,8 @@ class SoidComplex:
         nb = nb.ravel()
         tri = self.tri
         twin = np.empty(3 * self.m, dtype=tri.dtype)
-        for f, h in _blocks(self.m):
+
+        def block(f, h, _):
             g = nb[h]
             base = 3 * np.maximum(g, 0)
             dst = tri[f][:, _NEXT].ravel()
@@ -223,6 +254,8 @@ class SoidComplex:
             base += rows[:, 1] == dst
             base += 2 * (rows[:, 2] == dst)
             twin[h] = np.where(g >= 0, base, -1)
+
+        run_blocks(block, self.m, _BLOCK)
         return twin
 
     @property

@@ -14,7 +14,7 @@ backends plug in through :func:`register_backend`.
 import numpy as np
 
 from ..errors import DegenerateInputError, InvalidParameterError
-from .arrays import abs_max
+from .arrays import abs_max, run_blocks
 
 __all__ = [
     "triangulate",
@@ -244,16 +244,22 @@ def _orient_ccw(points, triangles, neighbours, near):
     full-size cross-product array is kept.
     """
     z = np.ascontiguousarray(points, dtype=np.float64).view(np.complex128).ravel()
-    flips, cands, crosses = [], [], []
-    for s in range(0, len(triangles), _FACE_BLOCK):
-        c = z[triangles[s : s + _FACE_BLOCK]]
+    found = {}  # block start -> (flips, candidates, their cross products)
+
+    def block(f, _, __):
+        c = z[triangles[f]]
         e1 = c[:, 1] - c[:, 0]
         e2 = c[:, 2] - c[:, 0]
         cross = e1.real * e2.imag - e1.imag * e2.real
-        flips.append(np.flatnonzero(cross < 0) + s)
         near_here = np.flatnonzero(np.abs(cross) <= near)
-        cands.append(near_here + s)
-        crosses.append(cross[near_here])
+        found[f.start] = (np.flatnonzero(cross < 0) + f.start, near_here + f.start,
+                          cross[near_here])
+
+    run_blocks(block, len(triangles), _FACE_BLOCK)
+    parts = [found[s] for s in sorted(found)]  # in face order, whatever the threads did
+    flips = [p[0] for p in parts]
+    cands = [p[1] for p in parts]
+    crosses = [p[2] for p in parts]
     flip = np.concatenate(flips) if flips else np.zeros(0, dtype=np.int64)
     if len(flip):
         triangles = triangles.copy()

@@ -35,7 +35,7 @@ import numpy as np
 import pandas as pd
 
 from ..core.boundary import points_in_ring
-from ..core.complex import fan_count_intervals, group_median
+from ..core.complex import distance, fan_count_intervals, group_median
 from ..core.triangulation import neighbours_from_triangles, triangulate
 from .grid import Region, cell_index
 from .ties import canonical_ties, incircle_sign
@@ -357,7 +357,7 @@ def local_phase(own, halos, k, h, region, occ, hull, grid, exclude=None, merge=N
     org = st.tri.ravel()
     dst = st.tri[:, _NEXT].ravel()
     d = xy[dst] - xy[org]
-    length = np.hypot(d[:, 0], d[:, 1])
+    length = distance(d[:, 0], d[:, 1])
     # the nearest neighbour is a Delaunay neighbour: r from the edges, as the core
     st.r_v = np.full(len(gid), np.inf)
     np.minimum.at(st.r_v, org, length)
@@ -667,7 +667,7 @@ def answer_queries(index, grid, queries, regions, exclude=None):
                 idx = idx.reshape(len(todo), kk)
                 within = np.isfinite(dist) & (dist <= nq["rad"][todo, None])
                 use = within & mine[idx] & (gid[idx] != nq["gid"][todo, None])
-                dd = np.hypot(xy[idx, 0] - nq["xy"][todo, None, 0],
+                dd = distance(xy[idx, 0] - nq["xy"][todo, None, 0],
                               xy[idx, 1] - nq["xy"][todo, None, 1])
                 best[todo] = np.where(use, dd, np.inf).min(axis=1)
                 more = within.all(axis=1) & ~use.any(axis=1) & (kk < len(gid))
@@ -785,14 +785,14 @@ def _add_points(st, new, grid):
     r = np.concatenate([r_old, np.full(len(idx_new), np.inf)])
     if near.any():
         dd = st.xy[idx_new[j[near]]] - st.xy[np.flatnonzero(near)]
-        r[np.flatnonzero(near)] = np.minimum(r[np.flatnonzero(near)], np.hypot(dd[:, 0], dd[:, 1]))
+        r[np.flatnonzero(near)] = np.minimum(r[np.flatnonzero(near)], distance(dd[:, 0], dd[:, 1]))
     # each newcomer's nearest local point (itself excluded)
     dn, jn = _nearest(st, xy_new, 2)
     for c in range(2):
         other = jn[:, c]
         ok = (other != idx_new) & np.isfinite(dn[:, c])
         dd = st.xy[other[ok]] - st.xy[idx_new[ok]]
-        r[idx_new[ok]] = np.minimum(r[idx_new[ok]], np.hypot(dd[:, 0], dd[:, 1]))
+        r[idx_new[ok]] = np.minimum(r[idx_new[ok]], distance(dd[:, 0], dd[:, 1]))
     st.r_v = r
     return idx_new
 
@@ -815,7 +815,7 @@ def _nearest(st, pts, k):
     j = np.asarray(j, dtype=np.int64).reshape(len(pts), kk)
     extra = st.xy[nb:]
     if len(extra):
-        de = np.hypot(pts[:, None, 0] - extra[None, :, 0], pts[:, None, 1] - extra[None, :, 1])
+        de = distance(pts[:, None, 0] - extra[None, :, 0], pts[:, None, 1] - extra[None, :, 1])
         d = np.hstack([d, de])
         j = np.hstack([j, np.broadcast_to(np.arange(nb, len(st.xy)), de.shape)])
     order = np.argsort(d, axis=1, kind="stable")[:, :k]
@@ -923,7 +923,7 @@ def make_patch(st):
     org = tri.ravel()
     dst = tri[:, _NEXT].ravel()
     d = xy[dst] - xy[org]
-    length = np.hypot(d[:, 0], d[:, 1])
+    length = distance(d[:, 0], d[:, 1])
     edge_mu = length / (r[org] + r[dst])
     face_mu = edge_mu.reshape(-1, 3).max(axis=1) if len(tri) else np.zeros(0)
     stats = dict(st.stats, rounds=st.rounds, n_halo=st.n_halo, n_added=int(len(st.x_gid)))
