@@ -319,7 +319,8 @@ def main(argv=None):
     sizes = sorted(set(args.sizes + ([10_000_000] if args.ten_m else [])))
     cases = case_list(args)
     results = {
-        "command": "make bench" + (" BENCH_ARGS=--10m" if args.ten_m else ""),
+        # The command as run, so the docs say exactly how their figures were made.
+        "command": " ".join(["benchmarks/run.py", *(sys.argv[1:] if argv is None else argv)]),
         "date": time.strftime("%Y-%m-%d"),
         "machine": f"{os.cpu_count()} cores, {platform.python_implementation()} "
                    f"{platform.python_version()}, {platform.machine()}",
