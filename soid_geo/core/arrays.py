@@ -26,9 +26,22 @@ PARALLEL_MIN_FACES = 1 << 19
 
 
 def _workers():
+    """Threads for a large pass.
+
+    ``SOID_GEO_THREADS`` if set (1 turns threading off, e.g. on dask workers
+    that already run one task per core), else the cores this process may
+    use, at most 4 (the passes are memory-bound).
+    """
     import os
 
-    return max(1, min(4, os.cpu_count() or 1))
+    env = os.environ.get("SOID_GEO_THREADS", "").strip()
+    if env.isdigit() and int(env) > 0:
+        return int(env)
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):  # pragma: no cover - not Linux
+        cores = os.cpu_count() or 1
+    return max(1, min(4, cores))
 
 
 def run_blocks(fn, m, block, *, local=None):

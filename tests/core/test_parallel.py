@@ -26,3 +26,12 @@ def test_threads_change_nothing(monkeypatch):
     assert r1.geometry.equals_exact(r2.geometry, 0)
     assert np.array_equal(r1.labels, r2.labels)
     assert auto1 == auto2
+
+
+def test_thread_count_follows_the_environment(monkeypatch):
+    monkeypatch.setenv("SOID_GEO_THREADS", "1")
+    assert arrays._workers() == 1
+    monkeypatch.setenv("SOID_GEO_THREADS", "3")
+    assert arrays._workers() == 3
+    monkeypatch.setenv("SOID_GEO_THREADS", "not a number")  # ignored
+    assert 1 <= arrays._workers() <= 4
