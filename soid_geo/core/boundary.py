@@ -22,7 +22,9 @@ from scipy.sparse.csgraph import connected_components
 from .arrays import run_blocks
 from .complex import _BLOCK
 
-__all__ = ["extract_boundary", "Boundary", "permutation_cycles", "points_in_ring"]
+__all__ = [
+    "extract_boundary", "Boundary", "chain_rings", "permutation_cycles", "points_in_ring"
+]
 
 
 class Boundary:
@@ -152,12 +154,113 @@ def _symmetric_components(indices, indptr, m, *, kernel=_SYMMETRIC_KERNEL):
 
 
 def _signed_areas(xy, org, dst, label, origin, n):
-    """Shoelace per ring, relative to a vertex of the ring to avoid cancellation."""
-    o = xy[origin[label]]
-    a = xy[org] - o
-    b = xy[dst] - o
+    """Shoelace per ring, relative to a vertex of the ring to avoid cancellation.
+
+    ``origin=None``: relative to the origin of ``xy`` (no subtraction).
+    """
+    if origin is None:
+        a, b = xy[org], xy[dst]
+    else:
+        o = xy[origin[label]]
+        a = xy[org] - o
+        b = xy[dst] - o
     cross = a[:, 0] * b[:, 1] - b[:, 0] * a[:, 1]
     return 0.5 * np.bincount(label, weights=cross, minlength=n)
+
+
+def chain_rings(org, dst, succ, xy, *, relative_area=True):
+    """Chain boundary half-edges into simple rings: order, ring starts, signed areas.
+
+    The successor permutation is split into cycles; a cycle that visits a
+    vertex more than once (a C whose tips touch) is cut there into simple
+    loops, so every ring is simple.  Shared by
+    :func:`extract_boundary` and the dask client (:mod:`soid_geo.scale.rings`).
+
+    Parameters
+    ----------
+    org, dst : (b,) int arrays
+        Start and end vertex of each boundary half-edge.
+    succ : (b,) int array
+        Successor of each half-edge on its ring (a permutation of
+        ``range(b)``); not modified.
+    xy : (v, 2) float array
+        Vertex coordinates (centred, for precision).
+    relative_area : bool, default True
+        Shoelace relative to the ring's first vertex (the core: no
+        cancellation), or to the origin of ``xy`` (the dask client, whose
+        ``min_hole``/``min_part`` tests and part order have always compared
+        those floats; the two agree only to rounding, so it is kept).
+
+    Returns
+    -------
+    seq : (b,) int array
+        Half-edges ring by ring, each ring in order from its smallest
+        half-edge; ``org[seq]`` are the ring vertices (open rings).
+    start : (k,) int array
+        Position in ``seq`` where each ring begins.
+    area : (k,) float array
+        Signed area of each ring (positive counter-clockwise).
+
+    Examples
+    --------
+    Two triangles touching at vertex 0, given as one cycle, come out as two rings:
+
+    >>> org = np.array([0, 1, 2, 0, 3, 4])
+    >>> dst = np.array([1, 2, 0, 3, 4, 0])
+    >>> xy = np.array([[0.0, 0.0], [1, 0], [1, 1], [-1, 0], [-1, -1]])
+    >>> seq, start, area = chain_rings(org, dst, np.array([1, 2, 3, 4, 5, 0]), xy)
+    >>> [org[r].tolist() for r in np.split(seq, start[1:])], area.tolist()
+    ([[0, 1, 2], [0, 3, 4]], [0.5, 0.5])
+    """
+    if len(succ) == 0:
+        empty = np.zeros(0, dtype=np.int64)
+        return empty, empty, np.zeros(0)
+    succ = np.array(succ, copy=True)  # cut in place below
+    # Cut rings that visit a vertex more than once into simple loops.  For a
+    # vertex visited at ring positions a1 < ... < ak, the in-half-edge that
+    # ends each piece [a_i, a_i+1) is sent back to the piece's start a_i.
+    # Self-contacts of a planar boundary are laminar (nested or disjoint),
+    # so all cuts can be made in one vectorised round.  Should a round leave
+    # repeats, later rounds cut one pair per ring, which always splits a ring
+    # in two and so ends.
+    rounds = 0
+    while True:
+        rounds += 1
+        n_cyc, label, rank = permutation_cycles(succ)
+        order = np.lexsort((rank, org, label))
+        lo, vo = label[order], org[order]
+        same = (lo[1:] == lo[:-1]) & (vo[1:] == vo[:-1])
+        if not same.any():
+            break
+        grp_start = np.concatenate([[True], ~same])
+        grp_id = np.cumsum(grp_start) - 1
+        size = np.bincount(grp_id)
+        rep = size[grp_id] > 1
+        members = order[rep]
+        gid = grp_id[rep]
+        if rounds > 2:  # pragma: no cover - fallback; planar input never gets here
+            # First two visits of the first repeated vertex of each ring.
+            first_pos = np.concatenate([[True], gid[1:] != gid[:-1]])
+            ring_of = label[members]
+            _, one = np.unique(ring_of[first_pos], return_index=True)
+            start = np.flatnonzero(first_pos)[one]
+            keep_m = np.zeros(len(members), dtype=bool)
+            keep_m[start] = keep_m[start + 1] = True
+            members, gid = members[keep_m], gid[keep_m]
+        # Next member of the same group, cyclically.
+        nxt = np.roll(members, -1)
+        last = np.concatenate([gid[1:] != gid[:-1], [True]])
+        firsts = members[np.concatenate([[True], gid[1:] != gid[:-1]])]
+        nxt[last] = firsts
+        pred = np.empty_like(succ)
+        pred[succ] = np.arange(len(succ))
+        succ[pred[nxt]] = members
+
+    seq = np.lexsort((rank, label))
+    counts = np.bincount(label, minlength=n_cyc)
+    ring_start = np.cumsum(counts) - counts
+    origin = org[seq[ring_start]] if relative_area else None
+    return seq, ring_start, _signed_areas(xy, org, dst, label, origin, n_cyc)
 
 
 def extract_boundary(cx, keep):
@@ -203,51 +306,8 @@ def extract_boundary(cx, keep):
         active = active[~bnd[succ_he[active]]]
     succ = np.searchsorted(B, succ_he)  # position in B (sorted), no (3m,) map
     org = cx.he_org[B]
-
-    # Cut rings that visit a vertex more than once into simple loops.  For a
-    # vertex visited at ring positions a1 < ... < ak, the in-half-edge that
-    # ends each piece [a_i, a_i+1) is sent back to the piece's start a_i.
-    # Self-contacts of a planar boundary are laminar (nested or disjoint),
-    # so all cuts can be made in one vectorised round.  Should a round leave
-    # repeats, later rounds cut one pair per ring, which always splits a ring
-    # in two and so ends.
-    rounds = 0
-    while True:
-        rounds += 1
-        n_cyc, label, rank = permutation_cycles(succ)
-        order = np.lexsort((rank, org, label))
-        lo, vo = label[order], org[order]
-        same = (lo[1:] == lo[:-1]) & (vo[1:] == vo[:-1])
-        if not same.any():
-            break
-        grp_start = np.concatenate([[True], ~same])
-        grp_id = np.cumsum(grp_start) - 1
-        size = np.bincount(grp_id)
-        rep = size[grp_id] > 1
-        members = order[rep]
-        gid = grp_id[rep]
-        if rounds > 2:  # pragma: no cover - fallback; planar input never gets here
-            # First two visits of the first repeated vertex of each ring.
-            first_pos = np.concatenate([[True], gid[1:] != gid[:-1]])
-            ring_of = label[members]
-            _, one = np.unique(ring_of[first_pos], return_index=True)
-            start = np.flatnonzero(first_pos)[one]
-            keep_m = np.zeros(len(members), dtype=bool)
-            keep_m[start] = keep_m[start + 1] = True
-            members, gid = members[keep_m], gid[keep_m]
-        # Next member of the same group, cyclically.
-        nxt = np.roll(members, -1)
-        last = np.concatenate([gid[1:] != gid[:-1], [True]])
-        firsts = members[np.concatenate([[True], gid[1:] != gid[:-1]])]
-        nxt[last] = firsts
-        pred = np.empty_like(succ)
-        pred[succ] = np.arange(len(succ))
-        succ[pred[nxt]] = members
-
-    seq = np.lexsort((rank, label))
-    counts = np.bincount(label, minlength=n_cyc)
-    ring_start = np.cumsum(counts) - counts
-    area = _signed_areas(cx.xy, org, cx.dst_of(B), label, org[seq[ring_start]], n_cyc)
+    seq, ring_start, area = chain_rings(org, cx.dst_of(B), succ, cx.xy)
+    n_cyc = len(ring_start)
 
     # Parts: kept faces joined across shared kept edges.  The face graph is
     # built directly in CSR form, three slots per face (a self-loop where

@@ -4,24 +4,22 @@ Each partition sends the boundary half-edges ``u -> v`` whose end ``v`` it owns,
 each with its successor ``v -> w`` on the ring, found by turning around ``v``
 through kept faces (the core's fan pairing, done where ``v``'s whole star is
 known).  Every boundary half-edge is sent exactly once, so the successor map is
-a permutation; chaining it, cutting rings that visit a vertex twice, and
-telling shells from holes follow :func:`soid_geo.core.boundary.extract_boundary`
-step by step.  What differs: there are no faces here, so a hole goes to the
+a permutation.  Chaining it and cutting rings that visit a vertex twice is the
+core's own :func:`soid_geo.core.boundary.chain_rings`, as in
+:func:`~soid_geo.core.boundary.extract_boundary`.  What differs: there are no
+faces here, so a ring with positive area is a shell and a hole goes to the
 smallest shell containing a point just inside the region next to it (the
 centroid of the kept face on its left), which is its own part's shell (parts'
 interiors are disjoint, so any other shell containing that point contains the
 whole part inside one of its holes, and is larger).  Then ``min_hole`` and
 ``min_part`` are applied as in :meth:`soid_geo.Diagram.reconstruct`.
-
-This is the "rings from a global list of boundary half-edges" entry point the
-core does not have; it could move there.
 """
 
 from dataclasses import dataclass
 
 import numpy as np
 
-from ..core.boundary import permutation_cycles, points_in_ring
+from ..core.boundary import chain_rings, points_in_ring
 
 __all__ = ["Rings", "assemble"]
 
@@ -117,29 +115,12 @@ def assemble(records, min_hole, min_part):
         )
     succ = pos
 
-    # cut rings visiting a vertex twice, as the core does
-    while True:
-        n_cyc, label, rank = permutation_cycles(succ)
-        k2 = label.astype(np.int64) * nv + o
-        so = np.argsort(k2, kind="stable")
-        ks = k2[so]
-        dup = np.flatnonzero(ks[1:] == ks[:-1])
-        if len(dup) == 0:
-            break
-        _, first = np.unique(label[so[dup]], return_index=True)
-        i = so[dup[first]]
-        j = so[dup[first] + 1]
-        pred = np.empty_like(succ)
-        pred[succ] = np.arange(len(succ))
-        pi, pj = pred[i], pred[j]
-        succ[pi], succ[pj] = j, i
-
-    cross = xy[o, 0] * xy[d, 1] - xy[d, 0] * xy[o, 1]
-    area = 0.5 * np.bincount(label, weights=cross, minlength=n_cyc)
-    seq = np.lexsort((rank, label))
-    counts = np.bincount(label, minlength=n_cyc)
-    ring_vertices = np.split(o[seq], np.cumsum(counts)[:-1])
-    ring_probe = probe[seq[np.cumsum(counts) - counts]]
+    # the core's chaining and cutting; areas from the origin, as this module always had
+    seq, ring_start, area = chain_rings(o, d, succ, xy, relative_area=False)
+    n_cyc = len(ring_start)
+    counts = np.diff(np.append(ring_start, nb))
+    ring_vertices = np.split(o[seq], ring_start[1:])
+    ring_probe = probe[seq[ring_start]]
 
     shells = np.flatnonzero(area > 0)
     holes = np.flatnonzero(area < 0)
