@@ -10,9 +10,14 @@ ratios of local distances that define mu are kept.
 
 import numpy as np
 
-from ..errors import ExtentError, InvalidPointsError
+from ..errors import ExtentError, InvalidParameterError, InvalidPointsError
 
-__all__ = ["conformal_proj_string", "spherical_centre", "max_angular_distance"]
+__all__ = [
+    "conformal_proj_string",
+    "conformal_proj_string_at",
+    "spherical_centre",
+    "max_angular_distance",
+]
 
 
 def _unit_vectors(lon, lat):
@@ -68,6 +73,45 @@ def max_angular_distance(lon, lat, centre):
     return float(np.degrees(np.arccos(np.clip(v @ c, -1.0, 1.0)).max()))
 
 
+def conformal_proj_string_at(lon0, lat0):
+    """PROJ string of the oblique stereographic projection centred at a given point.
+
+    The one place the string is written: :func:`conformal_proj_string` (the
+    accessor, the QGIS plugin) and the dask layer, which finds the centre from
+    its partitions, give PROJ the same text for the same centre.
+
+    Parameters
+    ----------
+    lon0, lat0 : float
+        Centre in degrees (WGS 84), latitude within [-90, 90].
+
+    Returns
+    -------
+    str
+        Centre written with 10 decimals (about 10 micrometres).
+
+    Raises
+    ------
+    InvalidParameterError
+        When the centre is not finite or the latitude is beyond +-90.
+
+    Examples
+    --------
+    >>> conformal_proj_string_at(24.94, 60.17).split()[:3]
+    ['+proj=sterea', '+lat_0=60.1700000000', '+lon_0=24.9400000000']
+    """
+    lon0, lat0 = float(lon0), float(lat0)
+    if not (np.isfinite(lon0) and np.isfinite(lat0) and abs(lat0) <= 90.0):
+        raise InvalidParameterError(
+            f"the projection centre must be a finite lon/lat with |lat| <= 90, "
+            f"got ({lon0!r}, {lat0!r})"
+        )
+    return (
+        f"+proj=sterea +lat_0={lat0:.10f} +lon_0={lon0:.10f} +k=1 "
+        "+x_0=0 +y_0=0 +datum=WGS84 +units=m +no_defs"
+    )
+
+
 def conformal_proj_string(lon, lat, *, max_angle=90.0):
     """PROJ string of an oblique stereographic projection centred on the data.
 
@@ -114,7 +158,4 @@ def conformal_proj_string(lon, lat, *, max_angle=90.0):
             f"hemisphere ({max_angle:g}): no single conformal projection fits; split the "
             "layer into regional groups (e.g. with by=) or pass a metric crs="
         )
-    return (
-        f"+proj=sterea +lat_0={centre[1]:.10f} +lon_0={centre[0]:.10f} +k=1 "
-        "+x_0=0 +y_0=0 +datum=WGS84 +units=m +no_defs"
-    )
+    return conformal_proj_string_at(*centre)

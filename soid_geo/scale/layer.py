@@ -37,6 +37,7 @@ import numpy as np
 import pandas as pd
 import pyproj
 
+from ..core.projection import conformal_proj_string_at
 from ..core.tuning import AUTO_MIN_HOLE, AUTO_MIN_PART, AUTO_MU_MIN, first_regular_mu
 from ..errors import CRSError, ExtentError, InvalidPointsError
 from .common import attrs, capture, check_mus, outline_params, rewarn
@@ -213,8 +214,7 @@ def _working_frame(stats, source_crs, crs, exts):
             "regional groups (e.g. with by=) or pass a metric crs=. A polar region can also be "
             "given in a polar CRS, e.g. gdf.to_crs('EPSG:3413') (north) or "
             "gdf.to_crs('EPSG:3031') (south)")
-    proj = (f"+proj=sterea +lat_0={clat:.10f} +lon_0={clon:.10f} +k=1 "
-            "+x_0=0 +y_0=0 +datum=WGS84 +units=m +no_defs")
+    proj = conformal_proj_string_at(clon, clat)  # the accessor's string for this centre
     return WorkingFrame("conformal", source_crs, pyproj.CRS.from_proj4(proj), proj), []
 
 
