@@ -41,6 +41,7 @@ soid_geo.io.OutputExistsError: layer 'a' already exists in ...
 from __future__ import annotations
 
 import contextlib
+import gc
 import json
 import os
 import shutil
@@ -677,11 +678,21 @@ def _commit(staged_files, target, driver):
 def _staging(target):
     """A hidden temporary folder next to ``target`` (same file system: renames are atomic)."""
     target = Path(target)
-    folder = Path(tempfile.mkdtemp(prefix=f".{target.name}.soid-tmp-", dir=target.parent))
+    # Ctrl-C is held back while the folder is made and while it is removed:
+    # arriving just after mkdtemp or in the middle of rmtree it would leave
+    # the folder behind.
+    with _deferred_sigint():
+        folder = Path(tempfile.mkdtemp(prefix=f".{target.name}.soid-tmp-", dir=target.parent))
     try:
         yield folder
     finally:
-        shutil.rmtree(folder, ignore_errors=True)
+        with _deferred_sigint():
+            shutil.rmtree(folder, ignore_errors=True)
+            if folder.exists():
+                # A GDAL dataset cut off by Ctrl-C closes (and may write its
+                # journal) only when collected: collect it, then remove again.
+                gc.collect()
+                shutil.rmtree(folder, ignore_errors=True)
 
 
 def _metadata_strings(metadata):
