@@ -300,10 +300,12 @@ class SoidComplex:
             # neighbours: over the faces at it, the other two corners (every
             # edge is an edge of a face), by blocks.
             r_use = np.where(flagged, np.inf, self.r)
-            low = np.full(n, np.inf)
-            for f, _ in _blocks(self.m):
+
+            def smallest(f, _, low, r_use=r_use):  # bound now: r_use changes per round
                 rt = r_use[tri[f]]
                 np.minimum.at(low, tri[f].ravel(), np.minimum(rt[:, _NEXT], rt[:, _PREV]).ravel())
+
+            low = self._min_over_blocks(smallest)
             with np.errstate(invalid="ignore"):
                 cand = finite & ~flagged & ~(self.r <= factor * low)
             # The candidates' neighbours, each once: from their faces' corners.
