@@ -96,14 +96,14 @@ def group_median(groups, values, n_groups):
     return out
 
 
-def fan_count_intervals(vs, ts, dsorted):
+def fan_count_intervals(vs, ts, dsorted, *, with_fans=False):
     """Intervals of mu on which a vertex has two or more fans.
 
     ``vs``, ``ts``, ``dsorted``: fan-count events (vertex, threshold, change
     of its fan count) sorted by vertex, then threshold and tie order.  A
     running sum restarted at each vertex gives the fan count between
     consecutive events.  Returns ``(start, end, vertex)`` of the non-empty
-    intervals with a count of at least two.
+    intervals with a count of at least two, and their counts ``with_fans``.
     """
     dsorted = dsorted.astype(np.int32)
     running = np.cumsum(dsorted)
@@ -116,6 +116,8 @@ def fan_count_intervals(vs, ts, dsorted):
     last = np.concatenate([vs[1:] != vs[:-1], [True]])
     nxt_t[last] = np.inf
     bad = (fans >= 2) & (nxt_t > ts)
+    if with_fans:
+        return ts[bad], nxt_t[bad], vs[bad], fans[bad]
     return ts[bad], nxt_t[bad], vs[bad]
 
 
@@ -349,7 +351,7 @@ class SoidComplex:
             return np.zeros(0), np.zeros(0)
         return np.concatenate(starts), np.concatenate(ends)
 
-    def nonmanifold_intervals(self, mu_min=None):
+    def nonmanifold_intervals(self, mu_min=None, *, with_fans=False):
         """Intervals ``[start, end)`` of mu on which a vertex is non-manifold.
 
         Around a vertex, kept faces form fans (runs in the cyclic order of its
@@ -364,10 +366,11 @@ class SoidComplex:
         ``mu_min`` (intervals that end by then are left out, one covering
         ``mu_min`` starts there).  That is all an automatic mu needs, and at
         mu >= 1 few faces are still to enter, so there is little to sort.
+        ``with_fans`` also returns the number of fans on each interval.
         """
         m, t = self.m, self.face_mu
         if mu_min is not None:
-            return self._nonmanifold_from(float(mu_min))
+            return self._nonmanifold_from(float(mu_min), with_fans)
         # Rank of each face in (threshold, index) order: "entered earlier" is
         # then one integer comparison, ties broken by face index.
         face_rank = np.empty(m + 1, dtype=np.int64)
@@ -386,9 +389,11 @@ class SoidComplex:
         f, k = np.nonzero((delta != 0) & (starts >= 2)[self.tri])
         v = self.tri[f, k]
         order = np.argsort(v.astype(np.int64) * m + face_rank[f])
-        return fan_count_intervals(v[order], t[f][order], delta[f, k][order])
+        return fan_count_intervals(
+            v[order], t[f][order], delta[f, k][order], with_fans=with_fans
+        )
 
-    def _nonmanifold_from(self, mu_min):
+    def _nonmanifold_from(self, mu_min, with_fans=False):
         """:meth:`nonmanifold_intervals` from ``mu_min`` on."""
         m, n, t, tri = self.m, self.n, self.face_mu, self.tri
         nb = self.nb
@@ -423,4 +428,4 @@ class SoidComplex:
         ts = np.concatenate([np.full(len(v0), mu_min), t[late[i]]])
         d = np.concatenate([before[v0], delta[i, k]])
         order = np.argsort(v * (len(late) + 1) + r)
-        return fan_count_intervals(v[order], ts[order], d[order])
+        return fan_count_intervals(v[order], ts[order], d[order], with_fans=with_fans)

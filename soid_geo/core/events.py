@@ -56,40 +56,8 @@ _MAX_BATCH = 1 << 16
 
 
 def _fan_rows(cx):
-    """Spans of mu on which a vertex has two fans or more, with the number of fans.
-
-    As :meth:`SoidComplex.nonmanifold_intervals` (the same running fan count
-    over each vertex's faces sorted by threshold), also returning the fans.
-    """
-    m = cx.m
-    t = cx.face_mu
-    f = np.repeat(np.arange(m), 3)
-    k = np.tile(np.arange(3), m)
-    v = cx.tri.ravel()
-    nb = cx.nb  # built from the twins on access: once here
-    g1 = nb[f, k]
-    g2 = nb[f, (k + 2) % 3]
-
-    def earlier(g):
-        gg = np.maximum(g, 0)
-        return (g >= 0) & ((t[gg] < t[f]) | ((t[gg] == t[f]) & (gg < f)))
-
-    delta = (1 - earlier(g1).astype(np.int8) - earlier(g2).astype(np.int8)).astype(np.int32)
-    # one integer key (vertex, rank of the face by threshold then index):
-    # a single argsort, faster than a three-key lexsort on millions of corners
-    rank = np.empty(m, dtype=np.int64)
-    rank[np.argsort(t, kind="stable")] = np.arange(m)
-    order = np.argsort(v.astype(np.int64) * m + rank[f])
-    vs, ts, ds = v[order], t[f][order], delta[order]
-    running = np.cumsum(ds)
-    start = np.concatenate([[True], vs[1:] != vs[:-1]])
-    first = np.maximum.accumulate(np.where(start, np.arange(len(vs)), 0))
-    fans = running - (running - ds)[first]
-    nxt = np.concatenate([ts[1:], [np.inf]])
-    last = np.concatenate([vs[1:] != vs[:-1], [True]])
-    nxt[last] = np.inf
-    bad = (fans >= 2) & (nxt > ts)
-    return ts[bad], nxt[bad], vs[bad], fans[bad]
+    """Spans of mu on which a vertex has two fans or more, with the number of fans."""
+    return cx.nonmanifold_intervals(with_fans=True)
 
 
 def step_down(idx):
