@@ -65,13 +65,7 @@ def _face_lengths(z, tri):
 
 def _lengths_at(xy, s, o, d):
     """Lengths of edges ``o -> d`` in coordinates ``xy * s``, bit for bit as the faces' are."""
-    dx = xy[d, 0] * s
-    dx -= xy[o, 0] * s
-    dy = xy[d, 1] * s
-    dy -= xy[o, 1] * s
-    dx *= dx
-    dy *= dy
-    return np.sqrt(np.add(dx, dy, out=dx), out=dx)
+    return distance(xy[d, 0] * s - xy[o, 0] * s, xy[d, 1] * s - xy[o, 1] * s)
 
 
 def index_dtype(n):
@@ -160,11 +154,6 @@ class SoidComplex:
     def nb(self):
         """Face across each half-edge ((m, 3), -1 on the hull), from the twins on each access."""
         return (self.twin // 3).reshape(-1, 3)  # -1 // 3 is -1: the hull stays -1
-
-    @property
-    def he_dst(self):
-        """End vertex of each half-edge ((3m,)), built on each access (not stored)."""
-        return self.tri[:, _NEXT].ravel()
 
     def dst_of(self, h):
         """End vertex of half-edges ``h``: the start of the next half-edge of its face."""
