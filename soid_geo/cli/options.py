@@ -428,3 +428,31 @@ workers_opt = click.option(
     "--workers", "workers", type=click.IntRange(min=1), metavar="N",
     help="Outline on a local dask cluster of N single-threaded worker processes.",
 )
+
+
+# --------------------------------------------------------------------------
+# the stacks every command shares (one list, one order in --help)
+
+def option_group(*options):
+    """One decorator applying several click options, listed in ``--help`` in this order.
+
+    Examples
+    --------
+    >>> @click.command()
+    ... @option_group(verbose_opt, quiet_opt)
+    ... def cmd(verbose, quiet):
+    ...     pass
+    >>> [p.name for p in cmd.params]
+    ['verbose', 'quiet']
+    """
+    def apply(function):
+        for option in reversed(options):
+            function = option(function)
+        return function
+    return apply
+
+
+#: How a command reads INPUT: ``--layer``, ``-where``, ``-sql``, ``-oo``, ``-s_srs``.
+input_opts = option_group(layer_opt, where_opt, sql_opt, oo_opt, s_srs_opt)
+#: How a command runs and talks: ``--engine``, ``-progress``, ``-v``, ``-q``.
+run_opts = option_group(engine_opt, progress_opt, verbose_opt, quiet_opt)

@@ -60,3 +60,14 @@ def test_errors_are_one_line(tmp_path, points_gpkg):
         assert "Traceback" not in r.output
     assert out.read_text() == "keep me"  # refused: untouched
     assert not (tmp_path / "y.html").exists()
+
+
+def test_sql_reads_the_query_like_the_other_commands(tmp_path, points_gpkg, frame):
+    # -sql comes with the other input options (options.input_opts): the page holds
+    # only the rows of the query, as `soid outline -sql` would read them.
+    out = tmp_path / "a.html"
+    r = run("explore", str(points_gpkg), str(out), "-sql", "SELECT * FROM pts WHERE site = 'a'",
+            "--mu", "1.2")
+    assert r.exit_code == 0, r.output
+    ex = Explorer(frame[frame["site"] == "a"], mu=1.2, widgets=False)
+    assert page_state(out)[1]["counts"] == dict(ex.counts, mu=1.2)

@@ -15,17 +15,11 @@ from ...geo import io
 from ..options import (
     by_opt,
     crs_opt,
-    engine_opt,
-    layer_opt,
+    input_opts,
     mu_opt,
-    oo_opt,
     overwrite_opt,
-    progress_opt,
-    quiet_opt,
-    s_srs_opt,
+    run_opts,
     snap_opt,
-    verbose_opt,
-    where_opt,
 )
 from ..util import LOG, Progress, handle_errors, setup_logging
 from .common import check_not_input, open_input
@@ -71,18 +65,12 @@ def _check_output(path, overwrite):
               help="Tile URL template ({z}/{x}/{y}) under the map, 'auto' (OpenStreetMap for "
               "lon/lat layers, the default) or 'none'.")
 @click.option("--title", metavar="TEXT", help="Title of the page (default: the file name).")
-@layer_opt
-@where_opt
-@oo_opt
-@s_srs_opt
+@input_opts
 @overwrite_opt
-@engine_opt
-@progress_opt
-@verbose_opt
-@quiet_opt
+@run_opts
 @click.pass_context
 @handle_errors
-def explore(ctx, input_path, output_path, mu, by, snap, crs, basemap, title, layer, where,
+def explore(ctx, input_path, output_path, mu, by, snap, crs, basemap, title, layer, where, sql,
             open_options, s_srs, overwrite, engine, progress, verbose, quiet):
     """Write OUTPUT, a web page exploring mu on the point layer INPUT.
 
@@ -97,7 +85,7 @@ def explore(ctx, input_path, output_path, mu, by, snap, crs, basemap, title, lay
         bar = Progress(progress and not quiet)
         check_not_input(input_path, output_path)
         _check_output(output_path, overwrite)
-        gdf = open_input(input_path, by=by, layer=layer, where=where, engine=engine,
+        gdf = open_input(input_path, by=by, layer=layer, where=where, sql=sql, engine=engine,
                          s_srs=s_srs, open_options=open_options)
         bar(0.2)
         if isinstance(mu, list):

@@ -26,32 +26,25 @@ from ..options import (
     by_opt,
     crs_opt,
     dsco_opt,
-    engine_opt,
     explode_opt,
     format_opt,
     geometry_opt,
     grow_opt,
-    layer_opt,
+    input_opts,
     lco_opt,
     min_hole_opt,
     min_part_opt,
     mu_opt,
     nln_opt,
-    oo_opt,
     outlier_factor_opt,
     overwrite_opt,
-    progress_opt,
-    quiet_opt,
     ranges_opt,
-    s_srs_opt,
+    run_opts,
     scheduler_opt,
     smooth_opt,
     snap_opt,
-    sql_opt,
     strict_opt,
     t_srs_opt,
-    verbose_opt,
-    where_opt,
     workers_opt,
 )
 from ..util import LOG, CliError, Interrupted, Progress, handle_errors, setup_logging, soid_path
@@ -222,12 +215,8 @@ def _concat(frames, mus):
 @aoo_cell_opt
 @aoo_grid_opt
 @strict_opt
-@layer_opt
+@input_opts
 @geometry_opt
-@where_opt
-@sql_opt
-@oo_opt
-@s_srs_opt
 @format_opt
 @nln_opt
 @t_srs_opt
@@ -241,12 +230,9 @@ def _concat(frames, mus):
               help="Also write the kept triangles of the diagram.")
 @click.option("--irregularities", "irregularities_path", metavar="PATH",
               help="Also write the free edges, non-manifold vertices and uncovered points.")
-@engine_opt
-@progress_opt
 @scheduler_opt
 @workers_opt
-@verbose_opt
-@quiet_opt
+@run_opts
 @click.pass_context
 @handle_errors
 def outline(ctx, input_path, output, mu, by, min_hole, min_part, snap, outlier_factor, crs,

@@ -17,18 +17,11 @@ from ...geo import io
 from ..options import (
     by_opt,
     crs_opt,
-    engine_opt,
-    layer_opt,
-    oo_opt,
+    input_opts,
     outlier_factor_opt,
     overwrite_opt,
-    progress_opt,
-    quiet_opt,
-    s_srs_opt,
+    run_opts,
     snap_opt,
-    sql_opt,
-    verbose_opt,
-    where_opt,
 )
 from ..util import LOG, Progress, handle_errors, setup_logging
 from .common import open_input, progress_span
@@ -166,16 +159,9 @@ def _plot(table, by, path):
 @snap_opt
 @outlier_factor_opt
 @crs_opt
-@layer_opt
-@where_opt
-@sql_opt
-@oo_opt
-@s_srs_opt
+@input_opts
 @overwrite_opt
-@engine_opt
-@progress_opt
-@verbose_opt
-@quiet_opt
+@run_opts
 @click.pass_context
 @handle_errors
 def spectrum(ctx, input_path, plot_path, mus, as_csv, by, snap, outlier_factor, crs, layer,
