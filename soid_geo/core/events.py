@@ -46,7 +46,7 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components, minimum_spanning_tree
 
-__all__ = ["COUNTS", "TopologyEvents", "mu_range"]
+__all__ = ["COUNTS", "TopologyEvents", "mu_range", "next_change_of", "prev_change_of"]
 
 #: The counts whose change is a change of topology, in this order.
 COUNTS = ("n_parts", "n_holes", "n_free", "n_nonman", "n_uncov")
@@ -406,3 +406,72 @@ class TopologyEvents:
         """
         a = self.last_change(mu)
         return None if a is None else self.last_change(a, strict=True)
+
+
+# -- several groups at once: the jumps of every explorer (QGIS dock, notebook, page) ----------
+
+def next_change_of(events, mu):
+    """The nearest mu above ``mu`` where the topology of some group changes.
+
+    The jump rule of every explorer showing several groups (``by=``): the
+    smallest of the groups' :meth:`TopologyEvents.next_change`.
+
+    Parameters
+    ----------
+    events : iterable of TopologyEvents
+        One per group.
+    mu : float
+
+    Returns
+    -------
+    float or None
+        None when no group changes above ``mu``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from soid_geo.core import Diagram
+    >>> rng = np.random.default_rng(0)
+    >>> a = TopologyEvents(Diagram(rng.random((200, 2))))
+    >>> b = TopologyEvents(Diagram(rng.random((200, 2)) + 5))
+    >>> next_change_of([a, b], 1.0) == min(a.next_change(1.0), b.next_change(1.0))
+    True
+    """
+    found = [f for f in (e.next_change(mu) for e in events) if f is not None]
+    return min(found) if found else None
+
+
+def prev_change_of(events, mu):
+    """Where the previous topology of all groups together begins, going down from ``mu``.
+
+    The counts of all groups at ``mu`` hold from ``a``, the latest change at
+    or below ``mu`` over the groups; the previous ones from the latest change
+    below ``a`` over the groups.  For one group this is
+    :meth:`TopologyEvents.prev_change`.
+
+    Parameters
+    ----------
+    events : sequence of TopologyEvents
+        One per group.
+    mu : float
+
+    Returns
+    -------
+    float or None
+        None when below ``a`` nothing is kept in any group.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from soid_geo.core import Diagram
+    >>> ev = TopologyEvents(Diagram(np.random.default_rng(0).random((200, 2))))
+    >>> prev_change_of([ev], 1.2) == ev.prev_change(1.2)
+    True
+    """
+    events = list(events)
+    starts = [s for s in (e.last_change(mu) for e in events) if s is not None]
+    if not starts:
+        return None
+    a = max(starts)
+    before = [b for b in (e.last_change(a, strict=True) for e in events) if b is not None]
+    return max(before) if before else None

@@ -58,7 +58,7 @@ from ..core.errors import (
     InvalidParameterError,
     InvalidPointsError,
 )
-from ..core.events import COUNTS, TopologyEvents, mu_range
+from ..core.events import COUNTS, TopologyEvents, mu_range, next_change_of, prev_change_of
 from ..core.geometry import rings_to_polygons
 from . import antimeridian
 from .crs import as_crs, working_frame
@@ -342,10 +342,9 @@ class Explorer:
 
         Returns None (and stays) when nothing changes above the current mu.
         """
-        found = [g.events.next_change(self._mu) for g in self.working]
-        found = [f for f in found if f is not None]
-        if found:
-            self.mu = min(found)
+        found = next_change_of([g.events for g in self.working], self._mu)
+        if found is not None:
+            self.mu = found
             return self._mu
         return None
 
@@ -354,16 +353,10 @@ class Explorer:
 
         Returns None (and stays) when below the current counts nothing is kept.
         """
-        work = self.working
-        starts = [s for s in (g.events.last_change(self._mu) for g in work) if s is not None]
-        if not starts:
+        found = prev_change_of([g.events for g in self.working], self._mu)
+        if found is None:
             return None
-        a = max(starts)
-        before = [b for b in (g.events.last_change(a, strict=True) for g in work)
-                  if b is not None]  # fmt: skip
-        if not before:
-            return None
-        self.mu = max(before)
+        self.mu = found
         return self._mu
 
     def _rule(self, reached=None):

@@ -22,7 +22,13 @@ from ..common import (
 )
 from ..soid_geo_core import Diagram
 from ..soid_geo_core.errors import CRSError, InvalidPointsError, SoidError
-from ..soid_geo_core.events import COUNTS, TopologyEvents, mu_range
+from ..soid_geo_core.events import (
+    COUNTS,
+    TopologyEvents,
+    mu_range,
+    next_change_of,
+    prev_change_of,
+)
 
 __all__ = ["COUNTS", "Group", "Result", "Session", "LayerSource"]
 
@@ -280,26 +286,15 @@ class Session:
 
     def next_change(self, mu):
         """The nearest mu above ``mu`` where some group's topology changes (None: none)."""
-        found = [g.events.next_change(mu) for g in self.working]
-        found = [f for f in found if f is not None]
-        return min(found) if found else None
+        return next_change_of([g.events for g in self.working], mu)
 
     def prev_change(self, mu):
         """Where the previous topology (of all groups together) begins, below ``mu``.
 
-        The current counts of all groups hold from ``a``, the latest change at
-        or below ``mu`` over the groups; the previous ones from the latest
-        change below ``a``.  None when below ``a`` nothing is kept.
+        The core's rule (:func:`prev_change_of`), as in notebooks; None when
+        below the current counts nothing is kept.
         """
-        work = self.working
-        starts = [g.events.last_change(mu) for g in work]
-        starts = [s for s in starts if s is not None]
-        if not starts:
-            return None
-        a = max(starts)
-        before = [g.events.last_change(a, strict=True) for g in work]
-        before = [b for b in before if b is not None]
-        return max(before) if before else None
+        return prev_change_of([g.events for g in self.working], mu)
 
     def counts(self, mu):
         """Totals over the groups of the counts at ``mu``, from the events (no rings)."""
