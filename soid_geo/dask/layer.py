@@ -242,9 +242,9 @@ def _working_frame(stats, source_crs, crs, exts):
     m = total / n
     norm = np.linalg.norm(m)
     if norm < 1e-9:
-        raise ExtentError(
+        raise ExtentError.words(
             "the points are spread evenly over the whole globe: no centre exists; "
-            "split the layer into regional groups (e.g. with by=)")
+            "{a:split_groups}. For a polar region, {a:to_polar}")
     m = m / norm
     clon = float(np.degrees(np.arctan2(m[1], m[0])))
     clat = float(np.degrees(np.arcsin(np.clip(m[2], -1.0, 1.0))))
@@ -252,12 +252,11 @@ def _working_frame(stats, source_crs, crs, exts):
     c = _unit(np.array([[clon, clat]]))[0]
     spread = max(dask.compute(*[dask.delayed(_max_angle)(f, source_crs, c) for f in exts]))
     if spread > 90.0:
-        raise ExtentError(
-            f"the points spread {spread:.1f} degrees from their centre, more than a "
-            "hemisphere (90): no single conformal projection fits; split the layer into "
-            "regional groups (e.g. with by=) or pass a metric crs=. A polar region can also be "
-            "given in a polar CRS, e.g. gdf.to_crs('EPSG:3413') (north) or "
-            "gdf.to_crs('EPSG:3031') (south)")
+        # the accessor's words (core.projection, geo.crs), in the caller's shell
+        raise ExtentError.words(
+            "the points spread {spread:.1f} degrees from their centre, more than a "
+            "hemisphere ({max_angle:g}): no single conformal projection fits; {a:split_groups} "
+            "or {a:metric_crs}. For a polar region, {a:to_polar}", spread=spread, max_angle=90.0)
     proj = conformal_proj_string_at(clon, clat)  # the accessor's string for this centre
     return WorkingFrame("conformal", source_crs, pyproj.CRS.from_proj4(proj), proj), []
 

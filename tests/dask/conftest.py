@@ -17,3 +17,15 @@ def client():
                                        dashboard_address=":0", memory_limit="3GiB")
     with cluster, distributed.Client(cluster) as c:
         yield c
+
+
+@pytest.fixture
+def settings():
+    """``soid_geo.dask.layer.Settings``, its knobs restored after the test."""
+    from soid_geo.dask import layer
+
+    saved = {k: getattr(layer.Settings, k) for k in
+             ("cell_factor", "halo_factor", "points_per_partition", "divisions", "progress")}
+    yield layer.Settings
+    for k, v in saved.items():
+        setattr(layer.Settings, k, v)

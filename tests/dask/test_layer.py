@@ -39,15 +39,6 @@ def blobs():
     return _shuffled(blob_layer(seed=5))
 
 
-@pytest.fixture
-def settings():
-    saved = {k: getattr(layer.Settings, k) for k in
-             ("cell_factor", "halo_factor", "points_per_partition", "divisions")}
-    yield layer.Settings
-    for k, v in saved.items():
-        setattr(layer.Settings, k, v)
-
-
 @pytest.mark.parametrize("mu", [1.0, 1.4, 0.6, [0.8, 1.0, 1.2]])
 def test_whole_layer_matches_accessor(client, blobs, mu):
     ddf = dask_geopandas.from_geopandas(blobs, npartitions=4)
@@ -273,3 +264,20 @@ def test_geoseries_and_crs_override(client):
     assert_same_outline(out, ref)
     assert out.attrs["soid_geo"]["working_crs"]["all"] == ref.attrs["soid_geo"]["working_crs"][
         "all"]
+
+
+@pytest.mark.parametrize("lons", [np.linspace(-150.0, 150.0, 60),   # beyond a hemisphere
+                                  np.linspace(-180.0, 180.0, 61)[:-1]])  # no centre at all
+def test_extent_errors_are_the_accessors_in_every_shell(client, lons):
+    from soid_geo.core.errors import ExtentError
+    from soid_geo.core.messages import render
+
+    ll = gpd.GeoDataFrame(geometry=gpd.points_from_xy(lons, np.zeros_like(lons)),
+                          crs="EPSG:4326")
+    with pytest.raises(ExtentError) as ours:
+        soid_geo.dask.outline(dask_geopandas.from_geopandas(ll, npartitions=2), mu=1.0)
+    with pytest.raises(ExtentError) as theirs:
+        ll.soid.outline(mu=1.0)
+    for shell in ("python", "cli", "qgis"):
+        assert render(ours.value, shell) == render(theirs.value, shell)
+    assert "--by FIELD" in render(ours.value, "cli") and "by=" not in render(ours.value, "cli")

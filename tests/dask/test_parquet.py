@@ -37,15 +37,6 @@ def blobs_utm():
     return blob_layer(seed=21, crs="EPSG:32633", offset=(500000.0, 4000000.0), scale=20.0)
 
 
-@pytest.fixture
-def settings():
-    saved = {k: getattr(layer.Settings, k) for k in
-             ("cell_factor", "halo_factor", "points_per_partition", "divisions")}
-    yield layer.Settings
-    for k, v in saved.items():
-        setattr(layer.Settings, k, v)
-
-
 def test_folder_on_the_cluster_matches_accessor(client, tmp_path, blobs_utm):
     folder = _write_folder(blobs_utm.sample(frac=1.0, random_state=3), tmp_path / "pts",
                            row_group_size=100)
