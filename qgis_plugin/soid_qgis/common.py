@@ -938,8 +938,8 @@ class SoidAlgorithm(QgsProcessingAlgorithm):
                 out.append(path)
         return out
 
-    def discard_outputs(self, context, feedback, sinks, new_files):
-        """Leave nothing of a cancelled run: no layer to load, no file it created.
+    def discard_outputs(self, context, feedback, sinks, new_files, reason=None):
+        """Leave nothing of a cancelled (or stopped) run: no layer to load, no file it created.
 
         ``sinks`` (a dict holding the sink objects) is emptied first, so the
         files are closed before they are removed.  Returns the empty results.
@@ -958,7 +958,7 @@ class SoidAlgorithm(QgsProcessingAlgorithm):
                     base + e for e in sidecars]:  # fmt: skip
                 if os.path.exists(candidate):
                     os.remove(candidate)
-        feedback.pushWarning(self.tr("Cancelled: no output written"))
+        feedback.pushWarning(f"{reason or self.tr('Cancelled')}: " + self.tr("no output written"))
         return {}
 
     def process(self, parameters, context, feedback):  # pragma: no cover - abstract

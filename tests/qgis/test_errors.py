@@ -187,3 +187,39 @@ def test_unexpected_errors_are_reported_without_traceback(qgis, run):
     assert "in process" in message  # where it happened, for the bug report
     logged = [m for _, _, m in qgis.messages[before:]] + fb.infos + fb.debug + fb.errors
     assert not any("Traceback" in m for m in [message] + logged)
+
+
+def _world_and_local(make_layer, path=None):
+    lon = np.linspace(-180, 179, 40)
+    world = np.column_stack([np.tile(lon, 3), np.repeat([-30.0, 0.0, 30.0], 40)])
+    local = np.array([[24.9, 60.1], [25.0, 60.1], [24.95, 60.2], [25.0, 60.25]])
+    return make_layer(np.vstack([world, local]), path, crs="EPSG:4326",
+                      fields={"g": ["world"] * 120 + ["local"] * 4})
+
+
+def test_failing_groups_are_summed_up_in_one_warning(run, make_layer):
+    layer = _world_and_local(make_layer)
+    res, fb = run("soid:outline", {"INPUT": layer, "GROUP_FIELD": "g",
+                                   "OUTPUT": "TEMPORARY_OUTPUT"})  # fmt: skip
+    assert len(features(res["OUTPUT"])) == 2
+    summary = [w for w in fb.warnings if "outline row(s) have an empty geometry" in w]
+    assert len(summary) == 1, fb.warnings
+    # the other shells' summary, with the advice in the dialog's words
+    assert summary[0].startswith("1 of 2 ") and "tick 'Stop on a group that fails'" in summary[0]
+    no_python_words(summary[0])
+
+
+def test_stop_on_a_group_that_fails_writes_nothing(run, make_layer, tmp_path):
+    from qgis.core import QgsProcessingException
+
+    layer = _world_and_local(make_layer)
+    out = tmp_path / "outline.gpkg"
+    fb = recording_feedback()
+    with pytest.raises(QgsProcessingException) as info:
+        run("soid:outline", {"INPUT": layer, "GROUP_FIELD": "g", "STOP_ON_GROUP_ERROR": True,
+                             "OUTPUT": str(out)}, feedback=fb)  # fmt: skip
+    message = str(info.value)
+    assert message.startswith("g='world': empty:") and "hemisphere" in message, message
+    assert "Traceback" not in message
+    assert not out.exists() and not list(tmp_path.glob("outline.gpkg*"))
+    assert any("Stopped on a group that fails: no output written" in w for w in fb.warnings)

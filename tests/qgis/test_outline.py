@@ -118,7 +118,8 @@ def test_group_field_gives_one_feature_per_group_and_degenerate_groups_a_status(
         assert f.geometry().isEmpty() or f.geometry().isNull()
         assert f["n_parts"] == 0 and f["n_points"] == (5 if key == "line" else 2)
     assert res["N_PARTS"] == 2 and res["N_HOLES"] == 1
-    assert len(fb.warnings) == 2
+    # one warning per bad group, and one summing them up with the way to stop instead
+    assert len(fb.warnings) == 3 and fb.warnings[-1].startswith("2 of 4 outline row(s)")
 
 
 def test_null_group_key_and_features_without_geometry(run, make_layer, utm_points):

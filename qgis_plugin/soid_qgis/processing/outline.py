@@ -12,6 +12,7 @@ from qgis.core import (
     QgsProcessingException,
     QgsProcessingOutputNumber,
     QgsProcessingParameterBoolean,
+    QgsProcessingParameterDefinition,
     QgsProcessingParameterFeatureSink,
     QgsProcessingParameterNumber,
     QgsProcessingUtils,
@@ -43,6 +44,7 @@ from ..common import (
 )
 from ..lonlat import lonlat_multipolygon, midpoints
 from ..soid_geo_core import Diagram, schema
+from ..soid_geo_core.messages import MESSAGES, render_template
 from ..soid_geo_core.tuning import AUTO_MIN_HOLE, AUTO_MIN_PART
 
 FAST = QgsFeatureSink.FastInsert
@@ -74,8 +76,9 @@ accessor and command line write too: the group field, <code>mu</code>,
 <code>n_free</code> (free edges), <code>n_nonman</code> (non-manifold points),
 <code>n_uncov</code> (points outside the region) and <code>status</code>: "ok",
 or "empty: " and why the group has an empty geometry (fewer than 3 distinct
-points, all on a line, no triangle kept at this mu...). A bad group never stops
-the run. A lon/lat part crossing the antimeridian is split there; one around a
+points, all on a line, no triangle kept at this mu...). A bad group does not stop
+the run, unless <b>Stop on a group that fails</b> (advanced) is ticked: then nothing
+is written. A lon/lat part crossing the antimeridian is split there; one around a
 pole is closed along it.</p>
 <p>Optional outputs: the points with their part id (<code>part_id</code>, -1 when
 outside), the kept Delaunay triangles (<code>part_id</code>, and <code>face_mu</code>:
@@ -96,6 +99,7 @@ class OutlineAlgorithm(SoidAlgorithm):
     MIN_PART = "MIN_PART"
     GROW = "GROW"
     SMOOTH = "SMOOTH"
+    STOP_ON_GROUP_ERROR = "STOP_ON_GROUP_ERROR"
     OUTPUT = "OUTPUT"
     OUTPUT_LABELS = "OUTPUT_LABELS"
     OUTPUT_DIAGRAM = "OUTPUT_DIAGRAM"
@@ -183,6 +187,20 @@ class OutlineAlgorithm(SoidAlgorithm):
             p.setHelp(self.tr(help_text))
             self.addParameter(p)
         self.add_diagram_parameters()
+        # A failing group (too few points, over a hemisphere...) is an empty row with its
+        # reason by default, as in Python and the CLI; this makes it fatal (CLI -strict).
+        p = QgsProcessingParameterBoolean(
+            self.STOP_ON_GROUP_ERROR, self.tr("Stop on a group that fails"), defaultValue=False
+        )
+        p.setHelp(
+            self.tr(
+                "Off: a group that cannot be outlined gives an empty feature whose status says "
+                "why, and the other groups are outlined. On: the run stops at the first such "
+                "group and writes nothing."
+            )
+        )
+        p.setFlags(p.flags() | QgsProcessingParameterDefinition.FlagAdvanced)
+        self.addParameter(p)
         p = QgsProcessingParameterFeatureSink(
             self.OUTPUT, self.tr("Outline"), QgsProcessing.TypeVectorPolygon
         )
@@ -248,16 +266,26 @@ class OutlineAlgorithm(SoidAlgorithm):
 
         run = _Run(self, data, group_field, crs, lonlat, context, feedback, dopts, recon,
                    measurer, sinks)  # fmt: skip
+        stop = self.parameterAsBoolean(parameters, self.STOP_ON_GROUP_ERROR, context)
         done, total = 0, max(len(data.xy), 1)
         for key, idx, skipped in data.groups():
             if feedback.isCanceled():
                 break
-            run.group(key, idx, int(skipped))
+            failed = run.group(key, idx, int(skipped))
+            if failed and stop:  # nothing half-written: the outputs go, the reason stays
+                run.sinks = None
+                self.discard_outputs(context, feedback, sinks, new_files,
+                                     reason=self.tr("Stopped on a group that fails"))
+                raise QgsProcessingException(failed)
             done += len(idx)
             feedback.setProgress(20.0 + 80.0 * done / total)
         if feedback.isCanceled():  # a cancelled run leaves no output, not a partial one
             run.sinks = None
             return self.discard_outputs(context, feedback, sinks, new_files)
+        if run.failed:  # one summary, in the words of the other shells' warning
+            feedback.pushWarning(render_template(
+                MESSAGES["bad_group"], "qgis", count=len(run.failed), total=run.n_rows,
+                first=run.failed[0]))
         self._provenance = run.provenance(parameters, source)
         results = {name: dest for name, (_, dest) in sinks.items()}
         results[self.MU_USED] = max(run.mus) if run.mus else None
@@ -314,6 +342,7 @@ class _Run:
         self.dopts, self.recon, self.measurer, self.sinks = dopts, recon, measurer, sinks
         self.mus, self.n_parts, self.n_holes = [], 0, 0
         self.working, self.notes = {}, []
+        self.failed, self.n_rows = [], 0  # groups that could not be outlined, "label: status"
         alg._destinations = {name: dest for name, (_, dest) in sinks.items()}
 
     def provenance(self, parameters, source):
@@ -328,7 +357,12 @@ class _Run:
         )  # fmt: skip
 
     def group(self, key, idx, skipped):
-        """Outline one group and write its features."""
+        """Outline one group and write its features.
+
+        Returns ``"<group>: <status>"`` when the group could not be outlined
+        (its feature is empty, its status says why), else None.
+        """
+        self.n_rows += 1
         alg, data, recon = self.alg, self.data, self.recon
         label = group_label(key, self.group_field)
         xy = data.xy[idx]
@@ -353,12 +387,13 @@ class _Run:
             status = group_error_status(err, label)
             self.feedback.pushWarning(alg.tr(f"{label}: {status}"))
             self.notes.append(f"{label}: {status}")
+            self.failed.append(f"{label}: {status}")
             mu = None if recon["mu"] == "auto" else recon["mu"]
             self._outline_row(prefix, mu, len(idx), skipped, 0, 0, multipolygon([], xy),
                               Measurer.empty(self.measurer.planar), {}, status)  # fmt: skip
             if alg.OUTPUT_LABELS in self.sinks:
                 self._write_labels(idx, np.full(len(idx), -1))
-            return
+            return self.failed[-1]
 
         irr = result.irregularities
         if result.n_parts:
