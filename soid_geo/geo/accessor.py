@@ -91,7 +91,7 @@ import weakref
 from collections import OrderedDict
 from dataclasses import dataclass, field
 from hashlib import blake2b
-from typing import List, Optional
+from typing import Any, Callable, List, Optional, Sequence, Union
 
 import geopandas as gpd
 import numpy as np
@@ -124,6 +124,15 @@ from .frames import (
     repair,
     typed,
 )
+
+#: A mu: a positive number, "auto", or a list of them (one output row each).
+MuArg = Union[float, str, Sequence[Union[float, str]]]
+#: ``by=``: a column name, a list of names, or None for the whole layer.
+ByArg = Union[str, Sequence[str], None]
+#: ``progress=``: called with the fraction done and a short message.
+ProgressArg = Optional[Callable[[float, str], Any]]
+#: A CRS as pyproj takes it ("EPSG:3035", a pyproj.CRS, WKT...) or None.
+CRSArg = Any
 
 __all__ = [
     "SoidAccessor",
@@ -429,9 +438,9 @@ class _Entry:
     n_points: int
 
 
-_CACHE = OrderedDict()              # (id(frame), options) -> _Entry
+_CACHE: "OrderedDict[tuple, _Entry]" = OrderedDict()  # (id(frame), options) -> _Entry
 _LOCK = threading.Lock()
-_DEAD = []                          # entries whose frame died while _LOCK was held
+_DEAD: List[_Entry] = []  # entries whose frame died while _LOCK was held
 
 
 def _pop_if(key, ref):
@@ -678,9 +687,12 @@ class PreparedLayer:
         return {k: out[k] for k in order if k in out}
 
     # -- outline -------------------------------------------------------------
-    def outline(self, mu="auto", *, min_hole=None, min_part=None, explode=False, progress=None,
-                grow=None, smooth=None, ranges=False, aoo_cell=2000.0, aoo_grid="fixed",
-                on_group_error="empty"):
+    def outline(self, mu: MuArg = "auto", *, min_hole: Optional[float] = None,
+                min_part: Optional[float] = None, explode: bool = False,
+                progress: ProgressArg = None,
+                grow: Any = None, smooth: Any = None, ranges: bool = False,
+                aoo_cell: float = 2000.0, aoo_grid: str = "fixed",
+                on_group_error: str = "empty") -> gpd.GeoDataFrame:
         """Outline the points; see :meth:`SoidAccessor.outline`."""
         mus = check_mus(mu)
         check_sizes(min_hole, min_part)
@@ -708,7 +720,7 @@ class PreparedLayer:
             columns=cols)
         frame = typed(frame, spec, inp.key_frame)
         out = gpd.GeoDataFrame(frame, geometry=gpd.GeoSeries(geoms, crs=inp.crs), crs=inp.crs)
-        extra = {}
+        extra: dict = {}
         if carto["grow"] or carto["smooth"]:
             extra.update(grow=grow, smooth=smooth)
         if ranges:
@@ -720,7 +732,9 @@ class PreparedLayer:
         return out
 
     # -- labels --------------------------------------------------------------
-    def labels(self, mu="auto", *, min_hole=None, min_part=None, as_frame=False, progress=None):
+    def labels(self, mu: Union[float, str] = "auto", *, min_hole: Optional[float] = None,
+               min_part: Optional[float] = None, as_frame: bool = False,
+               progress: ProgressArg = None) -> Union[pd.Series, pd.DataFrame]:
         """Part id of each input point; see :meth:`SoidAccessor.labels`."""
         (mu,) = check_mus(mu, allow_list=False)
         check_sizes(min_hole, min_part)
@@ -756,7 +770,9 @@ class PreparedLayer:
         return out
 
     # -- diagram -------------------------------------------------------------
-    def diagram(self, mu="auto", *, min_hole=None, min_part=None, progress=None):
+    def diagram(self, mu: Union[float, str] = "auto", *, min_hole: Optional[float] = None,
+                min_part: Optional[float] = None,
+                progress: ProgressArg = None) -> gpd.GeoDataFrame:
         """The kept triangles; see :meth:`SoidAccessor.diagram`."""
         (mu,) = check_mus(mu, allow_list=False)
         check_sizes(min_hole, min_part)
@@ -768,7 +784,7 @@ class PreparedLayer:
             for _, r in self._reconstructions(grp, [mu], min_hole, min_part):
                 if r is not None and len(r.kept_triangles):
                     tri = r.kept_triangles
-                    rec = {k: [v] * len(tri) for k, v in zip(inp.keys, grp.key)}
+                    rec: dict = {k: [v] * len(tri) for k, v in zip(inp.keys, grp.key)}
                     # the core's own part id and threshold of each kept face
                     rec.update(mu=np.full(len(tri), r.mu), part_id=r.kept_face_part,
                                face_mu=r.kept_face_mu)
@@ -778,14 +794,16 @@ class PreparedLayer:
         frame = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(
             columns=[n for n, _ in spec])
         frame = typed(frame, spec, inp.key_frame)
-        g = np.concatenate(geoms) if geoms else np.empty(0, dtype=object)
-        out = gpd.GeoDataFrame(frame, geometry=gpd.GeoSeries(g, crs=inp.crs), crs=inp.crs)
+        shapes = np.concatenate(geoms) if geoms else np.empty(0, dtype=object)
+        out = gpd.GeoDataFrame(frame, geometry=gpd.GeoSeries(shapes, crs=inp.crs), crs=inp.crs)
         out.attrs = self._attrs("diagram", self._params_with(
             mu=mu, min_hole=min_hole, min_part=min_part))
         return out
 
     # -- irregularities ------------------------------------------------------
-    def irregularities(self, mu="auto", *, min_hole=None, min_part=None, progress=None):
+    def irregularities(self, mu: Union[float, str] = "auto", *,
+                       min_hole: Optional[float] = None, min_part: Optional[float] = None,
+                       progress: ProgressArg = None) -> gpd.GeoDataFrame:
         """Free edges, non-manifold and uncovered points; see the accessor's method."""
         (mu,) = check_mus(mu, allow_list=False)
         check_sizes(min_hole, min_part)
@@ -806,14 +824,15 @@ class PreparedLayer:
         frame = typed(frame, spec, inp.key_frame)
         if len(frame):
             frame["row"] = pd.array(frame["row"].tolist(), dtype=index.dtype)
-        g = np.concatenate(geoms) if geoms else np.empty(0, dtype=object)
-        out = gpd.GeoDataFrame(frame, geometry=gpd.GeoSeries(g, crs=inp.crs), crs=inp.crs)
+        shapes = np.concatenate(geoms) if geoms else np.empty(0, dtype=object)
+        out = gpd.GeoDataFrame(frame, geometry=gpd.GeoSeries(shapes, crs=inp.crs), crs=inp.crs)
         out.attrs = self._attrs("irregularities", self._params_with(
             mu=mu, min_hole=min_hole, min_part=min_part))
         return out
 
     # -- spectrum ------------------------------------------------------------
-    def spectrum(self, mus=None, *, progress=None):
+    def spectrum(self, mus: Optional[Sequence[float]] = None, *,
+                 progress: ProgressArg = None) -> pd.DataFrame:
         """The mu-spectrum per group; see :meth:`SoidAccessor.spectrum`."""
         inp = self._inp
         tick = _Ticker(progress, "spectrum", inp.groups, 1)
@@ -975,7 +994,8 @@ class SoidAccessor:
         self._obj = obj
 
     # -- preparing -----------------------------------------------------------
-    def prepare(self, *, by=None, snap=0.0, crs=None, outlier_factor=DEFAULT_OUTLIER_FACTOR):
+    def prepare(self, *, by: ByArg = None, snap: float = 0.0, crs: CRSArg = None,
+                outlier_factor: Optional[float] = DEFAULT_OUTLIER_FACTOR) -> "PreparedLayer":
         """The layer ready to outline many times: groups, frames, Diagrams built once.
 
         Parameters
@@ -1022,10 +1042,14 @@ class SoidAccessor:
                 yield mu, grp.reconstruct(mu, min_hole, min_part)
 
     # -- outline -------------------------------------------------------------
-    def outline(self, mu="auto", *, by=None, min_hole=None, min_part=None, snap=0.0, crs=None,
-                explode=False, outlier_factor=DEFAULT_OUTLIER_FACTOR, progress=None,
-                grow=None, smooth=None, ranges=False, aoo_cell=2000.0, aoo_grid="fixed",
-                on_group_error="empty"):
+    def outline(self, mu: MuArg = "auto", *, by: ByArg = None, min_hole: Optional[float] = None,
+                min_part: Optional[float] = None, snap: float = 0.0, crs: CRSArg = None,
+                explode: bool = False,
+                outlier_factor: Optional[float] = DEFAULT_OUTLIER_FACTOR,
+                progress: ProgressArg = None,
+                grow: Any = None, smooth: Any = None, ranges: bool = False,
+                aoo_cell: float = 2000.0, aoo_grid: str = "fixed",
+                on_group_error: str = "empty") -> gpd.GeoDataFrame:
         """Outline the points as (Multi)Polygons with holes.
 
         Parameters
@@ -1108,8 +1132,11 @@ class SoidAccessor:
             on_group_error=on_group_error)
 
     # -- labels --------------------------------------------------------------
-    def labels(self, mu="auto", *, by=None, min_hole=None, min_part=None, snap=0.0, crs=None,
-               outlier_factor=DEFAULT_OUTLIER_FACTOR, as_frame=False, progress=None):
+    def labels(self, mu: Union[float, str] = "auto", *, by: ByArg = None,
+               min_hole: Optional[float] = None, min_part: Optional[float] = None,
+               snap: float = 0.0, crs: CRSArg = None,
+               outlier_factor: Optional[float] = DEFAULT_OUTLIER_FACTOR, as_frame: bool = False,
+               progress: ProgressArg = None) -> Union[pd.Series, pd.DataFrame]:
         """Part id of each input point at ``mu``, -1 where no part covers it.
 
         The ids are those of ``outline(..., explode=True)`` (per group with
@@ -1160,8 +1187,11 @@ class SoidAccessor:
             mu, min_hole=min_hole, min_part=min_part, as_frame=as_frame, progress=progress)
 
     # -- diagram -------------------------------------------------------------
-    def diagram(self, mu="auto", *, by=None, min_hole=None, min_part=None, snap=0.0, crs=None,
-                outlier_factor=DEFAULT_OUTLIER_FACTOR, progress=None):
+    def diagram(self, mu: Union[float, str] = "auto", *, by: ByArg = None,
+                min_hole: Optional[float] = None, min_part: Optional[float] = None,
+                snap: float = 0.0, crs: CRSArg = None,
+                outlier_factor: Optional[float] = DEFAULT_OUTLIER_FACTOR,
+                progress: ProgressArg = None) -> gpd.GeoDataFrame:
         """The kept Delaunay triangles at ``mu``, for display.
 
         Returns
@@ -1194,8 +1224,11 @@ class SoidAccessor:
             mu, min_hole=min_hole, min_part=min_part, progress=progress)
 
     # -- irregularities ------------------------------------------------------
-    def irregularities(self, mu="auto", *, by=None, min_hole=None, min_part=None, snap=0.0,
-                       crs=None, outlier_factor=DEFAULT_OUTLIER_FACTOR, progress=None):
+    def irregularities(self, mu: Union[float, str] = "auto", *, by: ByArg = None,
+                       min_hole: Optional[float] = None, min_part: Optional[float] = None,
+                       snap: float = 0.0, crs: CRSArg = None,
+                       outlier_factor: Optional[float] = DEFAULT_OUTLIER_FACTOR,
+                       progress: ProgressArg = None) -> gpd.GeoDataFrame:
         """Free edges, non-manifold vertices, uncovered points and outliers at ``mu``.
 
         Returns
@@ -1226,8 +1259,10 @@ class SoidAccessor:
             mu, min_hole=min_hole, min_part=min_part, progress=progress)
 
     # -- spectrum ------------------------------------------------------------
-    def spectrum(self, mus=None, *, by=None, snap=0.0, crs=None,
-                 outlier_factor=DEFAULT_OUTLIER_FACTOR, progress=None):
+    def spectrum(self, mus: Optional[Sequence[float]] = None, *, by: ByArg = None,
+                 snap: float = 0.0, crs: CRSArg = None,
+                 outlier_factor: Optional[float] = DEFAULT_OUTLIER_FACTOR,
+                 progress: ProgressArg = None) -> pd.DataFrame:
         """Critical mu, automatic mu and the irregularities along mu, per group.
 
         Parameters
@@ -1263,8 +1298,9 @@ class SoidAccessor:
             mus, progress=progress)
 
     # -- explore -------------------------------------------------------------
-    def explore(self, mu=1.0, *, by=None, snap=0.0, crs=None, widgets=True, basemap="auto",
-                attribution=None):
+    def explore(self, mu: Union[float, str] = 1.0, *, by: ByArg = None, snap: float = 0.0,
+                crs: CRSArg = None, widgets: bool = True, basemap: Optional[str] = "auto",
+                attribution: Optional[str] = None) -> Any:
         """Explore mu on a web map: a live slider, jumps between topology changes, the spectrum.
 
         Delegates to :class:`soid_geo.geo.explore.Explorer` (see there): each
