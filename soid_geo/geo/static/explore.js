@@ -67,42 +67,25 @@ function upperBound(sorted, x) {
 }
 
 // -- WebGL ---------------------------------------------------------------------
-// No vertex attributes and no instancing for faces and edges: one vertex per
-// corner, which finds its face (edge) and its point in textures by
-// gl_VertexID (instanced draws of millions of tiny instances crawl in
-// software WebGL, 40 s a frame at 100k points, where this takes 0.1 s).
-const VS_HEAD = `#version 300 es
-precision highp float; precision highp int; precision highp usampler2D;
-uniform sampler2D u_xy; uniform highp usampler2D u_data; uniform vec4 u_view; uniform uint u_r;
-vec4 place(uint i) {
-  int w = textureSize(u_xy, 0).x;
-  vec2 p = texelFetch(u_xy, ivec2(int(i) % w, int(i) / w), 0).xy;
-  return vec4((p - u_view.xy) * u_view.zw, 0.0, 1.0);
-}
-uvec4 item(int k) {
-  int w = textureSize(u_data, 0).x;
-  return texelFetch(u_data, ivec2(k % w, k / w), 0);
-}
-`;
-const VS_FACE = VS_HEAD + `
+// A slider move must not redraw 200k triangles: software WebGL (SwiftShader,
+// what headless chromium and GPU-less machines run) takes 0.2 s for that at
+// 100k points, and the points another 0.12 s.  So the map keeps two layers
+// drawn once per view (pan, zoom, resize): every pixel's face *rank* (an
+// R32UI texture: each pixel centre lies in exactly one triangle of the
+// triangulation, the one the GPU fills it with, so this is the picture of
+// the kept faces at any mu) and the points (RGBA).  A slider move is then
+// one full-screen pass (a pixel is in the region when its rank < r) and the
+// boundary lines, selected in JavaScript (the edges with exactly one kept
+// face, a few ms) and drawn from a small element buffer.  Measured at 100k
+// points in SwiftShader: 1.5 s a move when every edge went through the
+// vertex shader and the faces were redrawn; instanced draws took 40 s.
+const VS = `#version 300 es
+precision highp float;
+in vec2 a_xy; uniform vec4 u_view; uniform vec2 u_shift; uniform float u_size;
 void main() {
-  int f = gl_VertexID / 3, c = gl_VertexID - 3 * f;
-  uvec4 a_face = item(f);  // three vertex indices and the face's rank
-  uint v = c == 0 ? a_face.x : (c == 1 ? a_face.y : a_face.z);
-  gl_Position = a_face.w < u_r ? place(v) : vec4(2.0, 2.0, 2.0, 1.0);
+  gl_Position = vec4((a_xy - u_view.xy) * u_view.zw + u_shift, 0.0, 1.0);
+  gl_PointSize = u_size;
 }`;
-const VS_EDGE = VS_HEAD + `
-uniform vec2 u_shift;
-void main() {
-  int e = gl_VertexID / 2;
-  uvec4 a_edge = item(e);  // two vertex indices, the ranks of the faces on either side
-  bool a = a_edge.z < u_r, b = a_edge.w < u_r;
-  vec4 p = place(gl_VertexID == 2 * e ? a_edge.x : a_edge.y);
-  gl_Position = (a != b) ? p + vec4(u_shift, 0.0, 0.0) : vec4(2.0, 2.0, 2.0, 1.0);
-}`;
-const VS_POINT = VS_HEAD + `
-in uint a_index; uniform float u_size;
-void main() { gl_Position = place(a_index); gl_PointSize = u_size; }`;
 const FS_POINT = `#version 300 es
 precision highp float; uniform vec4 u_colour; out vec4 colour;
 void main() {
@@ -113,6 +96,31 @@ void main() {
 const FS = `#version 300 es
 precision highp float; uniform vec4 u_colour; out vec4 colour;
 void main() { colour = vec4(u_colour.rgb * u_colour.a, u_colour.a); }`;
+// the rank layer: each face's corners carry its rank (faces de-indexed)
+const VS_RANK = `#version 300 es
+precision highp float; precision highp int;
+in vec2 a_xy; in uint a_rank; uniform vec4 u_view; flat out uint v_rank;
+void main() { gl_Position = vec4((a_xy - u_view.xy) * u_view.zw, 0.0, 1.0); v_rank = a_rank; }`;
+const FS_RANK = `#version 300 es
+precision highp float; precision highp int;
+flat in uint v_rank; out uint rank;
+void main() { rank = v_rank; }`;
+// a slider move: one triangle over the canvas, the fill where rank < r over the points
+const VS_FULL = `#version 300 es
+void main() {
+  vec2 p = vec2(gl_VertexID == 1 ? 3.0 : -1.0, gl_VertexID == 2 ? 3.0 : -1.0);
+  gl_Position = vec4(p, 0.0, 1.0);
+}`;
+const FS_FULL = `#version 300 es
+precision highp float; precision highp int; precision highp usampler2D;
+uniform highp usampler2D u_rank; uniform sampler2D u_points; uniform uint u_r;
+uniform vec4 u_colour; out vec4 colour;
+void main() {
+  ivec2 px = ivec2(gl_FragCoord.xy);
+  vec4 under = texelFetch(u_points, px, 0);
+  float k = texelFetch(u_rank, px, 0).r < u_r ? u_colour.a : 0.0;
+  colour = vec4(u_colour.rgb * k, k) + under * (1.0 - k);
+}`;
 
 function program(gl, vs, fs) {
   const p = gl.createProgram();
@@ -123,35 +131,24 @@ function program(gl, vs, fs) {
     if (!gl.getShaderParameter(s, gl.COMPILE_STATUS)) throw new Error(gl.getShaderInfoLog(s));
     gl.attachShader(p, s);
   }
+  gl.bindAttribLocation(p, 0, "a_xy");
+  gl.bindAttribLocation(p, 1, "a_rank");
   gl.linkProgram(p);
   if (!gl.getProgramParameter(p, gl.LINK_STATUS)) throw new Error(gl.getProgramInfoLog(p));
   const loc = (n) => gl.getUniformLocation(p, n);
   return { p, loc };
 }
 
-function dataTexture(gl, data) {
-  // (k, 4) uint32 rows as an RGBA32UI texture, 4096 rows a line
-  const k = data.length / 4, w = Math.min(4096, Math.max(1, k)), h = Math.max(1, Math.ceil(k / w));
-  const full = new Uint32Array(w * h * 4);
-  full.set(data);
-  const tex = gl.createTexture();
-  gl.bindTexture(gl.TEXTURE_2D, tex);
-  gl.texImage2D(gl.TEXTURE_2D, 0, gl.RGBA32UI, w, h, 0, gl.RGBA_INTEGER, gl.UNSIGNED_INT, full);
-  gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MIN_FILTER, gl.NEAREST);
-  gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MAG_FILTER, gl.NEAREST);
-  return tex;
-}
-
-function instanced(gl, prog, name, data, size) {
+function indexed(gl, xyBuf, indices, usage) {
+  // a VAO drawing the shared positions through its own element buffer
   const vao = gl.createVertexArray();
   gl.bindVertexArray(vao);
+  gl.bindBuffer(gl.ARRAY_BUFFER, xyBuf);
+  gl.enableVertexAttribArray(0);
+  gl.vertexAttribPointer(0, 2, gl.FLOAT, false, 0, 0);
   const buf = gl.createBuffer();
-  gl.bindBuffer(gl.ARRAY_BUFFER, buf);
-  gl.bufferData(gl.ARRAY_BUFFER, data, gl.STATIC_DRAW);
-  const at = gl.getAttribLocation(prog.p, name);
-  gl.enableVertexAttribArray(at);
-  gl.vertexAttribIPointer(at, size, gl.UNSIGNED_INT, 0, 0);
-  gl.vertexAttribDivisor(at, size === 1 ? 0 : 1);
+  gl.bindBuffer(gl.ELEMENT_ARRAY_BUFFER, buf);
+  gl.bufferData(gl.ELEMENT_ARRAY_BUFFER, indices, usage || gl.STATIC_DRAW);
   gl.bindVertexArray(null);
   return { vao, buf };
 }
@@ -167,9 +164,11 @@ class MapView {
                                                   preserveDrawingBuffer: true });
     if (!gl) throw new Error("this browser has no WebGL2: the map cannot be drawn");
     this.gl = gl;
-    this.faceProg = program(gl, VS_FACE, FS);
-    this.edgeProg = program(gl, VS_EDGE, FS);
-    this.pointProg = program(gl, VS_POINT, FS_POINT);
+    this.prog = program(gl, VS, FS);
+    this.pointProg = program(gl, VS, FS_POINT);
+    this.rankProg = program(gl, VS_RANK, FS_RANK);
+    this.fullProg = program(gl, VS_FULL, FS_FULL);
+    this.layersAt = null;  // the view the two layers were drawn for
     this.r = 0;
     this.view = { cx: 0, cy: 0, scale: 1 };  // world centre and pixels per world unit
     this.tileCache = new Map();
@@ -177,24 +176,81 @@ class MapView {
     this.frame = 0;
   }
 
-  setData(xy, faces, edges, order) {
+  setData(xy, tri, rank, edges, order) {
+    // tri: 3 vertex indices a face, rank: the face's rank; edges: {v: 2 vertex
+    // indices an edge, lo: the lower rank of its two faces (ascending), hi:
+    // the higher one (NONE on the hull)}; order: the points, shuffled
     const gl = this.gl;
-    const n = xy.length / 2;
-    const w = Math.min(4096, Math.max(1, n));
-    const h = Math.max(1, Math.ceil(n / w));
-    const tex = new Float32Array(w * h * 2);
-    tex.set(xy);
-    this.xyTex = gl.createTexture();
-    gl.bindTexture(gl.TEXTURE_2D, this.xyTex);
-    gl.texImage2D(gl.TEXTURE_2D, 0, gl.RG32F, w, h, 0, gl.RG, gl.FLOAT, tex);
-    gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MIN_FILTER, gl.NEAREST);
-    gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MAG_FILTER, gl.NEAREST);
-    this.faces = { tex: dataTexture(gl, faces), vao: gl.createVertexArray() };
-    this.nFaces = faces.length / 4;
-    this.edges = { tex: dataTexture(gl, edges), vao: gl.createVertexArray() };
-    this.nEdges = edges.length / 4;
-    this.points = instanced(gl, this.pointProg, "a_index", order, 1);
+    this.xyBuf = gl.createBuffer();
+    gl.bindBuffer(gl.ARRAY_BUFFER, this.xyBuf);
+    gl.bufferData(gl.ARRAY_BUFFER, xy, gl.STATIC_DRAW);
+    const m = rank.length, corners = new Float32Array(6 * m), cornerRank = new Uint32Array(3 * m);
+    for (let c = 0; c < 3 * m; c++) {
+      const i = tri[c];
+      corners[2 * c] = xy[2 * i]; corners[2 * c + 1] = xy[2 * i + 1];
+      cornerRank[c] = rank[(c / 3) | 0];
+    }
+    const vao = gl.createVertexArray();
+    gl.bindVertexArray(vao);
+    for (const [at, data, size] of [[0, corners, 2], [1, cornerRank, 1]]) {
+      gl.bindBuffer(gl.ARRAY_BUFFER, gl.createBuffer());
+      gl.bufferData(gl.ARRAY_BUFFER, data, gl.STATIC_DRAW);
+      gl.enableVertexAttribArray(at);
+      if (at === 0) gl.vertexAttribPointer(at, size, gl.FLOAT, false, 0, 0);
+      else gl.vertexAttribIPointer(at, size, gl.UNSIGNED_INT, 0, 0);
+    }
+    gl.bindVertexArray(null);
+    this.faces = { vao, n: m };
+    this.edges = edges;
+    this.scratch = new Uint32Array(edges.v.length);
+    this.boundary = indexed(gl, this.xyBuf, new Uint32Array(0), gl.DYNAMIC_DRAW);
+    this.boundaryAt = -1;
+    this.nBoundary = 0;
+    this.points = indexed(gl, this.xyBuf, order);
     this.nPoints = order.length;
+    this.layersAt = null;
+  }
+
+  layerTargets(w, h) {
+    // the rank (R32UI) and points (RGBA8) layers, at the canvas' size
+    const gl = this.gl;
+    if (this.targets && this.targets.w === w && this.targets.h === h) return this.targets;
+    if (this.targets) {
+      for (const t of [this.targets.rank, this.targets.points]) {
+        gl.deleteTexture(t.tex); gl.deleteFramebuffer(t.fb);
+      }
+    }
+    const make = (internal, format, type) => {
+      const tex = gl.createTexture();
+      gl.bindTexture(gl.TEXTURE_2D, tex);
+      gl.texImage2D(gl.TEXTURE_2D, 0, internal, w, h, 0, format, type, null);
+      gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MIN_FILTER, gl.NEAREST);
+      gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MAG_FILTER, gl.NEAREST);
+      const fb = gl.createFramebuffer();
+      gl.bindFramebuffer(gl.FRAMEBUFFER, fb);
+      gl.framebufferTexture2D(gl.FRAMEBUFFER, gl.COLOR_ATTACHMENT0, gl.TEXTURE_2D, tex, 0);
+      return { tex, fb };
+    };
+    this.targets = { w, h, rank: make(gl.R32UI, gl.RED_INTEGER, gl.UNSIGNED_INT),
+                     points: make(gl.RGBA8, gl.RGBA, gl.UNSIGNED_BYTE) };
+    gl.bindFramebuffer(gl.FRAMEBUFFER, null);
+    return this.targets;
+  }
+
+  selectBoundary(r) {
+    // edges with exactly one kept face: lo < r <= hi (integer ranks, exact)
+    if (r === this.boundaryAt) return;
+    const { v, lo, hi } = this.edges, out = this.scratch;
+    const end = upperBound(lo, r - 1);
+    let k = 0;
+    for (let e = 0; e < end; e++) {
+      if (hi[e] >= r) { out[k] = v[2 * e]; out[k + 1] = v[2 * e + 1]; k += 2; }
+    }
+    const gl = this.gl;  // the element buffer binding belongs to the VAO: bind that first
+    gl.bindVertexArray(this.boundary.vao);
+    gl.bufferData(gl.ELEMENT_ARRAY_BUFFER, out.subarray(0, k), gl.DYNAMIC_DRAW);
+    this.nBoundary = k / 2;
+    this.boundaryAt = r;
   }
 
   resize() {
@@ -238,28 +294,23 @@ class MapView {
     this.frame = requestAnimationFrame(() => { this.frame = 0; this.drawNow(); });
   }
 
-  drawNow() {
-    this.resize();
-    const gl = this.gl, v = this.view, o = this.spec.origin;
-    this.drawTiles();
-    gl.viewport(0, 0, this.canvas.width, this.canvas.height);
+  drawLayers(view, t) {
+    // once per view: every pixel's face rank, and the points (thinned)
+    const gl = this.gl;
+    gl.disable(gl.BLEND);
+    gl.bindFramebuffer(gl.FRAMEBUFFER, t.rank.fb);
+    gl.viewport(0, 0, t.w, t.h);
+    gl.clearBufferuiv(gl.COLOR, 0, new Uint32Array([NONE, 0, 0, 0]));  // outside: never kept
+    gl.useProgram(this.rankProg.p);
+    gl.uniform4fv(this.rankProg.loc("u_view"), view);
+    gl.bindVertexArray(this.faces.vao);
+    gl.drawArrays(gl.TRIANGLES, 0, 3 * this.faces.n);
+    gl.bindFramebuffer(gl.FRAMEBUFFER, t.points.fb);
     gl.clearColor(0, 0, 0, 0);
     gl.clear(gl.COLOR_BUFFER_BIT);
-    if (!this.xyTex) return;
     gl.enable(gl.BLEND);
     gl.blendFunc(gl.ONE, gl.ONE_MINUS_SRC_ALPHA);
-    // world -> clip: positions are relative to the origin (float32 keeps metres)
-    const view = [v.cx - o[0], v.cy - o[1], (2 * v.scale) / this.w, (2 * v.scale) / this.h];
-    const use = (prog) => {
-      gl.useProgram(prog.p);
-      gl.activeTexture(gl.TEXTURE0);
-      gl.bindTexture(gl.TEXTURE_2D, this.xyTex);
-      gl.uniform1i(prog.loc("u_xy"), 0);
-      gl.uniform1i(prog.loc("u_data"), 1);  // faces or edges (unit 1), where the shader has them
-      gl.uniform4fv(prog.loc("u_view"), view);
-      gl.uniform1ui(prog.loc("u_r"), this.r);
-    };
-    // points first, thinned: fewer and fainter the more share a pixel
+    // fewer and fainter points the more share a pixel
     const visible = this.nPoints * this.visibleFraction();
     const perPx = visible / Math.max(this.w * this.h, 1);
     const shown = Math.min(this.nPoints,
@@ -271,30 +322,57 @@ class MapView {
     const cover = ((perPx * shown) / this.nPoints) * size * size * 0.785;
     const alpha = Math.max(0.04, Math.min(0.6, 0.3 / Math.max(cover, 1e-9)));
     this.pointsDrawn = shown;
-    use(this.pointProg);
+    gl.useProgram(this.pointProg.p);
+    gl.uniform4fv(this.pointProg.loc("u_view"), view);
+    gl.uniform2f(this.pointProg.loc("u_shift"), 0, 0);
+    gl.uniform4fv(this.pointProg.loc("u_colour"), [...POINT, alpha]);
     gl.uniform1f(this.pointProg.loc("u_size"), size * this.dpr);
-    gl.uniform4f(this.pointProg.loc("u_colour"), ...POINT, alpha);
     gl.bindVertexArray(this.points.vao);
-    gl.drawArrays(gl.POINTS, 0, shown);
-    // the region, then its boundary (both selected on the GPU from the ranks)
-    use(this.faceProg);
-    gl.uniform4f(this.faceProg.loc("u_colour"), ...FILL);
+    gl.drawElements(gl.POINTS, shown, gl.UNSIGNED_INT, 0);
+    gl.bindVertexArray(null);
+    gl.bindFramebuffer(gl.FRAMEBUFFER, null);
+    gl.viewport(0, 0, t.w, t.h);
+  }
+
+  drawNow() {
+    this.resize();
+    const gl = this.gl, v = this.view, o = this.spec.origin;
+    this.drawTiles();
+    gl.viewport(0, 0, this.canvas.width, this.canvas.height);
+    gl.clearColor(0, 0, 0, 0);
+    gl.clear(gl.COLOR_BUFFER_BIT);
+    if (!this.xyBuf) return;
+    // world -> clip: positions are relative to the origin (float32 keeps metres)
+    const view = [v.cx - o[0], v.cy - o[1], (2 * v.scale) / this.w, (2 * v.scale) / this.h];
+    const W = this.canvas.width, H = this.canvas.height;
+    const key = [...view, W, H].join(",");
+    const t = this.layerTargets(W, H);
+    if (this.layersAt !== key) {
+      this.drawLayers(view, t);
+      this.layersAt = key;
+    }
+    // the region over the points, then its boundary
+    gl.bindFramebuffer(gl.FRAMEBUFFER, null);
+    gl.disable(gl.BLEND);
+    gl.useProgram(this.fullProg.p);
+    gl.activeTexture(gl.TEXTURE0);
+    gl.bindTexture(gl.TEXTURE_2D, t.rank.tex);
     gl.activeTexture(gl.TEXTURE1);
-    gl.bindTexture(gl.TEXTURE_2D, this.faces.tex);
-    gl.uniform1i(this.faceProg.loc("u_data"), 1);
-    gl.bindVertexArray(this.faces.vao);
-    const [nf, nl] = this.count ? this.count(this.r) : [this.nFaces, this.nEdges];
-    gl.drawArrays(gl.TRIANGLES, 0, 3 * nf);
-    use(this.edgeProg);
-    gl.uniform4f(this.edgeProg.loc("u_colour"), ...STROKE);
-    gl.activeTexture(gl.TEXTURE1);
-    gl.bindTexture(gl.TEXTURE_2D, this.edges.tex);
-    gl.uniform1i(this.edgeProg.loc("u_data"), 1);
-    gl.bindVertexArray(this.edges.vao);
+    gl.bindTexture(gl.TEXTURE_2D, t.points.tex);
+    gl.uniform1i(this.fullProg.loc("u_rank"), 0);
+    gl.uniform1i(this.fullProg.loc("u_points"), 1);
+    gl.uniform1ui(this.fullProg.loc("u_r"), this.r);
+    gl.uniform4fv(this.fullProg.loc("u_colour"), FILL);
+    gl.drawArrays(gl.TRIANGLES, 0, 3);
+    gl.enable(gl.BLEND);
+    gl.blendFunc(gl.ONE, gl.ONE_MINUS_SRC_ALPHA);
+    gl.useProgram(this.prog.p);
+    gl.uniform4fv(this.prog.loc("u_view"), view);
+    gl.uniform4fv(this.prog.loc("u_colour"), STROKE);
+    this.selectBoundary(this.r);  // binds the boundary's VAO
     for (const s of [[-0.5, 0], [0.5, 0], [0, -0.5], [0, 0.5]]) {  // one-pixel lines: ~2 px wide
-      gl.uniform2f(this.edgeProg.loc("u_shift"), (s[0] * 2 * this.dpr) / this.canvas.width,
-                   (s[1] * 2 * this.dpr) / this.canvas.height);
-      gl.drawArrays(gl.LINES, 0, 2 * nl);
+      gl.uniform2f(this.prog.loc("u_shift"), (s[0] * 2 * this.dpr) / W, (s[1] * 2 * this.dpr) / H);
+      gl.drawElements(gl.LINES, 2 * this.nBoundary, gl.UNSIGNED_INT, 0);
     }
     gl.bindVertexArray(null);
     this.drawn = performance.now();
@@ -481,28 +559,43 @@ function render({ model, el: root }) {
   const spectrum = new Spectrum(specBox, (mu) => setMu(mu, true));
   spectrum.marks = [["critical", spec.critical_mu, [2, 2]], ["auto", spec.auto_mu, [5, 3]]];
 
-  // geometry: de-indexed per face / per edge, positions in a texture
+  // geometry: each edge once with the ranks of its two faces, sorted by the
+  // lower one (the boundary at rank r lies in a prefix)
   const xy = typed(model.get("xy"), Float32Array);
   const tri = typed(model.get("tri"), Uint32Array);
   const rank = typed(model.get("face_rank"), Uint32Array);
   const across = typed(model.get("across"), Int32Array);
   const m = rank.length;
-  const faces = new Uint32Array(4 * m);
   let ne = 0;
   for (let f = 0; f < m; f++) {
     for (let k = 0; k < 3; k++) { const t = across[3 * f + k]; if (t < 0 || t > f) ne++; }
   }
-  const edges = new Uint32Array(4 * ne);  // each edge once, from the lower face
-  for (let f = 0, e = 0; f < m; f++) {
-    faces[4 * f] = tri[3 * f]; faces[4 * f + 1] = tri[3 * f + 1]; faces[4 * f + 2] = tri[3 * f + 2];
-    faces[4 * f + 3] = rank[f];
+  const ev = new Uint32Array(2 * ne), elo = new Uint32Array(ne), ehi = new Uint32Array(ne);
+  for (let f = 0, e = 0; f < m; f++) {  // from the lower face of the two
     for (let k = 0; k < 3; k++) {
       const t = across[3 * f + k];
       if (t >= 0 && t < f) continue;
-      edges[e] = tri[3 * f + k]; edges[e + 1] = tri[3 * f + ((k + 1) % 3)];
-      edges[e + 2] = rank[f]; edges[e + 3] = t < 0 ? NONE : rank[t];
-      e += 4;
+      ev[2 * e] = tri[3 * f + k]; ev[2 * e + 1] = tri[3 * f + ((k + 1) % 3)];
+      const a = rank[f], b = t < 0 ? NONE : rank[t];
+      elo[e] = Math.min(a, b); ehi[e] = Math.max(a, b);
+      e++;
     }
+  }
+  const byKey = (keys) => {
+    // the order sorting keys (uint32), stable: key * 2^24 + index is exact below 2^53
+    const k = keys.length, tmp = new Float64Array(k);
+    for (let i = 0; i < k; i++) tmp[i] = keys[i] * 16777216 + i;
+    tmp.sort();
+    const order = new Uint32Array(k);
+    for (let j = 0; j < k; j++) order[j] = tmp[j] % 16777216;
+    return order;
+  };
+  const eo = byKey(elo);
+  const edges = { v: new Uint32Array(2 * ne), lo: new Uint32Array(ne), hi: new Uint32Array(ne) };
+  for (let j = 0; j < ne; j++) {
+    const e = eo[j];
+    edges.v[2 * j] = ev[2 * e]; edges.v[2 * j + 1] = ev[2 * e + 1];
+    edges.lo[j] = elo[e]; edges.hi[j] = ehi[e];
   }
   const n = xy.length / 2;
   const order = new Uint32Array(n);  // a shuffled order: any prefix is a uniform sample
@@ -513,32 +606,9 @@ function render({ model, el: root }) {
     const j = seed % (i + 1);
     const t = order[i]; order[i] = order[j]; order[j] = t;
   }
-  // Faces sorted by rank: the kept faces at rank r are a prefix (drawn alone);
-  // edges by their lower face's rank: the boundary lies in a prefix too.
-  const sorted = (rows, key) => {
-    const k = rows.length / 4, keys = new Float64Array(k);
-    for (let i = 0; i < k; i++) keys[i] = rows[4 * i + key] * 16777216 + i;  // exact below 2^53
-    keys.sort();
-    const out = new Uint32Array(rows.length), firsts = new Uint32Array(k);
-    for (let j = 0; j < k; j++) {
-      const i = keys[j] % 16777216;
-      out.set(rows.subarray(4 * i, 4 * i + 4), 4 * j);
-      firsts[j] = rows[4 * i + key];
-    }
-    return [out, firsts];
-  };
-  for (let e = 0; e < ne; e++) {  // columns 2, 3: the lower and the higher rank
-    const a = edges[4 * e + 2], b = edges[4 * e + 3];
-    if (b < a) { edges[4 * e + 2] = b; edges[4 * e + 3] = a; }
-  }
-  const [facesByRank, faceRanks] = sorted(faces, 3);
-  const [edgesByRank, edgeRanks] = sorted(edges, 2);
-  map.setData(xy, facesByRank, edgesByRank, order);
-  map.count = (r) => [upperBound(faceRanks, r - 1), upperBound(edgeRanks, r - 1)];
+  map.setData(xy, tri, rank, edges, order);
 
   let mu = model.get("mu");
-  let fromKernel = false;
-  const state = { lastDraw: 0 };
 
   function showCounts() {
     const c = model.get("counts") || {};
