@@ -43,7 +43,6 @@ Examples
 import base64
 import html
 import json
-import math
 import threading
 from pathlib import Path
 
@@ -51,15 +50,17 @@ import numpy as np
 import shapely
 from shapely.geometry import MultiPolygon
 
-from ..core import Diagram, validate_mu
+from ..core import Diagram, lonlat, validate_mu
 from ..core.errors import (
     DegenerateInputError,
+    ExtentError,
     GeometryTypeError,
     InvalidParameterError,
     InvalidPointsError,
 )
 from ..core.events import COUNTS, TopologyEvents, mu_range, next_change_of, prev_change_of
 from ..core.geometry import rings_to_polygons
+from ..core.projection import spherical_centre
 from . import antimeridian
 from .crs import as_crs, working_frame
 
@@ -143,11 +144,17 @@ def _mercator(lon, lat):
     return x, y
 
 
-def _unwrap(lon):
-    """Longitudes moved by 360 to lie within 180 of their circular mean (across 180 too)."""
-    a = np.radians(lon)
-    c = math.degrees(math.atan2(np.sin(a).mean(), np.cos(a).mean())) if len(lon) else 0.0
-    return c + (lon - c + 180.0) % 360.0 - 180.0
+def _unwrap(lon, lat):
+    """Longitudes made continuous around the layer's centre: one Mercator sheet across 180.
+
+    The core's rules: the centre by spherical mean (``core.projection``), each
+    longitude within 180 degrees of it (``core.lonlat.wrap``).
+    """
+    try:
+        centre = spherical_centre(lon, lat)[0]
+    except ExtentError:  # groups spread over the whole globe: the usual sheet
+        centre = 0.0
+    return centre + lonlat.wrap(lon - centre)
 
 
 def _check_basemap(basemap):
@@ -420,9 +427,9 @@ class Explorer:
             kind, label = "mercator", "Web Mercator (EPSG:3857)"
             basemap = OSM_TILES[0] if want == "auto" else want
             if src.is_geographic:
-                lon = _unwrap(np.concatenate([g.xy[:, 0] for g in self.groups]))
+                lon = np.concatenate([g.xy[:, 0] for g in self.groups])
                 lat = np.concatenate([g.xy[:, 1] for g in self.groups])
-                x, y = _mercator(lon, lat)
+                x, y = _mercator(_unwrap(lon, lat), lat)
             elif epsg == 3857:
                 allxy = np.concatenate([g.xy for g in self.groups])
                 x, y = allxy[:, 0], allxy[:, 1]
@@ -432,7 +439,8 @@ class Explorer:
                 allxy = np.concatenate([g.xy for g in self.groups])
                 t = Transformer.from_crs(src, 4326, always_xy=True)
                 lon, lat = t.transform(allxy[:, 0], allxy[:, 1])
-                x, y = _mercator(_unwrap(np.asarray(lon)), np.asarray(lat))
+                lon, lat = np.asarray(lon), np.asarray(lat)
+                x, y = _mercator(_unwrap(lon, lat), lat)
             disp = np.column_stack([x, y])
         else:
             disp = np.concatenate([g.xy for g in self.groups])
@@ -475,9 +483,10 @@ class Explorer:
             vbase += len(d)
         fmu = np.concatenate(fmus)
         finite = np.isfinite(fmu)
-        thresholds = np.unique(fmu[finite])
+        # one sort (a searchsorted of 200k unsorted faces took 0.12 s)
+        thresholds, inverse = np.unique(fmu[finite], return_inverse=True)
         rank = np.full(len(fmu), len(thresholds), dtype=np.uint32)
-        rank[finite] = np.searchsorted(thresholds, fmu[finite]).astype(np.uint32)
+        rank[finite] = inverse.ravel()
         buffers = {
             "xy": (allxy - origin).astype(np.float32),
             "tri": np.concatenate(tris).astype(np.uint32).ravel(),
