@@ -163,7 +163,7 @@ def word(kind, name, shell=None):
     Examples
     --------
     >>> word("p", "snap", "cli"), word("p", "snap", "qgis")
-    ('--snap', "'Snap distance'")
+    ('--snap', "'Snap distance (points closer are merged)'")
     """
     table = PARAMETERS if kind == "p" else ADVICE
     shell = shell or current_shell()

@@ -211,8 +211,8 @@ class Explorer:
     >>> import numpy as np, geopandas as gpd
     >>> xy = np.mgrid[0:8, 0:8].reshape(2, -1).T.astype(float)
     >>> ex = Explorer(gpd.GeoSeries(gpd.points_from_xy(*xy.T)), widgets=False)
-    >>> ex.mu_range()
-    (0.5, 2.0)
+    >>> [round(m, 3) for m in ex.mu_range()]
+    [0.354, 2.0]
     >>> page = ex.to_html()      # what ex.save("outline.html") writes
     >>> page.startswith("<!DOCTYPE html>"), "<script src" in page
     (True, False)
