@@ -4,8 +4,13 @@ Maximal Poisson-disk samples (soid_geo.sampling) at the paper's five radii,
 and three samples that are not blue noise (scipy's Bridson dart throwing,
 a jittered grid, uniform random points at mu = "auto"), all of the region
 f <= 0.  Prints markdown tables and writes docs/img/carto_outlines.png.
+``--smooth-only`` prints instead the smoothing table of docs/method.md: vertex
+share, validity, parts, holes and cover on the public dot patterns (mu = 1
+and "auto") and on the quality benchmark's six processes in its regions
+(mu = "auto", what users run).
 
     nice -n 10 .venv/bin/python benchmarks/paper/carto.py [--seeds 5]
+    nice -n 10 .venv/bin/python benchmarks/paper/carto.py --smooth-only
 """
 
 import argparse
@@ -44,10 +49,71 @@ def measure(pts, true_area, mu=1.0):
     return row
 
 
+def smooth_row(name, pts, mu):
+    """Vertex shares and the #18 properties of smooth=True and grow+smooth."""
+    import shapely
+
+    d = soid_geo.Diagram(pts)
+    rec = d.reconstruct(mu)
+    nv = sum(len(r) for p in rec.rings for r in p)
+    cov = np.flatnonzero(rec.labels >= 0)
+    cells = []
+    ok = True
+    t_best = np.inf
+    for kw in (dict(smooth=True), dict(grow=True, smooth=True)):
+        t0 = time.perf_counter()
+        out = rec.cartographic(**kw)
+        t_best = min(t_best, time.perf_counter() - t0)
+        g = out.geometry
+        polys = list(g.geoms)
+        ok &= bool(g.is_valid and len(polys) == rec.n_parts
+                   and [len(p.interiors) for p in polys] == [len(p) - 1 for p in rec.rings])
+        for pid, poly in enumerate(polys):  # each covered point by its own part
+            mine = cov[rec.labels[cov] == pid]
+            ok &= bool(shapely.covers(poly, shapely.points(d.points[mine])).all())
+        cells.append(f"{out.n_vertices} ({out.n_vertices / max(nv, 1):.2f})")
+    mu_s = f"{rec.mu:.2f}" if mu == "auto" else f"{mu:g}"
+    print(f"| {name} | {len(pts)} | {mu_s} | {rec.n_parts} / {rec.n_holes} | {nv} "
+          f"| {cells[0]} | {cells[1]} | {ok} | {t_best:.2f} |", flush=True)
+
+
+def smooth_table(n=5000):
+    print("| points | n | mu | parts / holes | exact vertices | smoothed (share) "
+          "| grown + smoothed (share) | valid, parts, holes, cover | smooth time (s) |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    import sys
+
+    # Appended: tests/packaging must not shadow the packaging distribution.
+    sys.path.append(str(IMG.parents[1] / "tests"))
+    sys.path.insert(0, str(IMG.parents[1] / "benchmarks"))
+    from conftest import shared_dir
+
+    base = shared_dir()
+    for name in ("ALIEN", "CAT", "DOLPHIN", "dog-5", "simple1", "turtle01-10_10"):
+        if base is None:
+            break
+        pts = np.loadtxt(base / "datasets" / "dotpatterns" / f"{name}.txt")
+        for mu in (1.0, "auto"):
+            smooth_row(f"dot pattern {name}", pts, mu)
+    from quality.processes import PROCESSES, sample
+    from quality.regions import region
+
+    for reg in ("archipelago", "nyc", "philippines"):
+        geom, _ = region(reg)
+        for proc in PROCESSES:
+            xy, _ = sample(proc, geom, n, 0, cache_key=reg)
+            smooth_row(f"{reg}, {proc}", xy, "auto")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=5)
+    ap.add_argument("--smooth-only", action="store_true",
+                    help="only the smoothing table (dot patterns, quality processes)")
     args = ap.parse_args()
+    if args.smooth_only:
+        smooth_table()
+        return
     region = quartic_region()
     true_area = region.area
     print(f"true area {true_area:.4f}\n")

@@ -7,7 +7,7 @@ pushes each ring outward by the local offset that makes the area unbiased
 a Delaunay triangle of area), capped at 0.45 times the gap to any other
 boundary so no two parts merge and no hole closes.  :func:`smooth_rings` filters
 the rings along their length with a Gaussian of width relative to the local
-spacing, keeps about every second vertex and pushes the few vertices that
+spacing, keeps evenly spaced vertices (at most half in all) and pushes the few vertices that
 would leave a covered point outside back out.  Both keep the ring
 structure (every part, every hole) and are checked for validity with
 numpy segment tests; a ring that cannot be repaired falls back to its
@@ -538,12 +538,38 @@ def _gauss_along(rings, xy, sigma, step, kmax=24):
     return acc / wsum[:, None]
 
 
-def _every_second(rings):
-    """Vertex indices kept per ring (half, at least 3) and the new ring lengths."""
-    n_new = np.maximum(np.minimum(3, rings.ring_len), rings.ring_len // 2)
-    rid = np.repeat(np.arange(len(n_new)), n_new)
-    i = np.arange(int(n_new.sum())) - np.repeat(np.cumsum(n_new) - n_new, n_new)
-    return rings.ring_start[rid] + (i * rings.ring_len[rid]) // n_new[rid], n_new
+def _decimate(rings, forced, budget, f_min=1.0 / 3.0):
+    """(k,) bool: vertices a smoothed ring keeps, at most ``budget`` in all where possible.
+
+    Every ``forced`` vertex (pinches, stretches kept as they were), all of a
+    ring of 3 or fewer, at least 3 of any other, and about evenly spaced
+    vertices in between: the same share ``f`` of every ring, the largest
+    ``f <= 1/2`` whose total fits the budget (tiny holes need 3 of their 4
+    vertices, so the larger rings give up more), not below ``f_min``.
+    """
+    n_rings = len(rings.ring_len)
+    ln = rings.ring_len
+    lnv = ln[rings.ring_id]
+    # Spacing starts at each ring's first forced vertex (one pinch costs nothing).
+    fpos = np.where(forced, rings.pos, lnv)
+    first = np.minimum.reduceat(fpos, rings.ring_start) % np.maximum(ln, 1)
+    q = (rings.pos - first[rings.ring_id]) % lnv
+
+    def pick(f):
+        n_new = np.clip(np.floor(ln * f), np.minimum(3, ln), ln).astype(np.int64)[rings.ring_id]
+        i = -((-q * n_new) // lnv)  # first even slot at or after q
+        return forced | ((i < n_new) & ((i * lnv) // n_new == q))
+
+    lo, hi = f_min, 0.5
+    if np.count_nonzero(pick(hi)) <= budget:
+        return pick(hi)
+    for _ in range(20):  # bisection on the shared share (cheap numpy passes)
+        mid = 0.5 * (lo + hi)
+        if np.count_nonzero(pick(mid)) <= budget:
+            lo = mid
+        else:
+            hi = mid
+    return pick(lo) if n_rings else forced
 
 
 def _vertex_normals(rings, xy):
@@ -645,16 +671,14 @@ def smooth_rings(rings, xy, sigma, step, margin, pts, pts_part, pts_home=None, *
             near |= pts_home >= 0
         pts, pts_part = pts[near], pts_part[near]
         pts_home = None if pts_home is None else pts_home[near]
-    take, _ = _every_second(rings)
-    sel0 = np.zeros(len(xy), dtype=bool)
-    sel0[take] = True
+    budget = len(xy) // 2
     # Where a smoothed stretch goes wrong, smooth it less; after three
     # halvings keep that stretch as it was (all its vertices).
     factor = np.ones(len(xy))
     whole = np.zeros(len(xy), dtype=bool)
     for _attempt in range(10):
         sm = _gauss_along(rings, xy, np.where(pinned | whole, 0.0, sigma * factor), step)
-        idx = np.flatnonzero(sel0 | pinned | whole)
+        idx = np.flatnonzero(_decimate(rings, pinned | whole, budget))
         out = FlatRings(np.where(whole[idx][:, None], xy[idx], sm[idx]),
                         np.bincount(rings.ring_id[idx], minlength=n_rings),
                         rings.ring_part, rings.ring_hole)
@@ -662,7 +686,14 @@ def smooth_rings(rings, xy, sigma, step, margin, pts, pts_part, pts_home=None, *
         movable = ~(pinned[idx] | whole[idx])
         home = None
         if pts_home is not None:  # a ring point's vertex: the last kept one before it
-            home = np.where(pts_home >= 0, np.searchsorted(idx, pts_home, side="right") - 1, -1)
+            # (before a ring's first kept vertex: its last one, round the ring).
+            hv = np.maximum(pts_home, 0)
+            h = np.searchsorted(idx, hv, side="right") - 1
+            ring = rings.ring_id[hv]
+            end = rings.ring_start[ring] + rings.ring_len[ring] - 1
+            wrap = (h < 0) | (rings.ring_id[idx[np.maximum(h, 0)]] != ring)
+            h = np.where(wrap, np.searchsorted(idx, end, side="right") - 1, h)
+            home = np.where(pts_home >= 0, h, -1)
         for _ in range(rounds):  # push out where a covered point is too near
             depth, edge = _signed_depth(out, cur, pts, pts_part, home)
             short = np.flatnonzero(depth < mg[edge])
@@ -680,6 +711,11 @@ def smooth_rings(rings, xy, sigma, step, margin, pts, pts_part, pts_home=None, *
         # local depth test can misjudge a point far from a smoothed ring).
         as_input = whole[idx] & (rings.shift(1)[idx] == idx[out.shift(1)])
         bad_edge &= ~as_input
+        if home is not None:
+            # A ring point left outside next to a kept stretch: the smoothed
+            # edge at its own vertex (a thin spike cut off) is the culprit.
+            lost = (depth < 0) & (home >= 0)
+            bad_edge[home[lost]] |= ~as_input[home[lost]]
         ring_bad = np.sign(out.signed_area(cur)) != sign0
         if not bad_edge.any() and not ring_bad.any():
             ring_bad = nesting_changed(rings, xy, out, cur)

@@ -59,9 +59,10 @@ def _check(rec, pts, out, *, half=False):
         mine = cov[rec.labels[cov] == pid]
         assert shapely.covers(poly, shapely.points(pts[mine])).all(), pid
     if half:
-        # At most half the exact vertices; a ring of under 6 vertices keeps 3.
+        # At most half the exact vertices in all (tiny holes keep 3 of 4, so
+        # the larger rings give up more).
         lens = np.array([len(r) for part in rec.rings for r in part])
-        assert out.n_vertices <= lens.sum() / 2 + 3 * np.count_nonzero(lens < 6)
+        assert out.n_vertices <= lens.sum() // 2, (out.n_vertices, lens.sum())
 
 
 @pytest.mark.parametrize("r", [0.005, 0.01, 0.02])
@@ -103,17 +104,31 @@ def test_fig7_smooth_and_both(fig7, r):
     assert turning(sm.parts) < 0.6 * turning(exact_parts)
 
 
-@pytest.mark.parametrize("name, mu", [("ALIEN", "auto"), ("CAT", "auto"), ("DOLPHIN", 1.0)])
+@pytest.mark.parametrize("name, mu", [("ALIEN", 1.0), ("CAT", "auto"), ("DOLPHIN", 1.0)])
 def test_dotpatterns_keep_parts_holes_and_cover(dotpatterns, name, mu):
-    """Holes, several parts, and (DOLPHIN at mu = 1) pinches and tiny holes."""
+    """Holes, several parts, and (at mu = 1) pinches and 3- and 4-vertex holes."""
     pts = dotpatterns(name)
     d = Diagram(pts)
     rec = d.reconstruct(mu)
-    for kw in (dict(grow=True), dict(grow=True, smooth=True), dict(grow="1x", smooth=2.0)):
+    for kw in (dict(grow=True), dict(smooth=True), dict(grow=True, smooth=True),
+               dict(grow="1x", smooth=2.0)):
         out = rec.cartographic(**kw)
-        # Half the vertices where the outline is regular; at mu = 1 some of
-        # these have pinches and tiny holes that must be kept as they are.
-        _check(rec, d.points, out, half="smooth" in kw and mu == "auto")
+        _check(rec, d.points, out, half="smooth" in kw)
+
+
+def test_clustered_points_at_auto_mu():
+    """A Thomas cluster process (what users' layers look like) at mu = "auto"."""
+    rng = np.random.default_rng(3)
+    parents = rng.random((60, 2)) * [10.0, 4.0]
+    kids = np.repeat(parents, rng.poisson(25, len(parents)), axis=0)
+    pts = kids + rng.normal(scale=0.25, size=kids.shape)
+    ring = np.hypot(pts[:, 0] - 5, pts[:, 1] - 2)
+    pts = pts[(ring > 1.0) | (pts[:, 0] < 2)]  # a hole where points were taken out
+    d = Diagram(pts)
+    rec = d.reconstruct("auto")
+    assert rec.n_parts >= 1
+    for kw in (dict(smooth=True), dict(grow=True, smooth=True)):
+        _check(rec, d.points, rec.cartographic(**kw), half=True)
 
 
 def test_random_sets_stay_valid():
