@@ -17,13 +17,14 @@ cutting rounds (one per repeated vertex on the worst ring).
 
 import numpy as np
 from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import connected_components
+from scipy.sparse.csgraph import connected_components, depth_first_order
 
 from .arrays import run_blocks
 from .complex import _BLOCK
 
 __all__ = [
-    "extract_boundary", "Boundary", "chain_rings", "permutation_cycles", "points_in_ring",
+    "extract_boundary", "Boundary", "chain_rings", "cycle_order", "permutation_cycles",
+    "points_in_ring",
     "gap_components",
 ]
 
@@ -159,19 +160,69 @@ def _symmetric_components(indices, indptr, m, *, kernel=_SYMMETRIC_KERNEL):
     return connected_components(graph, directed=True, connection="strong")
 
 
-def _signed_areas(xy, org, dst, label, origin, n):
-    """Shoelace per ring, relative to a vertex of the ring to avoid cancellation.
+def _signed_areas(xy, org, seq, ring_start, label, relative):
+    """Shoelace per ring, relative to the ring's first vertex (``relative``) or to the origin.
 
-    ``origin=None``: relative to the origin of ``xy`` (no subtraction).
+    Points are gathered once, in ring order, as complex numbers (x and y in
+    one gather; the subtraction is the same two float subtractions); a
+    half-edge ends where the next one on its ring starts.  The products are
+    summed per ring in half-edge order, as ``bincount`` always has.
     """
-    if origin is None:
-        a, b = xy[org], xy[dst]
-    else:
-        o = xy[origin[label]]
-        a = xy[org] - o
-        b = xy[dst] - o
-    cross = a[:, 0] * b[:, 1] - b[:, 0] * a[:, 1]
-    return 0.5 * np.bincount(label, weights=cross, minlength=n)
+    z = np.ascontiguousarray(xy, dtype=np.float64).view(np.complex128).ravel()
+    a = z[org[seq]]
+    counts = np.diff(np.append(ring_start, len(seq)))
+    nxt = np.arange(1, len(seq) + 1)
+    nxt[ring_start + counts - 1] = ring_start  # a ring's last half-edge ends at its first vertex
+    if relative:
+        a -= np.repeat(a[ring_start], counts)
+    b = a[nxt]
+    cross = np.empty(len(seq))
+    cross[seq] = a.real * b.imag - b.real * a.imag
+    return 0.5 * np.bincount(label, weights=cross, minlength=len(ring_start))
+
+
+def cycle_order(succ):
+    """The cycles of a permutation in order: each from its smallest element.
+
+    One depth-first pass in C (scipy's ``depth_first_order``) on a graph of
+    the elements and one helper node per element: helper ``i`` leads to
+    element ``i`` and then to helper ``i + 1``; element ``i`` leads to
+    ``succ[i]``.  Walking from helper 0, a cycle is entered at its smallest
+    element and followed to its end before the next helper is tried, so the
+    elements come cycle after cycle, cycles in order of their smallest
+    element.  Each node has at most two edges, so the pass is O(b) (no
+    rescans of a long adjacency list).  Replaces labelling the cycles,
+    ranking by pointer jumping (log2 of the longest cycle rounds) and a sort.
+
+    Returns ``(seq, start)``: the elements cycle after cycle, and where each
+    cycle begins in ``seq``.
+
+    Examples
+    --------
+    >>> seq, start = cycle_order(np.array([2, 0, 1, 4, 3, 5]))
+    >>> seq.tolist(), start.tolist()
+    ([0, 2, 1, 3, 4, 5], [0, 3, 5])
+    """
+    b = len(succ)
+    if b == 0:
+        empty = np.zeros(0, dtype=np.int64)
+        return empty, empty
+    idt = np.int32 if 3 * b < 2**31 - 1 else np.int64
+    ind = np.empty(3 * b, dtype=idt)
+    ind[:b] = succ
+    helper = ind[b:].reshape(-1, 2)
+    helper[:, 0] = np.arange(b, dtype=idt)
+    helper[:, 1] = np.arange(b + 1, 2 * b + 1, dtype=idt)
+    helper[-1, 1] = b  # the last helper leads back to the first (visited: no edge taken)
+    indptr = np.empty(2 * b + 1, dtype=idt)
+    indptr[: b + 1] = np.arange(b + 1, dtype=idt)
+    indptr[b + 1:] = b + 2 * np.arange(1, b + 1, dtype=idt)
+    ones = np.broadcast_to(np.float64(1.0), ind.shape)
+    graph = csr_matrix((ones, ind, indptr), shape=(2 * b, 2 * b))
+    order, pred = depth_first_order(graph, b, directed=True, return_predecessors=True)
+    seq = order[order < b].astype(np.int64)
+    start = np.flatnonzero(pred[seq] >= b)  # entered from a helper: a cycle's first element
+    return seq, start
 
 
 def chain_rings(org, dst, succ, xy, *, relative_area=True):
@@ -185,7 +236,9 @@ def chain_rings(org, dst, succ, xy, *, relative_area=True):
     Parameters
     ----------
     org, dst : (b,) int arrays
-        Start and end vertex of each boundary half-edge.
+        Start and end vertex of each boundary half-edge (a half-edge ends
+        where its successor starts: ``dst == org[succ]``, which is what the
+        areas use).
     succ : (b,) int array
         Successor of each half-edge on its ring (a permutation of
         ``range(b)``); not modified.
@@ -200,8 +253,9 @@ def chain_rings(org, dst, succ, xy, *, relative_area=True):
     Returns
     -------
     seq : (b,) int array
-        Half-edges ring by ring, each ring in order from its smallest
-        half-edge; ``org[seq]`` are the ring vertices (open rings).
+        Half-edges ring by ring, rings in order of their smallest half-edge,
+        each ring in order from its smallest half-edge; ``org[seq]`` are the
+        ring vertices (open rings).
     start : (k,) int array
         Position in ``seq`` where each ring begins.
     area : (k,) float array
@@ -221,7 +275,13 @@ def chain_rings(org, dst, succ, xy, *, relative_area=True):
     if len(succ) == 0:
         empty = np.zeros(0, dtype=np.int64)
         return empty, empty, np.zeros(0)
+    b = len(succ)
     succ = np.array(succ, copy=True)  # cut in place below
+    org = np.asarray(org)
+    # Only a vertex that starts two or more boundary half-edges can repeat
+    # on a ring: the search for repeats looks at those half-edges alone.
+    is_multi = (np.bincount(org) >= 2)[org]
+    n_vert = int(org.max()) + 1
     # Cut rings that visit a vertex more than once into simple loops.  For a
     # vertex visited at ring positions a1 < ... < ak, the in-half-edge that
     # ends each piece [a_i, a_i+1) is sent back to the piece's start a_i.
@@ -229,11 +289,18 @@ def chain_rings(org, dst, succ, xy, *, relative_area=True):
     # so all cuts can be made in one vectorised round.  Should a round leave
     # repeats, later rounds cut one pair per ring, which always splits a ring
     # in two and so ends.
+    seq, ring_start = cycle_order(succ)
     rounds = 0
     while True:
         rounds += 1
-        n_cyc, label, rank = permutation_cycles(succ)
-        order = np.lexsort((rank, org, label))
+        n_cyc = len(ring_start)
+        counts = np.diff(np.append(ring_start, b))
+        label = np.empty(b, dtype=np.int64)
+        label[seq] = np.repeat(np.arange(n_cyc), counts)
+        # The candidates in ring order (ring, then place on it); a stable
+        # sort by (ring, vertex) then puts each vertex's visits in order.
+        ms = seq[is_multi[seq]]
+        order = ms[np.argsort(label[ms] * n_vert + org[ms], kind="stable")]
         lo, vo = label[order], org[order]
         same = (lo[1:] == lo[:-1]) & (vo[1:] == vo[:-1])
         if not same.any():
@@ -261,12 +328,39 @@ def chain_rings(org, dst, succ, xy, *, relative_area=True):
         pred = np.empty_like(succ)
         pred[succ] = np.arange(len(succ))
         succ[pred[nxt]] = members
+        seq, ring_start = _reorder_cut(seq, ring_start, label, succ, np.unique(label[members]))
 
-    seq = np.lexsort((rank, label))
-    counts = np.bincount(label, minlength=n_cyc)
-    ring_start = np.cumsum(counts) - counts
-    origin = org[seq[ring_start]] if relative_area else None
-    return seq, ring_start, _signed_areas(xy, org, dst, label, origin, n_cyc)
+    return seq, ring_start, _signed_areas(xy, org, seq, ring_start, label, relative_area)
+
+
+def _reorder_cut(seq, ring_start, label, succ, cut):
+    """:func:`cycle_order` of ``succ`` after the rings ``cut`` (ids, sorted) were cut.
+
+    Cutting splits a ring into pieces and leaves every other ring as it
+    was, so only the cut rings' elements are walked again; all rings are
+    then put back in order of their smallest element.
+    """
+    b = len(seq)
+    n_cyc = len(ring_start)
+    counts = np.diff(np.append(ring_start, b))
+    was_cut = np.zeros(n_cyc, dtype=bool)
+    was_cut[cut] = True
+    elems = np.flatnonzero(was_cut[label])  # sorted: local order is global order
+    loc = np.empty(b, dtype=np.int64)
+    loc[elems] = np.arange(len(elems))
+    sub_seq, sub_start = cycle_order(loc[succ[elems]])
+    sub_seq = elems[sub_seq]
+    sub_counts = np.diff(np.append(sub_start, len(sub_seq)))
+    # Every ring, old and new, as (smallest element, where it lies, length).
+    keep = np.flatnonzero(~was_cut)
+    first = np.concatenate([seq[ring_start[keep]], sub_seq[sub_start]])
+    where = np.concatenate([ring_start[keep], b + sub_start])
+    length = np.concatenate([counts[keep], sub_counts])
+    by = np.argsort(first, kind="stable")
+    where, length = where[by], length[by]
+    new_start = np.cumsum(length) - length
+    src = np.repeat(where - new_start, length) + np.arange(b)
+    return np.concatenate([seq, sub_seq])[src], new_start
 
 
 def extract_boundary(cx, keep):
@@ -303,18 +397,6 @@ def extract_boundary(cx, keep):
         empty = np.zeros(0, dtype=np.int64)
         return Boundary(empty, empty, np.zeros(0), empty, empty, np.full(cx.m, -1), empty)
 
-    # Successor of each boundary half-edge: turn around its end vertex
-    # through kept faces until the next boundary half-edge (same fan).
-    succ_he = cx.next_he(B)
-    active = np.flatnonzero(~bnd[succ_he])
-    while len(active):
-        succ_he[active] = cx.next_he(twin[succ_he[active]])
-        active = active[~bnd[succ_he[active]]]
-    succ = np.searchsorted(B, succ_he)  # position in B (sorted), no (3m,) map
-    org = cx.he_org[B]
-    seq, ring_start, area = chain_rings(org, cx.dst_of(B), succ, cx.xy)
-    n_cyc = len(ring_start)
-
     # Parts: kept faces joined across shared kept edges.  The face graph is
     # built directly in CSR form, three slots per face (a self-loop where
     # there is no kept neighbour), in place of the neighbour array.
@@ -323,7 +405,25 @@ def extract_boundary(cx, keep):
     slots = nb.ravel()
     indptr = np.arange(0, 3 * m + 1, 3, dtype=nb.dtype)
     n_comp, comp = _symmetric_components(slots, indptr, m)
-    del slots, nb, indptr
+    del indptr
+
+    # Successor of each boundary half-edge: turn around its end vertex
+    # through kept faces until the next boundary half-edge (same fan).
+    succ_he = cx.next_he(B)
+    active = np.flatnonzero(~bnd[succ_he])
+    while len(active):
+        succ_he[active] = cx.next_he(twin[succ_he[active]])
+        active = active[~bnd[succ_he[active]]]
+    # Position in B of each successor: a map over half-edges, written only at
+    # B, in the slots' memory (done with, and already touched: fresh pages
+    # cost more than the writes), several times faster than a binary search.
+    where = slots
+    where[B] = np.arange(len(B), dtype=where.dtype)
+    succ = where[succ_he]
+    del where, slots, nb
+    org = cx.he_org[B]
+    seq, ring_start, area = chain_rings(org, cx.dst_of(B), succ, cx.xy)
+    n_cyc = len(ring_start)
     ring_comp = comp[B[seq[ring_start]] // 3]
 
     # Each part has exactly one outer ring (the split surface is a disk with

@@ -63,11 +63,6 @@ def _face_lengths(z, tri):
     return np.sqrt(np.add(v[:, 0::2], v[:, 1::2]))
 
 
-def _lengths_at(xy, s, o, d):
-    """Lengths of edges ``o -> d`` in coordinates ``xy * s``, bit for bit as the faces' are."""
-    return distance(xy[d, 0] * s - xy[o, 0] * s, xy[d, 1] * s - xy[o, 1] * s)
-
-
 def index_dtype(n):
     """Smallest signed integer dtype able to index ``n`` items (saves memory at 1M+ points)."""
     return np.int32 if n < 2**31 - 1 else np.int64
@@ -224,7 +219,13 @@ class SoidComplex:
         """
         h = np.asarray(h)
         o, d = self.he_org[h], self.dst_of(h)
-        em = _lengths_at(self.xy, self._scale, o, d)
+        # The scaled points as complex numbers: x and y in one gather each,
+        # the same products and differences as the faces' lengths (so
+        # bit for bit their thresholds), several times faster on many edges.
+        z = self._scaled_points()
+        dz = z[d]
+        dz -= z[o]
+        em = distance(dz.real, dz.imag)
         em /= self._r_scaled[o] + self._r_scaled[d]
         return em
 

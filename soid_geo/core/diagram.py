@@ -282,12 +282,24 @@ FLAT_HOLE_ROUNDING = 64.0
 
 def _flat_holes(xy, flat, ring_first, lengths, area):
     """(k,) bool: hole rings narrower than the coordinates' precision (area over perimeter)."""
-    nxt = np.arange(1, len(flat) + 1)
-    nxt[ring_first + lengths - 1] = ring_first  # each ring closes on its first vertex
-    seg = xy[flat[nxt]] - xy[flat]
-    perim = np.add.reduceat(np.sqrt((seg * seg).sum(axis=1)), ring_first)
+    # Only hole rings can be flat holes: their vertices alone are gathered
+    # (as complex numbers: x and y in one gather), each ring's perimeter
+    # summed as over the whole array.
+    holes = np.flatnonzero(area < 0)
+    out = np.zeros(len(area), dtype=bool)
+    if len(holes) == 0:
+        return out
+    hl = lengths[holes]
+    first = np.cumsum(hl) - hl
+    pos = np.repeat(ring_first[holes] - first, hl) + np.arange(int(hl.sum()))
+    nxt = pos + 1
+    nxt[first + hl - 1] = ring_first[holes]  # each ring closes on its first vertex
+    z = np.ascontiguousarray(xy, dtype=np.float64).view(np.complex128).ravel()
+    seg = z[flat[nxt]] - z[flat[pos]]
+    perim = np.add.reduceat(np.sqrt(seg.real * seg.real + seg.imag * seg.imag), first)
     tol = FLAT_HOLE_ROUNDING * np.finfo(float).eps * (abs_max(xy) or 1.0) * perim
-    return (area < 0) & (np.abs(area) <= tol)
+    out[holes] = np.abs(area[holes]) <= tol
+    return out
 
 
 class _View:
@@ -1119,11 +1131,12 @@ class Diagram:
     def _irregularities(self, view, keep, mu, bd, lab, in_dropped_part):
         cx = view.cx
         vin = view.vertex_input
-        # Only an edge of a face that is not kept can be free: look at those.
-        h = (3 * np.flatnonzero(~keep)[:, None] + np.arange(3)).ravel()
-        tw = cx.twin[h]
-        tw_keep = np.append(keep, False)[np.where(tw >= 0, tw // 3, -1)]
-        cand = h[((tw < 0) | (h < tw)) & ~tw_keep]
+        # Only an edge of a face that is not kept can be free: look at those
+        # (whole rows of twins gathered at once), each undirected edge once.
+        nk = np.flatnonzero(~keep)
+        tw = cx.twin.reshape(-1, 3)[nk]
+        h = 3 * nk[:, None] + np.arange(3)
+        cand = h[((tw < 0) | (h < tw)) & ~np.append(keep, False)[np.where(tw >= 0, tw // 3, -1)]]
         fh = cand[cx.edge_mu(cand) <= mu]
         if view.excluded is not None:
             fh = fh[~(view.excluded[cx.he_org[fh]] | view.excluded[cx.dst_of(fh)])]
@@ -1133,8 +1146,13 @@ class Diagram:
         uncovered = np.flatnonzero((lab < 0) & ~in_dropped_part)
         # Report every input point (duplicates included) by input index.
         iv = view.input_vertex
-        uncov_in = np.flatnonzero(np.isin(iv, uncovered))
-        dropped_in = np.flatnonzero(np.isin(iv, np.flatnonzero(in_dropped_part)))
+        # Masks over the vertices (and a False for -1, no vertex) instead of
+        # np.isin's sort of every input index.
+        mask = np.zeros(cx.n + 1, dtype=bool)
+        mask[uncovered] = True
+        uncov_in = np.flatnonzero(mask[iv])
+        mask[:-1] = in_dropped_part
+        dropped_in = np.flatnonzero(mask[iv])
         outl = np.flatnonzero(iv < 0)
         return {
             "n_free": len(free_edges),

@@ -91,9 +91,25 @@ def flat_rings_to_multipolygon(vertices, length, part, coords):
 
     if len(length) == 0:
         return shapely.MultiPolygon()
-    ring_id = np.repeat(np.arange(len(length)), length)
-    lr = shapely.linearrings(np.asarray(coords, dtype=float)[vertices], indices=ring_id)
-    return shapely.multipolygons(shapely.polygons(lr, indices=part))
+    # One call from flat coordinates and offsets (GeoArrow's layout, rings
+    # closed): no intermediate ring and polygon objects to create, copy into
+    # their parents and free, which cost twice the building at 200k parts.
+    length = np.asarray(length, dtype=np.int64)
+    part = np.asarray(part, dtype=np.int64)
+    closed = length + 1
+    ring_off = np.zeros(len(length) + 1, dtype=np.int64)
+    np.cumsum(closed, out=ring_off[1:])
+    k = np.arange(int(ring_off[-1])) - np.repeat(ring_off[:-1], closed)  # place in its ring
+    k[ring_off[1:] - 1] = 0  # the closing vertex is the first
+    src = np.repeat(np.cumsum(length) - length, closed) + k
+    # points as complex numbers: x and y of a vertex in one gather
+    z = np.ascontiguousarray(coords, dtype=float).view(np.complex128).ravel()
+    xy = z[np.asarray(vertices)[src]].view(np.float64).reshape(-1, 2)
+    n_parts = int(part[-1]) + 1
+    part_off = np.zeros(n_parts + 1, dtype=np.int64)
+    np.cumsum(np.bincount(part, minlength=n_parts), out=part_off[1:])
+    offsets = (ring_off, part_off, np.array([0, n_parts], dtype=np.int64))
+    return shapely.from_ragged_array(shapely.GeometryType.MULTIPOLYGON, xy, offsets)[0]
 
 
 def flat_rings_area(vertices, length, coords):

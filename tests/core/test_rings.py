@@ -118,3 +118,91 @@ def test_random_kept_faces_give_simple_closed_rings(seed):
     # extract_boundary's rings and areas are these, bit for bit
     assert [x.tolist() for x in bd.ring_vertices] == [org[r].tolist() for r in rings]
     assert np.array_equal(np.abs(bd.ring_area), np.abs(area))
+
+
+def _chain_rings_reference(org, dst, succ, xy):
+    """The former chaining, kept as the reference: cycle labels and pointer-jumping
+    ranks (``permutation_cycles``) and full sorts, the whole cut search over all
+    half-edges, areas from separate x and y gathers."""
+    from soid_geo.core.boundary import permutation_cycles
+
+    succ = np.array(succ, copy=True)
+    while True:
+        n_cyc, label, rank = permutation_cycles(succ)
+        order = np.lexsort((rank, org, label))
+        lo, vo = label[order], org[order]
+        same = (lo[1:] == lo[:-1]) & (vo[1:] == vo[:-1])
+        if not same.any():
+            break
+        grp_id = np.cumsum(np.concatenate([[True], ~same])) - 1
+        rep = np.bincount(grp_id)[grp_id] > 1
+        members, gid = order[rep], grp_id[rep]
+        nxt = np.roll(members, -1)
+        nxt[np.concatenate([gid[1:] != gid[:-1], [True]])] = members[
+            np.concatenate([[True], gid[1:] != gid[:-1]])]
+        pred = np.empty_like(succ)
+        pred[succ] = np.arange(len(succ))
+        succ[pred[nxt]] = members
+    seq = np.lexsort((rank, label))
+    counts = np.bincount(label, minlength=n_cyc)
+    start = np.cumsum(counts) - counts
+    o = xy[org[seq[start]]][label]
+    a, b = xy[org] - o, xy[dst] - o
+    area = 0.5 * np.bincount(label, weights=a[:, 0] * b[:, 1] - b[:, 0] * a[:, 1], minlength=n_cyc)
+    return seq, start, area
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_chaining_is_the_reference_bit_for_bit(seed):
+    # Random kept faces: thousands of rings, pinches and rings cut at a vertex;
+    # the one-pass ordering and the cut-ring reordering give the same
+    # rings, in the same order, with the same areas, to the last bit.
+    rng = np.random.default_rng(seed)
+    cx = soid_geo.Diagram(rng.random((4000, 2)))._full.cx
+    keep = rng.random(cx.m) < 0.55 + 0.1 * seed
+    B = extract_boundary(cx, keep).boundary_he
+    bnd = np.zeros(3 * cx.m, dtype=bool)
+    bnd[B] = True
+    nxt = cx.next_he(B)
+    while not bnd[nxt].all():
+        turn = ~bnd[nxt]
+        nxt[turn] = cx.next_he(cx.twin[nxt[turn]])
+    org, dst, succ = cx.he_org[B], cx.dst_of(B), np.searchsorted(B, nxt)
+    got = chain_rings(org, dst, succ, cx.xy)
+    want = _chain_rings_reference(org, dst, succ, cx.xy)
+    n_ref_cycles = len(np.unique(soid_geo.core.boundary.permutation_cycles(succ)[1]))
+    assert len(want[1]) > n_ref_cycles > 50  # rings were cut at pinched vertices
+    for g, w in zip(got, want):
+        assert g.dtype == w.dtype and np.array_equal(g, w)
+
+
+def test_cycle_order():
+    from soid_geo.core.boundary import cycle_order
+
+    rng = np.random.default_rng(5)
+    succ = rng.permutation(5000)
+    seq, start = cycle_order(succ)
+    rings = np.split(seq, start[1:])
+    assert sorted(seq.tolist()) == list(range(5000))
+    assert [r[0] for r in rings] == sorted(r.min() for r in rings)  # by smallest element
+    for r in rings:  # each from its smallest element, following succ
+        assert r[0] == r.min() and (succ[r] == np.roll(r, -1)).all()
+
+
+@pytest.mark.parametrize("mu", [0.8, 1.0, 1.3])
+def test_multipolygon_from_flat_rings_is_the_ring_by_ring_one(mu):
+    # One call from offsets builds the same MultiPolygon, coordinate for
+    # coordinate, as rings and polygons made one level at a time.
+    import shapely
+
+    from soid_geo.core.geometry import flat_rings_to_multipolygon
+
+    xy = np.random.default_rng(1).random((3000, 2)) * 1e4 + 5e5
+    f = soid_geo.Diagram(xy).reconstruct(mu)._flat
+    assert len(f.length) >= f.n_parts > 20  # many parts (with holes at the larger mu)
+    ring_id = np.repeat(np.arange(len(f.length)), f.length)
+    lr = shapely.linearrings(xy[f.vertices], indices=ring_id)
+    want = shapely.multipolygons(shapely.polygons(lr, indices=f.part))
+    got = flat_rings_to_multipolygon(f.vertices, f.length, f.part, xy)
+    assert shapely.to_wkb(got) == shapely.to_wkb(want)
+    assert got.is_valid
