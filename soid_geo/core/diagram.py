@@ -14,11 +14,13 @@ from .complex import SoidComplex
 from .errors import DegenerateInputError, InvalidMuError, InvalidParameterError, InvalidPointsError
 from .robust import (
     AUTO_MIN_POINTS,
+    AUTO_NEAR_HULL,
     AUTO_NU0,
     AUTO_PAPER_MAX,
     AUTO_PAPER_UNCOVERED,
     area_stable_mu,
     face_areas,
+    gap_share,
     judge,
     rescaled,
     robust_scale,
@@ -520,7 +522,7 @@ class Reconstruction:
         return cache[key]
 
     def _judge(self, n_distinct, hull_area):
-        """Set :attr:`status` and :attr:`warnings` (``mu="auto"`` only)."""
+        """Set :attr:`status` and :attr:`warnings` (automatic or numeric mu alike)."""
         sizes = np.bincount(self.labels[self.labels >= 0], minlength=self.n_parts)
         # numpy only (no shapely: the core also runs in QGIS and in PL/Python)
         from .geometry import flat_rings_area
@@ -528,7 +530,11 @@ class Reconstruction:
         f = self._flat
         area = flat_rings_area(f.vertices, f.length, self._diagram.points) if self.n_parts \
             else 0.0
+        gaps = None
+        if self.mu_rule == "given" and area >= AUTO_NEAR_HULL * hull_area:
+            gaps = gap_share(self._diagram.points[self.kept_triangles])  # only near the hull
         self.status, self.warnings = judge(
+            gaps=gaps,
             n_distinct=n_distinct,
             covered=self.covered,
             part_sizes=sizes,
@@ -984,8 +990,7 @@ class Diagram:
         rec = self._reconstruct_view(
             view, mu, auto, float(min_hole), float(min_part), params, int(min_points)
         )
-        if auto:
-            rec._judge(view.cx.n, self._hull_area())
+        rec._judge(view.cx.n, self._hull_area())
         return rec
 
     def _hull_area(self):

@@ -61,6 +61,9 @@ __all__ = [
     "AUTO_FEW_POINTS",
     "AUTO_MIN_COVER",
     "AUTO_NEAR_HULL",
+    "AUTO_GAP_FACE",
+    "AUTO_GAP_SHARE",
+    "gap_share",
     "judge",
 ]
 
@@ -217,14 +220,17 @@ STATUS_OK = "ok"
 #: The other statuses of a computed region, and what they mean.
 STATUSES = {
     STATUS_OK: "the region is sound",
-    "few_points": "too few distinct points to choose mu from: the outline is a guess",
+    "few_points": "too few distinct points to choose mu from (or, at a numeric mu, to tell "
+    "a region from a guess)",
     "shattered": "the region falls apart into many parts of a few points each, "
     "or covers under half of the points",
-    "near_hull": "mu ran up to its largest value and the region is close to the convex hull",
+    "near_hull": "the region is close to the convex hull: mu ran up to its largest value "
+    "(mu='auto'), or a numeric mu spans the empty space between the points",
     "unstable": "the region's area never settled on the mus tried",
     "low_cover": "a large share of the points is left out of the region",
 }
-#: Fewer distinct points than this are too few for ``mu="auto"`` to judge.
+#: Fewer distinct points than this are too few for ``mu="auto"`` to judge (for a
+#: numeric mu: fewer than AUTO_MIN_POINTS).
 AUTO_FEW_POINTS = 3 * AUTO_MIN_POINTS
 #: Below this share of points in the region the status is not ok.
 AUTO_MIN_COVER = 0.9
@@ -232,8 +238,46 @@ AUTO_MIN_COVER = 0.9
 AUTO_NEAR_HULL = 0.9
 
 
-def judge(*, n_distinct, covered, part_sizes, area, hull_area, mu_rule, mu):
-    """``(status, warnings)`` of an automatic result.
+#: A kept face with more than this many times the median kept face's area bridges a gap.
+AUTO_GAP_FACE = 20.0
+#: A region (numeric mu) near the hull with at least this share of its area in
+#: gap-bridging faces is "near_hull": it spans empty space between the points.
+AUTO_GAP_SHARE = 0.2
+
+
+def gap_share(tri_xy):
+    """Share of the area of triangles ``tri_xy`` ((k, 3, 2)) in gap-bridging faces.
+
+    A face bridges a gap when its area exceeds :data:`AUTO_GAP_FACE` times the
+    median of the faces' areas: a sample of a region, however uneven, has no
+    such faces inside (none in uniform random samples of a disk or a square),
+    while a diagram spanning the empty space between clusters or out to
+    scattered outliers is made of them.
+
+    Examples
+    --------
+    >>> t = np.array([[[0, 0], [1, 0], [0, 1]]] * 9 + [[[0, 0], [100, 0], [0, 100]]], float)
+    >>> round(gap_share(t), 3)
+    0.998
+    """
+    if len(tri_xy) == 0:
+        return 0.0
+    # unit-sized first (a ratio of areas): no overflow at 1e300
+    t = np.ldexp(tri_xy, -int(np.frexp(float(np.abs(tri_xy).max()))[1]))
+    e1, e2 = t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]
+    a = 0.5 * np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
+    tot = a.sum()
+    if not tot > 0:
+        return 0.0
+    return float(a[a > AUTO_GAP_FACE * np.median(a)].sum() / tot)
+
+
+def judge(*, n_distinct, covered, part_sizes, area, hull_area, mu_rule, mu, gaps=None):
+    """``(status, warnings)`` of a result, automatic or at a numeric mu.
+
+    For a numeric mu (``mu_rule="given"``) "near_hull" needs ``gaps``, the
+    :func:`gap_share` of its kept faces (a convex region sampled densely is
+    near its hull and sound); for ``mu="auto"`` it means mu was capped.
 
     Examples
     --------
@@ -243,22 +287,33 @@ def judge(*, n_distinct, covered, part_sizes, area, hull_area, mu_rule, mu):
     >>> judge(n_distinct=500, covered=1.0, part_sizes=np.array([480, 20]), area=0.7,
     ...       hull_area=1.0, mu_rule="stable", mu=1.26)
     ('ok', [])
+    >>> judge(n_distinct=500, covered=0.8, part_sizes=np.full(120, 3), area=0.1,
+    ...       hull_area=1.0, mu_rule="given", mu=1.0)[0]
+    'shattered'
     """
     part_sizes = np.asarray(part_sizes)
+    given = mu_rule == "given"
     found = []
-    if n_distinct < AUTO_FEW_POINTS:
-        found.append(("few_points", f"only {n_distinct} distinct points: too few to choose mu "
-                      "from, the outline is a guess (give a mu)"))
+    # A given mu is the user's choice: only a handful of points makes it a guess.
+    if n_distinct < (AUTO_MIN_POINTS if given else AUTO_FEW_POINTS):
+        found.append(("few_points", f"only {n_distinct} distinct points: too few to "
+                      + ("tell a region from a guess" if given
+                         else "choose mu from, the outline is a guess (give a mu)")))
     if len(part_sizes) == 0 or covered < 0.5 or (
         len(part_sizes) >= 10 and np.median(part_sizes) < 2 * AUTO_MIN_POINTS
     ):
         med = int(np.median(part_sizes)) if len(part_sizes) else 0
         found.append(("shattered", f"{len(part_sizes)} part(s) of median {med} points covering "
                       f"{covered:.0%} of the points at mu={mu:.3g}"))
-    if mu_rule == "capped":
-        with np.errstate(invalid="ignore", over="ignore"):  # areas past the float range
-            share = area / hull_area if hull_area > 0 else 0.0
-        share = 1.0 if np.isnan(share) else share
+    with np.errstate(invalid="ignore", over="ignore"):  # areas past the float range
+        share = area / hull_area if hull_area > 0 else 0.0
+    share = 1.0 if np.isnan(share) else share
+    if given:
+        if share >= AUTO_NEAR_HULL and gaps is not None and gaps >= AUTO_GAP_SHARE:
+            found.append(("near_hull", f"at mu={mu:.3g} the region is {share:.0%} of the "
+                          f"convex hull, {gaps:.0%} of it in faces spanning empty space "
+                          "between the points: try a smaller mu or mu='auto'"))
+    elif mu_rule == "capped":
         if share >= AUTO_NEAR_HULL:
             found.append(("near_hull", f"mu ran up to {mu:.3g} and the region is {share:.0%} of "
                           "the convex hull: the points may not outline a region"))

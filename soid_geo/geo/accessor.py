@@ -376,7 +376,15 @@ def _check_group_policy(value):
 def _warn_empty(out, inp):
     """One warning counting the rows with an empty geometry, and why (never silent)."""
     status = out[schema.STATUS_FIELD] if len(out) else []
-    empty = [i for i, text in enumerate(status) if text != schema.STATUS_OK]
+    is_empty = out.geometry.is_empty.to_numpy() if len(out) else []
+    unsound = [i for i, text in enumerate(status) if text != schema.STATUS_OK
+               and not is_empty[i]]
+    if unsound:  # a region that is there but not sound (shattered, near the hull, ...)
+        first = out.iloc[unsound[0]]
+        label = _label(inp.keys, first) if inp.keys else "the layer"
+        log.warning("%d of %d outline row(s) are not sound (see their status), first %s: %s",
+                    len(unsound), len(out), label, first[schema.STATUS_FIELD])
+    empty = [i for i, text in enumerate(status) if text != schema.STATUS_OK and is_empty[i]]
     if not empty:
         return
     keys = inp.keys

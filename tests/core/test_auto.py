@@ -181,13 +181,39 @@ def test_degenerate_choices_are_not_ok(case, status):
     assert shapely.is_valid(r.geometry)
 
 
+@pytest.mark.parametrize(
+    ("process", "mu", "status"),
+    [("bluenoise", 1.0, "ok"), ("uniform", 1.0, "shattered"), ("uniform", 5.0, "ok"),
+     ("thomas", 40.0, "near_hull"), ("outliers", 8.0, "near_hull"), ("bluenoise", 200.0,
+                                                                     "near_hull")],
+)
+def test_numeric_mu_gets_an_honest_status(process, mu, status):
+    pts, _ = sample(process, seed=3)
+    r = Diagram(pts).reconstruct(mu)
+    assert r.status == status, r.warnings
+    assert bool(r.warnings) == (status != "ok")
+    assert r.mu_rule == "given" and shapely.is_valid(r.geometry)
+
+
+def test_numeric_mu_near_a_convex_hull_is_sound():
+    # A disk sampled densely is its convex hull: near the hull, and right.
+    rng = np.random.default_rng(5)
+    pts = rng.uniform(-1, 1, (6000, 2))
+    pts = pts[(pts**2).sum(axis=1) <= 1]
+    r = Diagram(pts).reconstruct(50.0)
+    assert r.n_parts == 1 and r.status == "ok"
+    few = Diagram(pts[:8]).reconstruct(2.0)
+    assert few.status == "few_points" and "too few" in few.warnings[0]
+
+
 def test_numeric_mu_is_the_papers_diagram():
     pts, _ = sample("uniform", seed=8)
     d = Diagram(pts)
     before = d.reconstruct(1.0)
     d.reconstruct()  # the automatic choice caches its own scale: no effect on mu=1
     after = d.reconstruct(1.0)
-    assert (before.mu_rule, before.scale, before.status) == ("given", "nn", "ok")
+    # The paper's diagram at mu=1 on uniform random points falls apart, and says so.
+    assert (before.mu_rule, before.scale, before.status) == ("given", "nn", "shattered")
     assert shapely.equals_exact(before.geometry, after.geometry, 0.0)
     # mu=1 is the paper's threshold test on the nearest-neighbour radius.
     keep = d.face_mu <= 1.0

@@ -409,7 +409,8 @@ def test_hemisphere_spread_refused_but_by_works():
     with pytest.raises(ExtentError, match="by="):
         gdf.soid.outline(mu=1.0)
     out = gdf.soid.outline(mu=1.0, by="c")
-    assert (out.status == "ok").all() and (out.n_parts == 1).all()
+    # four points a group: an outline, honestly marked as a guess
+    assert (out.status == "few_points").all() and (out.n_parts == 1).all()
     assert len(set(out.attrs["soid_geo"]["working_crs"].values())) == 3  # one centre each
 
 

@@ -152,7 +152,7 @@ def test_lonlat_beyond_a_hemisphere_empties_the_group_only(run, make_layer):
     res, _ = run("soid:outline", {"INPUT": layer, "GROUP_FIELD": "g", "AUTO_MU": False,
                                   "OUTPUT": "TEMPORARY_OUTPUT"})  # fmt: skip
     feats = {f["g"]: f for f in features(res["OUTPUT"])}
-    assert feats["local"]["status"] == "ok" and feats["local"]["n_parts"] == 1
+    assert feats["local"]["status"] == "few_points" and feats["local"]["n_parts"] == 1
     status = feats["world"]["status"]
     assert status.startswith("empty:") and "hemisphere" in status
     # in QGIS's words: the dialog's group field, or the Reproject layer algorithm
