@@ -258,7 +258,7 @@ def gap_share(tri_xy):
     --------
     >>> t = np.array([[[0, 0], [1, 0], [0, 1]]] * 9 + [[[0, 0], [100, 0], [0, 100]]], float)
     >>> round(gap_share(t), 3)
-    0.998
+    0.999
     """
     if len(tri_xy) == 0:
         return 0.0
