@@ -57,6 +57,7 @@ from .soid_geo_core import Diagram, conformal_proj_string, schema
 from .soid_geo_core.errors import CRSError, ExtentError, InvalidPointsError, SoidError
 from .soid_geo_core.lonlat import planar_measures
 from .soid_geo_core.messages import speaking
+from .soid_geo_core.ranges import AOO_CRS, eoo_aoo
 from .soid_geo_core.tuning import DEFAULT_OUTLIER_FACTOR
 
 HERE = os.path.dirname(__file__)
@@ -74,6 +75,7 @@ __all__ = [
     "triangles_wkb",
     "geometries_from_wkb",
     "Measurer",
+    "range_measures",
     "key_fields",
     "schema_fields",
     "group_label",
@@ -574,6 +576,44 @@ class Measurer:
         return out
 
 
+def range_measures(xy, crs, context, aoo_cell, aoo_grid):
+    """``{eoo_km2, aoo_km2}`` of one group's points (IUCN Red List criterion B).
+
+    The core's rules (:func:`soid_geo_core.ranges.eoo_aoo`: hull on the
+    sphere, grid origin, EOO raised to the AOO) with QGIS's geodesy: the
+    points into WGS 84 and the grid's World Cylindrical Equal Area
+    (ESRI:54034) by QgsCoordinateTransform, the hull's area by QgsDistanceArea
+    on the WGS 84 ellipsoid (GeographicLib's geodesic polygon area, the
+    number pyproj's ``Geod`` gives the accessor).  Null without a CRS.
+
+    Raises
+    ------
+    ExtentError
+        The points do not lie within one hemisphere.
+    """
+    if crs_is_undefined(crs) or len(xy) == 0:
+        return {"eoo_km2": None, "aoo_km2": None}
+    tc = context.transformContext()
+    wgs = QgsCoordinateReferenceSystem("EPSG:4326")
+    cea = QgsCoordinateReferenceSystem(AOO_CRS)
+    ll = transform_array(QgsCoordinateTransform(crs, wgs, tc), np.asarray(xy, dtype=float))
+    to_cea = QgsCoordinateTransform(wgs, cea, tc)
+    da = QgsDistanceArea()
+    da.setSourceCrs(wgs, tc)
+    da.setEllipsoid("EPSG:7030")  # WGS 84
+
+    def to_grid(lon, lat):
+        g = transform_array(to_cea, np.column_stack([lon, lat]))
+        return g[:, 0], g[:, 1]
+
+    def area(lon, lat):
+        ring = [QgsPointXY(float(a), float(b)) for a, b in zip(lon, lat)]  # hull vertices only
+        return da.measureArea(QgsGeometry.fromPolygonXY([ring]))
+
+    eoo, aoo, _ = eoo_aoo(ll, to_grid, area, aoo_cell=aoo_cell, aoo_grid=aoo_grid)
+    return {"eoo_km2": eoo, "aoo_km2": aoo}
+
+
 # -- fields ------------------------------------------------------------------
 
 
@@ -852,8 +892,10 @@ class SoidAlgorithm(QgsProcessingAlgorithm):
                 raise QgsProcessingException(self.refusal(name, value)) from None
         diagram = Diagram(tiny)
         for name, value in reconstruct_options.items():
-            # grow / smooth are check boxes (always valid), applied after reconstruct
-            if value is None or (name == "mu" and value == "auto") or name in ("grow", "smooth"):
+            # grow / smooth / ranges (soid:outline's block) are checked where they are
+            # read and applied after reconstruct
+            if value is None or (name == "mu" and value == "auto") or name in getattr(
+                    self, "CARTO", ()):
                 continue
             try:
                 diagram.reconstruct(**{name: value})

@@ -26,7 +26,16 @@ import numpy as np
 
 from .errors import ExtentError, InvalidParameterError
 
-__all__ = ["spherical_hull", "occupied_cells", "validate_cell"]
+__all__ = ["spherical_hull", "occupied_cells", "validate_cell", "check_grid", "eoo_aoo",
+           "AOO_CRS", "AOO_GRIDS", "DEFAULT_AOO_CELL"]
+
+#: Equal-area CRS of the AOO grid (World Cylindrical Equal Area).
+AOO_CRS = "ESRI:54034"
+#: ``aoo_grid`` values: the grid with its origin at (0, 0) of :data:`AOO_CRS`,
+#: or the minimum over 4 x 4 grids shifted by a quarter cell.
+AOO_GRIDS = ("fixed", "min")
+#: The IUCN's cell size for species AOO, metres.
+DEFAULT_AOO_CELL = 2000.0
 
 
 def validate_cell(cell):
@@ -38,6 +47,55 @@ def validate_cell(cell):
     if not (np.isfinite(c) and c > 0):
         raise InvalidParameterError(f"aoo_cell must be a cell size > 0 in metres, got {cell!r}")
     return c
+
+
+def check_grid(aoo_grid):
+    """``aoo_grid`` if it is one of :data:`AOO_GRIDS`, else :class:`InvalidParameterError`."""
+    if aoo_grid not in AOO_GRIDS:
+        raise InvalidParameterError(
+            f"aoo_grid must be one of {', '.join(AOO_GRIDS)}, got {aoo_grid!r}")
+    return aoo_grid
+
+
+def eoo_aoo(lonlat, to_grid, polygon_area, *, aoo_cell=DEFAULT_AOO_CELL, aoo_grid="fixed"):
+    """``(eoo_km2, aoo_km2, aoo_cells)`` of lon/lat records; the shells supply the geodesy.
+
+    The rules live here, once, for the accessor (pyproj) and the QGIS plugin
+    (QgsCoordinateTransform, QgsDistanceArea): the hull on the sphere, the
+    grid and its origin, and the IUCN guidelines' "an EOO below the AOO is
+    raised to the AOO".
+
+    Parameters
+    ----------
+    lonlat : (n, 2) array_like
+        Degrees (WGS 84); rows with a non-finite value are left out.
+    to_grid : callable
+        ``(lon, lat) -> (x, y)`` in :data:`AOO_CRS`, metres.
+    polygon_area : callable
+        ``(lon, lat) -> m^2``: geodesic area of the polygon with these vertices.
+    aoo_cell : float, default 2000
+        Cell size, metres.
+    aoo_grid : {"fixed", "min"}, default "fixed"
+
+    Examples
+    --------
+    >>> ll = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+    >>> plate = lambda lon, lat: (lon * 111e3, lat * 111e3)  # a stand-in projection
+    >>> eoo_aoo(ll, plate, lambda lon, lat: 6.2e9, aoo_cell=2000.0)
+    (6200.0, 12.0, 3)
+    """
+    cell = validate_cell(aoo_cell)
+    check_grid(aoo_grid)
+    ll = np.asarray(lonlat, dtype=float).reshape(-1, 2)
+    ll = ll[np.isfinite(ll).all(axis=1)]
+    if len(ll) == 0:
+        return float("nan"), float("nan"), 0
+    x, y = to_grid(ll[:, 0], ll[:, 1])
+    cells = occupied_cells(x, y, cell, shifts=1 if aoo_grid == "fixed" else 4)
+    aoo = cells * cell * cell / 1e6
+    hull = spherical_hull(ll[:, 0], ll[:, 1])
+    eoo = abs(float(polygon_area(ll[hull, 0], ll[hull, 1]))) / 1e6 if len(hull) >= 3 else 0.0
+    return max(eoo, aoo), aoo, cells
 
 
 def _unit_vectors(lon, lat):

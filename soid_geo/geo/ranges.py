@@ -23,19 +23,14 @@ import numpy as np
 import pyproj
 
 from ..core.errors import InvalidParameterError
-from ..core.ranges import occupied_cells, spherical_hull, validate_cell
+from ..core.ranges import AOO_CRS, AOO_GRIDS, DEFAULT_AOO_CELL, check_grid, eoo_aoo
 from .crs import as_crs, to_lonlat
 
 __all__ = ["range_measures", "eoo_aoo_lonlat", "AOO_CRS", "AOO_GRIDS", "DEFAULT_AOO_CELL"]
 
-#: Equal-area CRS of the AOO grid (World Cylindrical Equal Area).
-AOO_CRS = "ESRI:54034"
-#: ``aoo_grid`` values.
-AOO_GRIDS = ("fixed", "min")
-#: The IUCN's cell size for species AOO, metres.
-DEFAULT_AOO_CELL = 2000.0
 _GEOD = pyproj.Geod(ellps="WGS84")
 _TO_CEA = None
+_check_grid = check_grid  # the accessor's name for it
 
 
 def _to_cea():
@@ -45,30 +40,15 @@ def _to_cea():
     return _TO_CEA
 
 
-def _check_grid(aoo_grid):
-    if aoo_grid not in AOO_GRIDS:
-        raise InvalidParameterError(
-            f"aoo_grid must be one of {', '.join(AOO_GRIDS)}, got {aoo_grid!r}")
-    return aoo_grid
-
-
 def eoo_aoo_lonlat(lonlat, *, aoo_cell=DEFAULT_AOO_CELL, aoo_grid="fixed"):
-    """``(eoo_km2, aoo_km2, aoo_cells)`` of lon/lat records (degrees, WGS 84)."""
-    cell = validate_cell(aoo_cell)
-    _check_grid(aoo_grid)
-    ll = np.asarray(lonlat, dtype=float).reshape(-1, 2)
-    ll = ll[np.isfinite(ll).all(axis=1)]
-    if len(ll) == 0:
-        return float("nan"), float("nan"), 0
-    x, y = _to_cea().transform(ll[:, 0], ll[:, 1])
-    cells = occupied_cells(x, y, cell, shifts=1 if aoo_grid == "fixed" else 4)
-    aoo = cells * cell * cell / 1e6
-    hull = spherical_hull(ll[:, 0], ll[:, 1])
-    eoo = 0.0
-    if len(hull) >= 3:
-        area, _ = _GEOD.polygon_area_perimeter(ll[hull, 0], ll[hull, 1])
-        eoo = abs(area) / 1e6
-    return max(eoo, aoo), aoo, cells
+    """``(eoo_km2, aoo_km2, aoo_cells)`` of lon/lat records (degrees, WGS 84).
+
+    :func:`soid_geo.core.ranges.eoo_aoo` with pyproj's transformer into
+    ESRI:54034 and ``Geod`` geodesic polygon areas on the WGS 84 ellipsoid.
+    """
+    return eoo_aoo(lonlat, _to_cea().transform,
+                   lambda lon, lat: _GEOD.polygon_area_perimeter(lon, lat)[0],
+                   aoo_cell=aoo_cell, aoo_grid=aoo_grid)
 
 
 def range_measures(data, *, crs=None, aoo_cell=DEFAULT_AOO_CELL, aoo_grid="fixed"):

@@ -13,6 +13,7 @@ from qgis.core import (
     QgsProcessingOutputNumber,
     QgsProcessingParameterBoolean,
     QgsProcessingParameterDefinition,
+    QgsProcessingParameterEnum,
     QgsProcessingParameterFeatureSink,
     QgsProcessingParameterNumber,
     QgsProcessingUtils,
@@ -37,6 +38,7 @@ from ..common import (
     outline_geometry,
     plugin_version,
     points_wkb,
+    range_measures,
     read_points,
     schema_fields,
     triangles_wkb,
@@ -44,7 +46,10 @@ from ..common import (
 )
 from ..lonlat import lonlat_multipolygon, midpoints
 from ..soid_geo_core import Diagram, schema
+from ..soid_geo_core.cartography import DEFAULT_SMOOTH
+from ..soid_geo_core.errors import InvalidParameterError
 from ..soid_geo_core.messages import MESSAGES, render_template
+from ..soid_geo_core.ranges import AOO_GRIDS, DEFAULT_AOO_CELL, validate_cell
 from ..soid_geo_core.tuning import AUTO_MIN_HOLE, AUTO_MIN_PART
 
 FAST = QgsFeatureSink.FastInsert
@@ -80,6 +85,14 @@ points, all on a line, no triangle kept at this mu...). A bad group does not sto
 the run, unless <b>Stop on a group that fails</b> (advanced) is ticked: then nothing
 is written. A lon/lat part crossing the antimeridian is split there; one around a
 pole is closed along it.</p>
+<p><b>Cartographic outline and range measures</b>: <i>Grow</i> pushes the outline
+out by the offset that makes its area unbiased (or by <i>a distance</i>, or by
+<i>local spacings</i>), never merging parts or closing holes; <i>Smooth</i> gives a
+smooth boundary with at most half the vertices (<i>width</i> in local spacings).
+<i>Add EOO and AOO</i> adds <code>eoo_km2</code> (extent of occurrence: geodesic area
+of the points' convex hull) and <code>aoo_km2</code> (area of occupancy: occupied
+cells of an equal-area grid, <i>AOO grid cell size</i>, 2 km by default), as
+IUCN Red List criterion B reports them.</p>
 <p>Optional outputs: the points with their part id (<code>part_id</code>, -1 when
 outside), the kept Delaunay triangles (<code>part_id</code>, and <code>face_mu</code>:
 the triangle is kept for every mu &ge; it), and the irregularities as points
@@ -97,8 +110,17 @@ class OutlineAlgorithm(SoidAlgorithm):
     AUTO_MU = "AUTO_MU"
     MIN_HOLE = "MIN_HOLE"
     MIN_PART = "MIN_PART"
+    # Cartographic outline and range measures (#18), one block of their own.
     GROW = "GROW"
+    GROW_DISTANCE = "GROW_DISTANCE"
+    GROW_SPACINGS = "GROW_SPACINGS"
     SMOOTH = "SMOOTH"
+    SMOOTH_WIDTH = "SMOOTH_WIDTH"
+    RANGES = "RANGES"
+    AOO_CELL = "AOO_CELL"
+    AOO_GRID = "AOO_GRID"
+    #: The core's option names of this block (taken out of the reconstruction's).
+    CARTO = ("grow", "smooth", "ranges", "aoo_cell", "aoo_grid")
     STOP_ON_GROUP_ERROR = "STOP_ON_GROUP_ERROR"
     OUTPUT = "OUTPUT"
     OUTPUT_LABELS = "OUTPUT_LABELS"
@@ -172,20 +194,7 @@ class OutlineAlgorithm(SoidAlgorithm):
                 )
             )
             self.addParameter(p)
-        for name, text, help_text in (
-            (self.GROW, "Grow the outline so its area is unbiased",
-             "The exact outline runs through the outermost points, inside the true "
-             "boundary. Push it outward by the local offset that makes the area unbiased "
-             "(about half a Delaunay triangle per boundary point), capped at 0.45 of the gap "
-             "to any other boundary: parts never merge, holes never close."),
-            (self.SMOOTH, "Smooth the outline",
-             "A smooth boundary (Gaussian along the rings, one local spacing wide) with about "
-             "half the vertices; every part and hole kept, every covered point still "
-             "covered. Combines with growing."),
-        ):  # fmt: skip
-            p = QgsProcessingParameterBoolean(name, self.tr(text), defaultValue=False)
-            p.setHelp(self.tr(help_text))
-            self.addParameter(p)
+        self._add_carto_parameters()
         self.add_diagram_parameters()
         # A failing group (too few points, over a hemisphere...) is an empty row with its
         # reason by default, as in Python and the CLI; this makes it fatal (CLI -strict).
@@ -224,6 +233,107 @@ class OutlineAlgorithm(SoidAlgorithm):
         self.addOutput(QgsProcessingOutputNumber(self.MU_USED, self.tr("mu used (largest)")))
         self.addOutput(QgsProcessingOutputNumber(self.N_PARTS, self.tr("Number of parts")))
         self.addOutput(QgsProcessingOutputNumber(self.N_HOLES, self.tr("Number of holes")))
+
+    def _add_carto_parameters(self):
+        """The block of #18: grow, smooth (with their amounts), EOO and AOO."""
+        for name, text, help_text in (
+            (self.GROW, "Grow the outline so its area is unbiased",
+             "The exact outline runs through the outermost points, inside the true "
+             "boundary. Push it outward by the local offset that makes the area unbiased "
+             "(about half a Delaunay triangle per boundary point), capped at 0.45 of the gap "
+             "to any other boundary: parts never merge, holes never close."),
+        ):  # fmt: skip
+            p = QgsProcessingParameterBoolean(name, self.tr(text), defaultValue=False)
+            p.setHelp(self.tr(help_text))
+            self.addParameter(p)
+        for name, text, help_text in (
+            (self.GROW_DISTANCE, "Grow by a distance (working-frame units)",
+             "Optional: grow by this distance instead of the unbiased offset (metres for a "
+             "lon/lat layer, whose working frame is a stereographic projection in metres; "
+             "layer units otherwise). Setting it grows the outline. Still capped by the gaps."),
+            (self.GROW_SPACINGS, "Grow by local spacings",
+             "Optional: grow by this many local spacings (sqrt of twice the mean area of the "
+             "Delaunay triangles at each boundary point; scale-free). Setting it grows the "
+             "outline. Not together with a distance."),
+        ):  # fmt: skip
+            p = QgsProcessingParameterNumber(
+                name, self.tr(text), QgsProcessingParameterNumber.Double, optional=True,
+                minValue=0.0)
+            p.setHelp(self.tr(help_text))
+            self.addParameter(p)
+        p = QgsProcessingParameterBoolean(self.SMOOTH, self.tr("Smooth the outline"),
+                                          defaultValue=False)
+        p.setHelp(self.tr(
+            "A smooth boundary (Gaussian along the rings, one local spacing wide) with at most "
+            "half the vertices; every part and hole kept, every covered point still "
+            "covered. Combines with growing."))
+        self.addParameter(p)
+        p = QgsProcessingParameterNumber(
+            self.SMOOTH_WIDTH, self.tr("Smoothing width (local spacings)"),
+            QgsProcessingParameterNumber.Double, optional=True, minValue=0.0)
+        p.setHelp(self.tr(
+            f"Optional: width of the Gaussian in local spacings (above 0; empty: "
+            f"{DEFAULT_SMOOTH:g}). Setting it smooths the outline."))
+        self.addParameter(p)
+        p = QgsProcessingParameterBoolean(
+            self.RANGES, self.tr("Add EOO and AOO (IUCN Red List criterion B)"),
+            defaultValue=False)
+        p.setHelp(self.tr(
+            "Adds eoo_km2 (extent of occurrence: geodesic area of the points' convex hull on "
+            "the sphere, raised to the AOO if smaller) and aoo_km2 (area of occupancy: "
+            "occupied cells of an equal-area grid, ESRI:54034, times the cell area) of each "
+            "group's points. Null for a layer without CRS."))
+        self.addParameter(p)
+        p = QgsProcessingParameterNumber(
+            self.AOO_CELL, self.tr("AOO grid cell size (metres)"),
+            QgsProcessingParameterNumber.Double, defaultValue=DEFAULT_AOO_CELL, minValue=0.0)
+        p.setHelp(self.tr("Side of the AOO grid's cells in metres (above 0; IUCN: 2000)."))
+        self.addParameter(p)
+        p = QgsProcessingParameterEnum(
+            self.AOO_GRID, self.tr("AOO grid position"),
+            options=[self.tr("Fixed origin (0, 0 of ESRI:54034)"),
+                     self.tr("Minimum over 16 grids shifted by a quarter cell")],
+            defaultValue=0)
+        p.setHelp(self.tr(
+            "The cell count depends on where the grid lies: a fixed origin is reproducible "
+            "across assessments; the minimum over shifted grids is what the IUCN guidelines "
+            "suggest to reduce that dependence."))
+        self.addParameter(p)
+
+    def _carto_values(self, parameters, context):
+        """The core's grow / smooth / range options from the block's parameters."""
+        dist = self.optional_double(parameters, self.GROW_DISTANCE, context)
+        spacings = self.optional_double(parameters, self.GROW_SPACINGS, context)
+        if dist is not None and spacings is not None:
+            raise QgsProcessingException(self.tr(
+                f"'{self._label(self.GROW_DISTANCE)}' and '{self._label(self.GROW_SPACINGS)}' "
+                "exclude each other: give one"))
+        if dist is not None:
+            grow = dist
+        elif spacings is not None:
+            grow = f"{spacings!r}x"
+        else:
+            grow = self.parameterAsBoolean(parameters, self.GROW, context) or None
+        width = self.optional_double(parameters, self.SMOOTH_WIDTH, context)
+        if width is not None and not width > 0:
+            raise QgsProcessingException(self.tr(
+                f"'{self._label(self.SMOOTH_WIDTH)}' is {width:g}: it must be above 0, "
+                "or empty"))
+        smooth = width if width is not None else (
+            self.parameterAsBoolean(parameters, self.SMOOTH, context) or None)
+        cell = self.parameterAsDouble(parameters, self.AOO_CELL, context)
+        try:
+            cell = validate_cell(cell)
+        except InvalidParameterError:
+            raise QgsProcessingException(self.tr(
+                f"'{self._label(self.AOO_CELL)}' is {cell:g}: it must be above 0")) from None
+        return {"grow": grow, "smooth": smooth,
+                "ranges": self.parameterAsBoolean(parameters, self.RANGES, context),
+                "aoo_cell": cell,
+                "aoo_grid": AOO_GRIDS[self.parameterAsEnum(parameters, self.AOO_GRID, context)]}
+
+    def _label(self, name):
+        return self.parameterDefinition(name).description()
 
     # -- running ---------------------------------------------------------------
     def process(self, parameters, context, feedback):
@@ -302,13 +412,14 @@ class OutlineAlgorithm(SoidAlgorithm):
             "min_part": self.optional_double(parameters, self.MIN_PART, context),
         }
         # Cartographic options ride along; group() takes them out again.
-        recon["grow"] = self.parameterAsBoolean(parameters, self.GROW, context) or None
-        recon["smooth"] = self.parameterAsBoolean(parameters, self.SMOOTH, context) or None
+        recon.update(self._carto_values(parameters, context))
         return self.diagram_options(parameters, context), recon
 
     def _sinks(self, parameters, context, source, keys, group_field, measurer, crs):
         by = [group_field] if group_field else None
-        fields = schema_fields(schema.outline_columns(by, planar=measurer.planar), keys)
+        ranges = self.parameterAsBoolean(parameters, self.RANGES, context)
+        fields = schema_fields(schema.outline_columns(by, planar=measurer.planar, ranges=ranges),
+                               keys)
         sink, dest = self.parameterAsSink(
             parameters, self.OUTPUT, context, fields, QgsWkbTypes.MultiPolygon, crs
         )
@@ -347,6 +458,9 @@ class _Run:
 
     def provenance(self, parameters, source):
         params = {k: self.recon[k] for k in ("mu", "min_hole", "min_part")}
+        params.update({k: self.recon[k] for k in ("grow", "smooth") if self.recon[k]})
+        if self.recon["ranges"]:
+            params.update({k: self.recon[k] for k in ("ranges", "aoo_cell", "aoo_grid")})
         params.update(self.dopts, by=self.group_field)
         if self.data.n_skipped:
             self.notes.append(f"{self.data.n_skipped} feature(s) without geometry left out")
@@ -372,9 +486,13 @@ class _Run:
             self.working[label] = proj or ("planar (no CRS)" if crs_is_undefined(self.crs)
                                            else self.crs.authid() or "layer CRS")
             diagram = Diagram(work, **self.dopts)
-            carto = {k: recon[k] for k in ("grow", "smooth") if recon.get(k)}
+            carto = {k: recon[k] for k in ("grow", "smooth") if recon.get(k) is not None}
             result = diagram.reconstruct(
-                **{k: v for k, v in recon.items() if k not in ("grow", "smooth")})
+                **{k: v for k, v in recon.items() if k not in alg.CARTO})
+            ranges = {}
+            if recon["ranges"]:  # of all the group's points, as the accessor
+                ranges = range_measures(xy, self.crs, self.context, recon["aoo_cell"],
+                                        recon["aoo_grid"])
             rings, rxy = result.rings, xy
             if result.n_parts and carto:
                 # Grown / smoothed in the working plane, back to the layer's CRS.
@@ -390,7 +508,8 @@ class _Run:
             self.failed.append(f"{label}: {status}")
             mu = None if recon["mu"] == "auto" else recon["mu"]
             self._outline_row(prefix, mu, len(idx), skipped, 0, 0, multipolygon([], xy),
-                              Measurer.empty(self.measurer.planar), {}, status)  # fmt: skip
+                              Measurer.empty(self.measurer.planar), {}, status,
+                              {"eoo_km2": None, "aoo_km2": None})  # fmt: skip
             if alg.OUTPUT_LABELS in self.sinks:
                 self._write_labels(idx, np.full(len(idx), -1))
             return self.failed[-1]
@@ -411,7 +530,7 @@ class _Run:
         irr = dict(irr, mu_rule=result.mu_rule, covered=result.covered,
                    n_outliers=result.n_outliers)
         self._outline_row(prefix, float(result.mu), len(idx), skipped, result.n_parts,
-                          result.n_holes, geom, measures, irr, status)  # fmt: skip
+                          result.n_holes, geom, measures, irr, status, ranges)  # fmt: skip
         self.mus.append(float(result.mu))
         self.n_parts += result.n_parts
         self.n_holes += result.n_holes
@@ -430,15 +549,16 @@ class _Run:
             self._write_irregularities(idx, xy, result, prefix)
 
     def _outline_row(self, prefix, mu, n_points, skipped, n_parts, n_holes, geom, measures,
-                     irr, status):  # fmt: skip
+                     irr, status, ranges):  # fmt: skip
         values = dict(measures, mu=mu, n_points=n_points, n_skipped=skipped, n_parts=n_parts,
-                      n_holes=n_holes, status=status)  # fmt: skip
+                      n_holes=n_holes, status=status, **ranges)  # fmt: skip
         for name in ("n_free", "n_nonman", "n_uncov", "n_outliers"):
             values[name] = int(irr.get(name, 0))
         values["covered"] = float(irr.get("covered", 0.0))
         values["mu_rule"] = irr.get("mu_rule", "given" if mu is not None else "auto")
         by = [self.group_field] if self.group_field else None
-        names = [n for n, _ in schema.outline_columns(by, planar=self.measurer.planar)]
+        names = [n for n, _ in schema.outline_columns(by, planar=self.measurer.planar,
+                                                      ranges=self.recon["ranges"])]
         attrs = prefix + [values[n] for n in names[len(prefix):]]
         self._add(self.alg.OUTPUT, [(geom, attrs)])
 
