@@ -9,7 +9,11 @@ For each size (the benchmark points of benchmarks/data.py, UTM and lon/lat):
 * the saved page: ``ex.save()`` time and size, then in Debian's chromium
   (headless, offline): load until the first frame, and a slider move until
   the new region is drawn and finished on the GPU (``gl.finish()``), median
-  and worst of 12 moves, measured inside the page.
+  and worst of 12 moves, measured inside the page; a pan (the view changes,
+  so the page's two layers, every pixel's face rank and the points, are
+  drawn again); and where a frame's time goes (``api.profile``: the GPU
+  waited for after each stage; the stages then add up to a little more than
+  a frame does unprofiled).
 
 Headless chromium here has no GPU (``--disable-gpu``: SwiftShader, WebGL on
 the CPU), so the browser figures are an upper bound for a machine with one.
@@ -42,6 +46,26 @@ MOVE = """async (mu) => {
   e.setMu(mu);
   while (!(e.drawn() > t0)) await new Promise((r) => requestAnimationFrame(r));
   return e.finish() - t0;
+}"""
+# a pan (the view changes: the rank and points layers are drawn again)
+PAN = """async (dx) => {
+  const e = window.soidExplorers[0], v = e.view();
+  const t0 = performance.now();
+  const w = v.w / v.scale, h = v.h / v.scale, x = v.cx + dx * w;
+  e.fitWorld([x - w / 2 / 0.92, v.cy - h / 2 / 0.92, x + w / 2 / 0.92, v.cy + h / 2 / 0.92]);
+  while (!(e.drawn() > t0)) await new Promise((r) => requestAnimationFrame(r));
+  return e.finish() - t0;
+}"""
+# where a frame's time goes: the same moves with the GPU waited for after each stage
+STAGES = """async (mu) => {
+  const e = window.soidExplorers[0];
+  e.profile(true);
+  const t0 = performance.now();
+  e.setMu(mu);
+  while (!(e.drawn() > t0)) await new Promise((r) => requestAnimationFrame(r));
+  const out = { ...e.profile(true) };
+  e.profile(false);
+  return out;
 }"""
 
 
@@ -93,10 +117,21 @@ def run(n, repeat, crs, browser=True):
             page.wait_for_function("window.soidExplorers && window.soidExplorers[0].drawn()",
                                    timeout=600_000)
             row["page_load_s"] = time.perf_counter() - t
-            moves = [page.evaluate(MOVE, float(mu)) / 1000
-                     for mu in rng.permutation(np.geomspace(0.8, 1.6, 12))]
+            mus = rng.permutation(np.geomspace(0.8, 1.6, 12))
+            moves = [page.evaluate(MOVE, float(mu)) / 1000 for mu in mus]
             row["browser_move_median_s"] = statistics.median(moves)
             row["browser_move_max_s"] = max(moves)
+            row["browser_moves_s"] = moves
+            pans = [page.evaluate(PAN, dx) / 1000 for dx in (0.05, -0.05, 0.05, -0.05)]
+            row["browser_pan_median_s"] = statistics.median(pans)
+            stages = [page.evaluate(STAGES, float(mu)) for mu in mus[:4]]
+            row["move_stages_ms"] = {k: statistics.median(s[k] for s in stages)
+                                     for k in stages[0]}
+            page.evaluate("window.soidExplorers[0].profile(true)")
+            page.evaluate(PAN, 0.05)
+            row["pan_stages_ms"] = page.evaluate(
+                "(() => { const e = window.soidExplorers[0], s = { ...e.profile(true) };"
+                " e.profile(false); return s; })()")
             b.close()
     return row
 
@@ -117,13 +152,18 @@ def main():
     if args.kernel_only:
         return
     print("\n| points | explore() returns | kernel: new mu | save() | page | page load "
-          "| slider move in the browser (median / worst) |")
-    print("| --- | --- | --- | --- | --- | --- | --- |")
+          "| slider move in the browser (median / worst) | pan |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- |")
     for r in rows:
         print(f"| {r['n']:,} | {r['explore_s']:.2f} s | {r['kernel_move_s']:.2f} s | "
               f"{r['save_s']:.1f} s | {r['page_mb']:.0f} MB | {r['page_load_s']:.1f} s | "
               f"{r['browser_move_median_s'] * 1000:.0f} / "
-              f"{r['browser_move_max_s'] * 1000:.0f} ms |")
+              f"{r['browser_move_max_s'] * 1000:.0f} ms | "
+              f"{r['browser_pan_median_s'] * 1000:.0f} ms |")
+    for r in rows:
+        for what in ("move", "pan"):
+            st = ", ".join(f"{k} {v:.0f} ms" for k, v in r[f"{what}_stages_ms"].items())
+            print(f"- {r['n']:,} points, a {what}: {st}")
     if args.json:
         Path(args.json).write_text(json.dumps(rows, indent=1))
 

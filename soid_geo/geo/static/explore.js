@@ -111,16 +111,32 @@ void main() {
   vec2 p = vec2(gl_VertexID == 1 ? 3.0 : -1.0, gl_VertexID == 2 ? 3.0 : -1.0);
   gl_Position = vec4(p, 0.0, 1.0);
 }`;
+// The stroke is the region's edge in pixels (a pixel whose neighbour at
+// u_step differs), so its cost does not grow with the boundary: at 1M points
+// and mu 0.8 the boundary has 790k edges, 7.5 s of lines in software WebGL.
 const FS_FULL = `#version 300 es
 precision highp float; precision highp int; precision highp usampler2D;
 uniform highp usampler2D u_rank; uniform sampler2D u_points; uniform uint u_r;
-uniform vec4 u_colour; out vec4 colour;
+uniform int u_step; uniform vec4 u_colour; uniform vec4 u_stroke; out vec4 colour;
+bool kept(ivec2 p) {
+  ivec2 top = textureSize(u_rank, 0) - 1;
+  return texelFetch(u_rank, clamp(p, ivec2(0), top), 0).r < u_r;
+}
 void main() {
   ivec2 px = ivec2(gl_FragCoord.xy);
+  bool in0 = kept(px);
+  if (in0 != kept(px + ivec2(u_step, 0)) || in0 != kept(px - ivec2(u_step, 0)) ||
+      in0 != kept(px + ivec2(0, u_step)) || in0 != kept(px - ivec2(0, u_step))) {
+    colour = vec4(u_stroke.rgb * u_stroke.a, u_stroke.a);
+    return;
+  }
   vec4 under = texelFetch(u_points, px, 0);
-  float k = texelFetch(u_rank, px, 0).r < u_r ? u_colour.a : 0.0;
+  float k = in0 ? u_colour.a : 0.0;
   colour = vec4(u_colour.rgb * k, k) + under * (1.0 - k);
 }`;
+// Below this many boundary edges each is also drawn as a line, so that a
+// hole or a sliver thinner than a pixel still shows.
+const LINE_LIMIT = 20000;
 
 function program(gl, vs, fs) {
   const p = gl.createProgram();
@@ -202,7 +218,7 @@ class MapView {
     gl.bindVertexArray(null);
     this.faces = { vao, n: m };
     this.edges = edges;
-    this.scratch = new Uint32Array(edges.v.length);
+    this.scratch = new Uint32Array(2 * LINE_LIMIT + 2);
     this.boundary = indexed(gl, this.xyBuf, new Uint32Array(0), gl.DYNAMIC_DRAW);
     this.boundaryAt = -1;
     this.nBoundary = 0;
@@ -240,12 +256,14 @@ class MapView {
   selectBoundary(r) {
     // edges with exactly one kept face: lo < r <= hi (integer ranks, exact)
     if (r === this.boundaryAt) return;
+    // (more than LINE_LIMIT: none drawn as lines, the pixels' stroke alone)
     const { v, lo, hi } = this.edges, out = this.scratch;
-    const end = upperBound(lo, r - 1);
+    const end = upperBound(lo, r - 1), most = 2 * LINE_LIMIT;
     let k = 0;
-    for (let e = 0; e < end; e++) {
+    for (let e = 0; e < end && k <= most; e++) {
       if (hi[e] >= r) { out[k] = v[2 * e]; out[k + 1] = v[2 * e + 1]; k += 2; }
     }
+    if (k > most) k = 0;
     const gl = this.gl;  // the element buffer binding belongs to the VAO: bind that first
     gl.bindVertexArray(this.boundary.vao);
     gl.bufferData(gl.ELEMENT_ARRAY_BUFFER, out.subarray(0, k), gl.DYNAMIC_DRAW);
@@ -294,6 +312,19 @@ class MapView {
     this.frame = requestAnimationFrame(() => { this.frame = 0; this.drawNow(); });
   }
 
+  stage(name) {
+    // with profiling on (api.profile(true)): the ms since the last stage, the GPU
+    // waited for (a one-pixel read), so each stage's drawing is counted in it
+    if (!this.stages) return;
+    const gl = this.gl, fb = gl.getParameter(gl.READ_FRAMEBUFFER_BINDING);
+    gl.bindFramebuffer(gl.READ_FRAMEBUFFER, null);  // the canvas: RGBA8 whatever is drawn to
+    gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, new Uint8Array(4));
+    gl.bindFramebuffer(gl.READ_FRAMEBUFFER, fb);
+    const now = performance.now();
+    if (name) this.stages[name] = now - this.stageAt;
+    this.stageAt = now;
+  }
+
   drawLayers(view, t) {
     // once per view: every pixel's face rank, and the points (thinned)
     const gl = this.gl;
@@ -305,6 +336,7 @@ class MapView {
     gl.uniform4fv(this.rankProg.loc("u_view"), view);
     gl.bindVertexArray(this.faces.vao);
     gl.drawArrays(gl.TRIANGLES, 0, 3 * this.faces.n);
+    this.stage("rank layer");
     gl.bindFramebuffer(gl.FRAMEBUFFER, t.points.fb);
     gl.clearColor(0, 0, 0, 0);
     gl.clear(gl.COLOR_BUFFER_BIT);
@@ -329,6 +361,7 @@ class MapView {
     gl.uniform1f(this.pointProg.loc("u_size"), size * this.dpr);
     gl.bindVertexArray(this.points.vao);
     gl.drawElements(gl.POINTS, shown, gl.UNSIGNED_INT, 0);
+    this.stage("points layer");
     gl.bindVertexArray(null);
     gl.bindFramebuffer(gl.FRAMEBUFFER, null);
     gl.viewport(0, 0, t.w, t.h);
@@ -342,6 +375,7 @@ class MapView {
     gl.clearColor(0, 0, 0, 0);
     gl.clear(gl.COLOR_BUFFER_BIT);
     if (!this.xyBuf) return;
+    if (this.stages) { this.stages = {}; this.stage(null); }
     // world -> clip: positions are relative to the origin (float32 keeps metres)
     const view = [v.cx - o[0], v.cy - o[1], (2 * v.scale) / this.w, (2 * v.scale) / this.h];
     const W = this.canvas.width, H = this.canvas.height;
@@ -363,17 +397,20 @@ class MapView {
     gl.uniform1i(this.fullProg.loc("u_points"), 1);
     gl.uniform1ui(this.fullProg.loc("u_r"), this.r);
     gl.uniform4fv(this.fullProg.loc("u_colour"), FILL);
+    gl.uniform4fv(this.fullProg.loc("u_stroke"), STROKE);
+    gl.uniform1i(this.fullProg.loc("u_step"), Math.max(1, Math.round(this.dpr)));
     gl.drawArrays(gl.TRIANGLES, 0, 3);
+    this.stage("fill");
     gl.enable(gl.BLEND);
     gl.blendFunc(gl.ONE, gl.ONE_MINUS_SRC_ALPHA);
     gl.useProgram(this.prog.p);
     gl.uniform4fv(this.prog.loc("u_view"), view);
     gl.uniform4fv(this.prog.loc("u_colour"), STROKE);
     this.selectBoundary(this.r);  // binds the boundary's VAO
-    for (const s of [[-0.5, 0], [0.5, 0], [0, -0.5], [0, 0.5]]) {  // one-pixel lines: ~2 px wide
-      gl.uniform2f(this.prog.loc("u_shift"), (s[0] * 2 * this.dpr) / W, (s[1] * 2 * this.dpr) / H);
-      gl.drawElements(gl.LINES, 2 * this.nBoundary, gl.UNSIGNED_INT, 0);
-    }
+    this.stage("boundary selection");
+    gl.uniform2f(this.prog.loc("u_shift"), 0, 0);
+    gl.drawElements(gl.LINES, 2 * this.nBoundary, gl.UNSIGNED_INT, 0);
+    this.stage("boundary lines");
     gl.bindVertexArray(null);
     this.drawn = performance.now();
     if (this.onDrawn) this.onDrawn();
@@ -711,6 +748,9 @@ function render({ model, el: root }) {
     setMu: (v) => setMu(v, true), fitWorld: (b) => map.fit(b),
     view: () => ({ ...map.view, w: map.w, h: map.h, origin: spec.origin }),
     drawn: () => map.drawn, basemap: () => map.basemapState,
+    // per-stage ms of the last frame (GPU waited for at each): on for timings only
+    profile: (on) => { map.stages = on ? (map.stages || {}) : null; return map.stages; },
+    boundaryEdges: () => map.nBoundary,
     finish: () => {  // wait for the GPU (a one-pixel read), for timings
       map.gl.readPixels(0, 0, 1, 1, map.gl.RGBA, map.gl.UNSIGNED_BYTE, new Uint8Array(4));
       return performance.now();
