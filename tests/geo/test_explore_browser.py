@@ -68,7 +68,7 @@ def browser(playwright):
 
 
 def watch(page, foreign=()):
-    """Collect the page's console errors and uncaught exceptions.
+    """Collect the page's console errors (WebGL's GL_INVALID_* too) and uncaught exceptions.
 
     Errors logged from a script whose URL contains one of ``foreign`` (the
     Jupyter front end's own bundles: Notebook 7 logs errors of its own while
@@ -78,7 +78,8 @@ def watch(page, foreign=()):
 
     def console(m):
         url = (m.location or {}).get("url", "")
-        if m.type == "error" and not any(f in url for f in foreign):
+        gl_error = "GL_INVALID" in m.text  # WebGL reports misuse as a warning
+        if (m.type == "error" or gl_error) and not any(f in url for f in foreign):
             errors.append(f"{m.text} ({url})")
 
     def uncaught(e):

@@ -406,8 +406,9 @@ class MapView {
     gl.useProgram(this.prog.p);
     gl.uniform4fv(this.prog.loc("u_view"), view);
     gl.uniform4fv(this.prog.loc("u_colour"), STROKE);
-    this.selectBoundary(this.r);  // binds the boundary's VAO
+    this.selectBoundary(this.r);
     this.stage("boundary selection");
+    gl.bindVertexArray(this.boundary.vao);
     gl.uniform2f(this.prog.loc("u_shift"), 0, 0);
     gl.drawElements(gl.LINES, 2 * this.nBoundary, gl.UNSIGNED_INT, 0);
     this.stage("boundary lines");
@@ -618,16 +619,13 @@ function render({ model, el: root }) {
       e++;
     }
   }
-  const byKey = (keys) => {
-    // the order sorting keys (uint32), stable: key * 2^24 + index is exact below 2^53
-    const k = keys.length, tmp = new Float64Array(k);
-    for (let i = 0; i < k; i++) tmp[i] = keys[i] * 16777216 + i;
-    tmp.sort();
-    const order = new Uint32Array(k);
-    for (let j = 0; j < k; j++) order[j] = tmp[j] % 16777216;
-    return order;
-  };
-  const eo = byKey(elo);
+  // a counting sort by the lower rank (at most len(thresholds), a face never
+  // kept): linear, where a comparison sort of 3M edges took 3 s
+  const top = thresholds.length + 1, start = new Uint32Array(top + 1);
+  for (let e = 0; e < ne; e++) start[elo[e] + 1]++;
+  for (let i = 0; i < top; i++) start[i + 1] += start[i];
+  const eo = new Uint32Array(ne);
+  for (let e = 0; e < ne; e++) eo[start[elo[e]]++] = e;
   const edges = { v: new Uint32Array(2 * ne), lo: new Uint32Array(ne), hi: new Uint32Array(ne) };
   for (let j = 0; j < ne; j++) {
     const e = eo[j];
