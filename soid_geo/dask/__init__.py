@@ -37,7 +37,8 @@ __all__ = ["outline"]
 
 def outline(ddf, mu=None, *, by=None, min_hole=None, min_part=None, snap=0.0, crs=None,
             explode=False, outlier_factor=DEFAULT_OUTLIER_FACTOR, npartitions=None,
-            grow=None, smooth=None, ranges=False, progress=False):
+            grow=None, smooth=None, ranges=False, aoo_cell=2000.0, aoo_grid="fixed",
+            progress=False):
     """Outline a dask point layer: ``gdf.soid.outline(...)`` beyond one machine.
 
     Parameters
@@ -55,9 +56,14 @@ def outline(ddf, mu=None, *, by=None, min_hole=None, min_part=None, snap=0.0, cr
         Group key column(s): groups are outlined independently, in parallel.
     min_hole, min_part, snap, crs, explode, outlier_factor
         As in :meth:`soid_geo.geo.accessor.SoidAccessor.outline`.
-    grow, smooth, ranges
-        Not supported on dask yet (an :class:`InvalidParameterError` says
-        so): compute the layer and use the accessor.
+    grow, smooth, ranges, aoo_cell, aoo_grid
+        As in the accessor, with ``by=`` (each group is the accessor's row)
+        and with ``mu="auto"`` on one layer (outlined on the client, exactly
+        as the accessor does).  A numeric mu on one layer (the distributed
+        path) refuses them with an :class:`InvalidParameterError`: growing
+        needs the kept faces at the boundary and smoothing every covered
+        point near it, which live spread over the workers (see
+        ``docs/scale.md``).
     npartitions : int, optional
         Partitions to spread the work over: after the key shuffle with
         ``by=`` (default: as the input), the number of spatial partitions
@@ -91,18 +97,17 @@ def outline(ddf, mu=None, *, by=None, min_hole=None, min_part=None, snap=0.0, cr
     >>> out[["n_points", "n_parts", "n_holes", "area", "status"]].values.tolist()
     [[900, 1, 0, 841.0, 'ok']]
     """
-    from ..geo.frames import check_mus, check_options
+    from ..geo.frames import carto_params, check_carto, check_mus, check_options
     from .common import frame_info
     from .parquet import ParquetPoints, is_parquet_source
 
-    for name, value in (("grow", grow), ("smooth", smooth), ("ranges", ranges)):
-        if value not in (None, False):
-            from ..core.errors import InvalidParameterError
-
-            raise InvalidParameterError(
-                f"{name}= is not supported by soid_geo.dask.outline yet: outline with the "
-                f"accessor (ddf.compute().soid.outline({name}=...)) where the layer fits in "
-                "memory")
+    check_carto(grow, smooth, ranges, aoo_cell, aoo_grid)
+    # Only the options in use reach the accessor (and the provenance), as there.
+    carto = {k: v for k, v in (("grow", grow), ("smooth", smooth), ("ranges", ranges))
+             if v not in (None, False)}
+    if ranges:
+        carto.update(aoo_cell=aoo_cell, aoo_grid=aoo_grid)
+    extra = carto_params(grow, smooth, ranges, aoo_cell, aoo_grid)
     if mu is None:  # follow the accessor's default
         import inspect
 
@@ -121,8 +126,16 @@ def outline(ddf, mu=None, *, by=None, min_hole=None, min_part=None, snap=0.0, cr
         geometry, layer_crs, is_series = source.column, source.crs, False
     else:
         geometry, layer_crs, is_series = frame_info(ddf)
-    check_mus(mu)
+    mus = check_mus(mu)
     check_options(snap, outlier_factor, explode, min_hole, min_part)
+    if carto and by is None and any(not isinstance(m, str) for m in mus):
+        from ..core.errors import InvalidParameterError
+
+        names = ", ".join(f"{k}=" for k in carto if k in ("grow", "smooth", "ranges"))
+        raise InvalidParameterError(
+            f"{names} with a numeric mu on one layer is not supported by "
+            "soid_geo.dask.outline yet: use mu='auto' (outlined on the client), by=, or "
+            f"the accessor (ddf.compute().soid.outline({names.split(',')[0]}...))")
     options = {"min_hole": min_hole, "min_part": min_part, "snap": snap, "crs": crs,
                "explode": explode, "outlier_factor": outlier_factor}
     if by is not None:
@@ -137,8 +150,9 @@ def outline(ddf, mu=None, *, by=None, min_hole=None, min_part=None, snap=0.0, cr
             )
         keys = group_keys(ddf, by, geometry)
         return outline_groups(ddf, geometry, layer_crs, by, keys, mu, options,
-                              npartitions=npartitions, progress=progress)
+                              npartitions=npartitions, progress=progress, carto=carto,
+                              extra=extra)
     from .layer import outline_layer
 
     return outline_layer(ddf if source is None else source, geometry, layer_crs, mu, options,
-                         npartitions=npartitions, progress=progress)
+                         npartitions=npartitions, progress=progress, carto=carto)

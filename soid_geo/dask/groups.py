@@ -45,7 +45,7 @@ def _outline_partition(part, geometry, crs, keys, kwargs):
 
 
 def outline_groups(ddf, geometry, crs, by, keys, mu, options, npartitions=None,
-                   progress=False):
+                   progress=False, carto=None, extra=None):
     """Outline each group of ``ddf`` (keys ``keys``) as ``gdf.soid.outline(by=keys)``.
 
     Parameters
@@ -67,6 +67,9 @@ def outline_groups(ddf, geometry, crs, by, keys, mu, options, npartitions=None,
         Partitions after the shuffle (default: as the input).
     progress : bool
         Show dask's progress bar while the groups are outlined.
+    carto, extra : dict, optional
+        The grow / smooth / range keywords in use (passed to the accessor)
+        and their provenance entries.
 
     Returns
     -------
@@ -77,7 +80,7 @@ def outline_groups(ddf, geometry, crs, by, keys, mu, options, npartitions=None,
     # dask-geopandas' conversion (dask-geopandas issue #256)
     shuffled = ddf.shuffle(on=keys, npartitions=npartitions or ddf.npartitions,
                            shuffle_method="tasks")
-    kwargs = dict(options, mu=mu)
+    kwargs = dict(options, mu=mu, **(carto or {}))
     tasks = [dask.delayed(_outline_partition)(p, geometry, crs, keys, kwargs)
              for p in shuffled.to_delayed()]
     from .layer import Settings, persist
@@ -99,5 +102,6 @@ def outline_groups(ddf, geometry, crs, by, keys, mu, options, npartitions=None,
         out = out.sort_values(keys, na_position="last", kind="stable").reset_index(drop=True)
     else:
         out = frames[0].reset_index(drop=True)
-    out.attrs = provenance_attrs("outline", outline_params(mu, by, **options), crs, working, notes)
+    params = dict(outline_params(mu, by, **options), **(extra or {}))
+    out.attrs = provenance_attrs("outline", params, crs, working, notes)
     return out

@@ -265,7 +265,8 @@ def _working_frame(stats, source_crs, crs, exts):
 # the orchestration
 
 
-def outline_layer(ddf, geometry, crs, mu, options, npartitions=None, progress=False):
+def outline_layer(ddf, geometry, crs, mu, options, npartitions=None, progress=False,
+                  carto=None):
     """``gdf.soid.outline(mu, **options)`` for one huge point set (no ``by=``).
 
     ``ddf`` is a dask-geopandas collection or a :class:`.parquet.ParquetPoints`
@@ -273,6 +274,10 @@ def outline_layer(ddf, geometry, crs, mu, options, npartitions=None, progress=Fa
     """
     global LAST_REPORT
     from .parquet import ParquetPoints, read_chunk
+
+    # grow / smooth / ranges only ever reach here with mu="auto" (the caller
+    # refuses them with a numeric mu): the client's accessor applies them.
+    client_options = dict(options, **(carto or {}))
 
     Settings.progress = bool(progress)
     mus = check_mus(mu)
@@ -301,7 +306,7 @@ def outline_layer(ddf, geometry, crs, mu, options, npartitions=None, progress=Fa
     if n_skipped:
         notes.append(f"{n_skipped} row(s) with a null or empty geometry skipped")
     if n_points < 3:
-        return _on_client(ddf, mu, options)
+        return _on_client(ddf, mu, client_options)
     if any(isinstance(m, str) for m in mus):
         # mu="auto" chooses with a robust scale (core.robust: each point's 5th
         # neighbour, gross outliers against the layer's median, the whole
@@ -313,7 +318,7 @@ def outline_layer(ddf, geometry, crs, mu, options, npartitions=None, progress=Fa
                         "client (one process); give a numeric mu to spread it over the "
                         "cluster", n_points)
         LAST_REPORT = {"on_client": True, "n_points": n_points}
-        return _on_client(ddf, mu, options)
+        return _on_client(ddf, mu, client_options)
     clock("seconds_read")
 
     working, caught = _working_frame(stats, source_crs, options["crs"], frames)
@@ -347,7 +352,7 @@ def outline_layer(ddf, geometry, crs, mu, options, npartitions=None, progress=Fa
     summaries = dask.compute(*[dask.delayed(part_summary)(p, tuple(offset)) for p in parts])
     hull = _global_hull(summaries)
     if hull is None:  # collinear or (nearly) so: the core decides, on the client
-        return _on_client(ddf, mu, options)
+        return _on_client(ddf, mu, client_options)
     grid, h = _grid(summaries, offset, float(options["snap"]))
     # the core's frame for its triangulations: unit, rounding scale, duplicate grid
     from ..core.diagram import DUPLICATE_TOLERANCE

@@ -112,6 +112,8 @@ from . import antimeridian
 from .crs import as_crs, working_frame
 from .frames import (
     MULTIPOINT,
+    carto_params,
+    check_carto,
     check_group_columns,
     check_mus,
     check_options,
@@ -575,20 +577,6 @@ def _same_plane(grp):
     return grp.frame is not None and grp.frame.kind in ("planar", "projected")
 
 
-def _check_carto(grow, smooth, ranges, aoo_cell, aoo_grid):
-    """The grow / smooth / range options, checked (the core's own messages)."""
-    from ..core.cartography import parse_grow, parse_smooth
-    from ..core.ranges import validate_cell
-    from .ranges import _check_grid
-
-    parse_grow(grow)
-    parse_smooth(smooth)
-    if not isinstance(ranges, (bool, np.bool_)):
-        raise InvalidParameterError(f"ranges must be True or False, got {ranges!r}")
-    return {"grow": grow, "smooth": smooth, "ranges": bool(ranges),
-            "aoo_cell": validate_cell(aoo_cell), "aoo_grid": _check_grid(aoo_grid)}
-
-
 def _cartographic(grp, r, carto):
     """``(rings, source coordinates)`` of the grown / smoothed outline, or the exact one."""
     if not carto or not (carto.get("grow") or carto.get("smooth")):
@@ -705,7 +693,7 @@ class PreparedLayer:
         mus = check_mus(mu)
         check_sizes(min_hole, min_part)
         check_options(0.0, None, explode)
-        carto = _check_carto(grow, smooth, ranges, aoo_cell, aoo_grid)
+        carto = check_carto(grow, smooth, ranges, aoo_cell, aoo_grid)
         _check_group_policy(on_group_error)
         inp = self._inp
         if on_group_error == "raise":  # fail before any work on the other groups
@@ -728,11 +716,7 @@ class PreparedLayer:
             columns=cols)
         frame = typed(frame, spec, inp.key_frame)
         out = gpd.GeoDataFrame(frame, geometry=gpd.GeoSeries(geoms, crs=inp.crs), crs=inp.crs)
-        extra: dict = {}
-        if carto["grow"] or carto["smooth"]:
-            extra.update(grow=grow, smooth=smooth)
-        if ranges:
-            extra.update(ranges=True, aoo_cell=carto["aoo_cell"], aoo_grid=aoo_grid)
+        extra = carto_params(grow, smooth, ranges, carto["aoo_cell"], aoo_grid)
         out.attrs = self._attrs("outline", self._params_with(
             mu=mu if not isinstance(mu, (np.ndarray, pd.Series)) else list(mu),
             min_hole=min_hole, min_part=min_part, explode=explode, **extra))
@@ -1132,7 +1116,7 @@ class SoidAccessor:
         check_mus(mu)
         check_options(snap, outlier_factor, explode)
         _check_progress(progress)
-        _check_carto(grow, smooth, ranges, aoo_cell, aoo_grid)
+        check_carto(grow, smooth, ranges, aoo_cell, aoo_grid)
         _check_group_policy(on_group_error)
         return self.prepare(by=by, snap=snap, crs=crs, outlier_factor=outlier_factor).outline(
             mu, min_hole=min_hole, min_part=min_part, explode=explode, progress=progress,

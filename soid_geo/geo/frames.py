@@ -35,6 +35,8 @@ __all__ = [
     "MULTIPOINT",
     "check_mus",
     "check_options",
+    "check_carto",
+    "carto_params",
     "check_sizes",
     "check_point_types",
     "check_group_columns",
@@ -75,6 +77,46 @@ def check_mus(mu: Any, allow_list: bool = True) -> List[Any]:
             raise InvalidMuError("mu list is empty: give at least one mu")
         return values
     return [validate_mu(mu)]
+
+
+def check_carto(grow: Any = None, smooth: Any = None, ranges: Any = False,
+                aoo_cell: Any = 2000.0, aoo_grid: Any = "fixed") -> dict:
+    """The grow / smooth / range options, checked (the core's own messages).
+
+    Examples
+    --------
+    >>> check_carto(grow="0.5x", ranges=True)["aoo_grid"]
+    'fixed'
+    >>> check_carto(aoo_cell=0)
+    Traceback (most recent call last):
+    ...
+    soid_geo.core.errors.InvalidParameterError: aoo_cell must be a cell size > 0 in metres, got 0
+    """
+    from ..core.cartography import parse_grow, parse_smooth
+    from ..core.ranges import check_grid, validate_cell
+
+    parse_grow(grow)
+    parse_smooth(smooth)
+    if not isinstance(ranges, (bool, np.bool_)):
+        raise InvalidParameterError(f"ranges must be True or False, got {ranges!r}")
+    return {"grow": grow, "smooth": smooth, "ranges": bool(ranges),
+            "aoo_cell": validate_cell(aoo_cell), "aoo_grid": check_grid(aoo_grid)}
+
+
+def carto_params(grow: Any, smooth: Any, ranges: Any, aoo_cell: float, aoo_grid: str) -> dict:
+    """The provenance entries of the grow / smooth / range options (only those in use).
+
+    Examples
+    --------
+    >>> carto_params(True, None, False, 2000.0, "fixed")
+    {'grow': True, 'smooth': None}
+    """
+    out: dict = {}
+    if grow or smooth:
+        out.update(grow=grow, smooth=smooth)
+    if ranges:
+        out.update(ranges=True, aoo_cell=float(aoo_cell), aoo_grid=aoo_grid)
+    return out
 
 
 def check_options(snap: Any = 0.0, outlier_factor: Any = None, explode: Any = False,

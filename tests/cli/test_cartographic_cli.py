@@ -51,7 +51,8 @@ def test_bad_values_one_line(tmp_path, args, words):
     assert res.exit_code == 2 and words in res.output and "Traceback" not in res.output
 
 
-def test_dask_says_not_yet():
+def test_dask_says_not_yet_with_a_numeric_mu_on_one_layer():
+    """Its distributed path has no grow / smooth / ranges yet (tests/dask has the rest)."""
     dask_geopandas = pytest.importorskip("dask_geopandas")
     xy = np.mgrid[0:5, 0:5].reshape(2, -1).T.astype(float)
     ddf = dask_geopandas.from_geopandas(
@@ -60,4 +61,4 @@ def test_dask_says_not_yet():
 
     for kw in (dict(grow=True), dict(smooth=True), dict(ranges=True)):
         with pytest.raises(InvalidParameterError, match="not supported by soid_geo.dask"):
-            outline(ddf, **kw)
+            outline(ddf, mu=1.0, **kw)

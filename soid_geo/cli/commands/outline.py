@@ -279,14 +279,21 @@ def outline(ctx, input_path, output, mu, by, min_hole, min_part, snap, outlier_f
         if scheduler is not None or workers is not None:
             extras = [f"--{n}" for n, v in (("grow", grow), ("smooth", smooth),
                                              ("ranges", ranges)) if v]
-            if extras:
+            mus = mu if isinstance(mu, (list, tuple)) else [mu]
+            if extras and by is None and any(not isinstance(m, str) for m in mus):
+                # soid_geo.dask applies them on the client (--mu auto) or per group
+                # (--by); its distributed path for a numeric mu does not have them yet
                 raise CliError(f"{', '.join(extras)}: not supported with --scheduler/--workers "
-                               "yet; run without them", 2, soid_path(ctx))
+                               "and a numeric --mu on one layer yet; use --mu auto or --by, "
+                               "or run without --scheduler/--workers", 2, soid_path(ctx))
+            carto = {"grow": grow, "smooth": smooth, "ranges": ranges}
+            if ranges:
+                carto.update(aoo_cell=aoo_cell, aoo_grid=aoo_grid)
             frame, layer_read = _outline_on_dask(
                 ctx, input_path, scheduler, workers, aux, by=by, layer=layer, where=where,
                 sql=sql, engine=engine, s_srs=s_srs, open_options=open_options, mu=mu,
                 min_hole=min_hole, min_part=min_part, snap=snap, crs=crs, explode=explode,
-                outlier_factor=outlier_factor, progress=progress and not quiet)
+                outlier_factor=outlier_factor, progress=progress and not quiet, **carto)
             if t_srs is not None:
                 if frame.crs is None:
                     raise CliError("-t_srs needs an input CRS; assign one with -s_srs",
