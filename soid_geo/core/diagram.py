@@ -857,6 +857,28 @@ class Diagram:
             self._auto_choice[key] = choice
         return self._auto_choice[key]
 
+    def marks(self, *, mu_min=AUTO_MU_MIN):
+        """The mus a spectrum marks (crit, auto, paper) and the automatic rule and scale.
+
+        ``auto_mu`` is what ``mu="auto"`` chooses (:meth:`auto`), ``auto_rule``
+        why, and ``auto_scale`` its scale: ``"nn"`` puts it on the spectrum's
+        mu axis (the paper's radius), ``"knn"`` on the k-th-neighbour scale
+        (``reconstruct(auto_mu, scale="knn")``).  ``paper_mu`` is the paper's
+        rule, the first regular mu (:meth:`auto_mu`), always on the axis.  The
+        accessor's, the CLI's and QGIS's spectrum columns of the same names.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> rng = np.random.default_rng(0)
+        >>> m = Diagram(rng.uniform(0, 1, (2000, 2))).marks()
+        >>> m["auto_rule"], m["auto_scale"], m["paper_mu"] > m["auto_mu"]
+        ('stable', 'knn', True)
+        """
+        mu, rule, scale = self.auto(mu_min=mu_min)
+        return {"crit_mu": float(self.critical_mu), "auto_mu": float(mu), "auto_rule": rule,
+                "auto_scale": scale, "paper_mu": float(self.auto_mu(mu_min=mu_min))}
+
     def _face_areas(self):
         """Unsigned area of each Delaunay face (cached)."""
         if getattr(self, "_areas", None) is None:

@@ -162,8 +162,11 @@ def outline_columns(by=None, *, planar=False, explode=False, ranges=False):
 def spectrum_columns(by=None):
     """Ordered ``(name, dtype)`` of :meth:`SoidAccessor.spectrum` output.
 
-    One row per (group, mu); ``crit_mu`` and ``auto_mu`` are the group's and
-    repeat on its rows.
+    One row per (group, mu); ``crit_mu``, ``auto_mu`` (what ``mu="auto"``
+    chooses), ``auto_rule`` (why), ``auto_scale`` (``"nn"``: on the rows' mu
+    axis; ``"knn"``: on the k-th-neighbour scale) and ``paper_mu`` (the paper's
+    rule, the first regular mu, on the axis) are the group's
+    (:meth:`soid_geo.Diagram.marks`) and repeat on its rows.
 
     Examples
     --------
@@ -173,7 +176,8 @@ def spectrum_columns(by=None):
     cols = [(k, None) for k in _keys(by)]
     return cols + [("mu", "float64"), ("n_parts", "int64"), ("n_holes", "int64"),
                    ("n_free", "int64"), ("n_nonman", "int64"), ("n_uncov", "int64"),
-                   ("crit_mu", "float64"), ("auto_mu", "float64")]
+                   ("crit_mu", "float64"), ("auto_mu", "float64"), ("auto_rule", "object"),
+                   ("auto_scale", "object"), ("paper_mu", "float64")]
 
 
 def diagram_columns(by=None):

@@ -839,7 +839,7 @@ class PreparedLayer:
                 rec = {k: [v] * len(prof["mu"]) for k, v in zip(inp.keys, grp.key)}
                 rec.update({k: prof[k] for k in ("mu", "n_parts", "n_holes", "n_free",
                                                  "n_nonman", "n_uncov")})
-                rec.update(crit_mu=d.critical_mu, auto_mu=d.auto_mu())
+                rec.update(d.marks())
                 frames.append(pd.DataFrame(rec, columns=[n for n, _ in spec]))
             tick(g, grp)
         frame = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(
@@ -1269,8 +1269,10 @@ class SoidAccessor:
         -------
         pandas.DataFrame
             One row per (group, mu), columns as
-            :func:`soid_geo.core.schema.spectrum_columns`; ``crit_mu`` and
-            ``auto_mu`` repeat on the group's rows.  Groups without a diagram
+            :func:`soid_geo.core.schema.spectrum_columns`; ``crit_mu``,
+            ``auto_mu`` (what ``mu="auto"`` chooses), ``auto_rule``,
+            ``auto_scale`` and ``paper_mu`` (the paper's rule) repeat on the
+            group's rows (:meth:`soid_geo.Diagram.marks`).  Groups without a diagram
             (too few or degenerate points) are left out and listed in
             ``attrs["soid_geo"]["notes"]``.
 
@@ -1283,6 +1285,8 @@ class SoidAccessor:
         ([0.9, 1.0, 1.5], [3, 2, 2], [42, 0, 0], [8, 0, 0])
         >>> s.crit_mu.iloc[0].round(3).item(), s.auto_mu.iloc[0].item()  # 1 is regular
         (0.853, 1.0)
+        >>> s.auto_rule.iloc[0], s.auto_scale.iloc[0], s.paper_mu.iloc[0].item()
+        ('regular', 'nn', 1.0)
         """
         check_options(snap, outlier_factor)
         _check_progress(progress)

@@ -500,8 +500,9 @@ def test_spectrum_table(gpkg):
     assert lines[0].startswith("critical mu:") and lines[1].startswith("auto mu:")
     crit = float(lines[0].split()[-1])
     assert 0 < crit < 2
-    assert lines[2].split() == ["mu", "parts", "holes", "free", "nonman", "uncov"]
-    assert any("<- critical" in ln for ln in lines) and any("auto" in ln for ln in lines[3:])
+    assert lines[2].startswith("paper mu:") and "mu_rule" in lines[1]
+    assert lines[3].split() == ["mu", "parts", "holes", "free", "nonman", "uncov"]
+    assert any("<- critical" in ln for ln in lines) and any("paper" in ln for ln in lines[4:])
     assert r.stderr == ""
 
 
@@ -540,7 +541,7 @@ def test_spectrum_plot(gpkg, outdir):
 def test_spectrum_each_format(input_path, engine):
     r = run("spectrum", input_path, "--engine", engine, "--mus", "1")
     assert r.exit_code == 0, r.output
-    assert r.stdout.splitlines()[3].split()[:3] == ["1.0000", "2", "2"]
+    assert r.stdout.splitlines()[4].split()[:3] == ["1.0000", "2", "2"]
 
 
 # --------------------------------------------------------------------------

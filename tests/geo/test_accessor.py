@@ -334,7 +334,10 @@ def test_spectrum(species_layer):
     d = Diagram(shapely.get_coordinates(
         species_layer.geometry[species_layer.species == "a"].values))
     assert a.crit_mu.iloc[0] == pytest.approx(d.critical_mu)
-    assert a.auto_mu.iloc[0] == pytest.approx(d.auto_mu())
+    auto = d.reconstruct("auto")  # auto_mu: what mu="auto" chooses; paper_mu: the paper's rule
+    assert a.auto_mu.iloc[0] == pytest.approx(auto.mu)
+    assert (a.auto_rule.iloc[0], a.auto_scale.iloc[0]) == (auto.mu_rule, auto.scale)
+    assert a.paper_mu.iloc[0] == pytest.approx(d.auto_mu())
     assert (np.diff(a.mu) > 0).all()
     at = species_layer.soid.spectrum([1.3])
     assert at.n_parts.tolist() == [3]

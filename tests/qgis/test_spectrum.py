@@ -26,10 +26,15 @@ def test_spectrum_table_equals_the_core_profile(run, make_layer, tmp_path, ext):
     for k in COUNTS:
         assert [r[k] for r in rows] == prof[k].tolist(), k
     assert res["CRITICAL_MU"] == pytest.approx(d.critical_mu)
-    assert res["AUTO_MU"] == pytest.approx(d.auto_mu())
+    # auto_mu is what mu="auto" chooses (the outline's mu), paper_mu the paper's rule
+    auto = d.reconstruct("auto")
+    assert res["AUTO_MU"] == pytest.approx(auto.mu)
+    assert res["PAPER_MU"] == pytest.approx(d.auto_mu())
     assert [r["crit_mu"] for r in rows] == pytest.approx([d.critical_mu] * len(rows))
-    assert [r["auto_mu"] for r in rows] == pytest.approx([d.auto_mu()] * len(rows))
-    # the critical and automatic mu are rows of the table
+    assert [r["auto_mu"] for r in rows] == pytest.approx([auto.mu] * len(rows))
+    assert {(r["auto_rule"], r["auto_scale"]) for r in rows} == {(auto.mu_rule, auto.scale)}
+    assert [r["paper_mu"] for r in rows] == pytest.approx([d.auto_mu()] * len(rows))
+    # the critical and the paper's mu are rows of the table
     mus = np.array([r["mu"] for r in rows])
     assert np.isclose(mus, d.critical_mu).any() and np.isclose(mus, d.auto_mu()).any()
     # at the automatic mu the noisy annulus is regular

@@ -39,10 +39,14 @@ region), one row per group and mu, computed from one triangulation per group:
 every mu is a threshold query. The columns are those of soid_geo's accessor and
 command line.</p>
 <p>Each row also carries the group's <b>critical</b> mu (<code>crit_mu</code>: the
-smallest mu at which every point is on a kept triangle) and <b>automatic</b> mu
-(<code>auto_mu</code>: the smallest mu &ge; 1 with no irregularity, outliers left
-out), which "Outline points" uses with automatic mu; both are also rows of the
-table. Plot <code>n_holes</code> against <code>mu</code> to see where false holes
+smallest mu at which every point is on a kept triangle), its <b>automatic</b> mu
+(<code>auto_mu</code>: what "Outline points" uses with automatic mu;
+<code>auto_rule</code> says which criterion chose it and <code>auto_scale</code>
+its scale: <code>nn</code> is this table's mu axis, <code>knn</code> the
+k-th-neighbour scale of irregular layers) and the <b>paper's</b> mu
+(<code>paper_mu</code>: the smallest mu &ge; 1 with no irregularity, outliers left
+out). The critical and the paper's mu are also rows of the table.
+Plot <code>n_holes</code> against <code>mu</code> to see where false holes
 close and true ones stay: plateaus are stable choices.</p>
 <p>Default: 40 values spread geometrically from half the smaller to twice the
 larger of the critical and the automatic mu. Groups with too few or collinear
@@ -59,6 +63,7 @@ class SpectrumAlgorithm(SoidAlgorithm):
     OUTPUT = "OUTPUT"
     CRITICAL_MU = "CRITICAL_MU"
     AUTO_MU = "AUTO_MU"
+    PAPER_MU = "PAPER_MU"
     N_ROWS = "N_ROWS"
 
     HELP = HELP
@@ -108,6 +113,7 @@ class SpectrumAlgorithm(SoidAlgorithm):
         self.addParameter(p)
         for name, text in (
             (self.CRITICAL_MU, "Critical mu (largest)"), (self.AUTO_MU, "Automatic mu (largest)"),
+            (self.PAPER_MU, "Paper's mu, first regular (largest)"),
             (self.N_ROWS, "Number of rows"),
         ):  # fmt: skip
             self.addOutput(QgsProcessingOutputNumber(name, self.tr(text)))
@@ -139,7 +145,7 @@ class SpectrumAlgorithm(SoidAlgorithm):
         data = read_points(source, group_field, feedback, span=(0.0, 20.0))
         if data is None:
             return self.discard_outputs(context, feedback, sinks, new_files)
-        crit_all, auto_all, n_rows, notes, working = [], [], 0, [], {}
+        crit_all, auto_all, paper_all, n_rows, notes, working = [], [], [], 0, [], {}
         done, total = 0, max(len(data.xy), 1)
         has_key = bool(group_field)
         custom = lo is not None or hi is not None or steps != DEFAULT_STEPS
@@ -153,8 +159,9 @@ class SpectrumAlgorithm(SoidAlgorithm):
                 working[label] = proj or ("planar (no CRS)" if crs_is_undefined(crs)
                                           else crs.authid() or "layer CRS")  # fmt: skip
                 diagram = Diagram(work, **dopts)
-                crit, auto = diagram.critical_mu, diagram.auto_mu()
-                prof = diagram.profile(self._mus(crit, auto, lo, hi, steps) if custom else None)
+                marks = diagram.marks()
+                crit, auto, paper = marks["crit_mu"], marks["auto_mu"], marks["paper_mu"]
+                prof = diagram.profile(self._mus(crit, paper, lo, hi, steps) if custom else None)
             except self.group_errors() as err:
                 reason = hemisphere_status(label) if isinstance(err, ExtentError) else str(err)
                 feedback.pushWarning(self.tr(f"{label}: no spectrum, left out: {reason}"))
@@ -164,13 +171,16 @@ class SpectrumAlgorithm(SoidAlgorithm):
                 continue
             crit_all.append(crit)
             auto_all.append(auto)
+            paper_all.append(paper)
             rows = [
                 prefix + [float(prof["mu"][i])] + [int(prof[k][i]) for k in COUNTS]
-                + [float(crit), float(auto)]
+                + [float(crit), float(auto), marks["auto_rule"], marks["auto_scale"], float(paper)]
                 for i in range(len(prof["mu"]))
             ]  # fmt: skip
             feedback.pushInfo(
-                self.tr(f"{label}: critical mu {crit:.6g}, auto mu {auto:.6g}, {len(rows)} rows")
+                self.tr(f"{label}: critical mu {crit:.6g}, auto mu {auto:.6g} "
+                        f"({marks['auto_rule']}, scale {marks['auto_scale']}), "
+                        f"paper's mu {paper:.6g}, {len(rows)} rows")
             )
             feats = []
             for attrs in rows:
@@ -196,6 +206,7 @@ class SpectrumAlgorithm(SoidAlgorithm):
             self.OUTPUT: dest,
             self.CRITICAL_MU: max(crit_all) if crit_all else None,
             self.AUTO_MU: max(auto_all) if auto_all else None,
+            self.PAPER_MU: max(paper_all) if paper_all else None,
             self.N_ROWS: n_rows,
         }
 
@@ -227,7 +238,7 @@ class SpectrumAlgorithm(SoidAlgorithm):
         return ok, message
 
     @staticmethod
-    def _mus(crit, auto, lo, hi, steps):
+    def _mus(crit, auto, lo, hi, steps):  # auto: the paper's mu, on the table's axis
         lo = min(crit, auto) / 2 if lo is None else lo
         hi = max(crit, auto) * 2 if hi is None else hi
         if not lo < hi:  # only one bound given, beyond the default other one

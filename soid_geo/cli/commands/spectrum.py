@@ -49,7 +49,7 @@ def _mus_callback(ctx, param, value):
         raise click.BadParameter(str(err), ctx=ctx, param=param) from None
     mus = mus if isinstance(mus, list) else [mus]
     if "auto" in mus:
-        raise click.BadParameter("give numbers (the automatic mu is always listed)", ctx=ctx,
+        raise click.BadParameter("give numbers (the automatic mu is always reported)", ctx=ctx,
                                  param=param)
     return mus
 
@@ -82,22 +82,35 @@ def _fmt(value):
     return f"{value:.4f}"
 
 
+def _marks(block):
+    """``(crit, auto, paper, on_axis, auto_text)`` of one group's rows."""
+    first = block.iloc[0]
+    crit, auto, paper = (float(first[c]) for c in ("crit_mu", "auto_mu", "paper_mu"))
+    on_axis = first["auto_scale"] == "nn"
+    text = f"{_fmt(auto)} (mu_rule {first['auto_rule']}" + (
+        ")" if on_axis else ", on the k-th-neighbour scale, not this table's mu axis)")
+    return crit, auto, paper, on_axis, text
+
+
 def _print_table(table, by):
     for key, block in _groups(table, by):
-        crit = float(block["crit_mu"].iloc[0])
-        auto = float(block["auto_mu"].iloc[0])
+        crit, auto, paper, on_axis, auto_text = _marks(block)
         if by is not None:
             click.echo(f"{by} = {key}")
         click.echo(f"critical mu: {_fmt(crit)}")
-        click.echo(f"auto mu:     {_fmt(auto)}")
+        click.echo(f"auto mu:     {auto_text}")
+        click.echo(f"paper mu:    {_fmt(paper)} (the paper's rule: first mu >= 1 with no "
+                   "irregularity)")
         header = f"{'mu':>10}" + "".join(f"{label:>8}" for _, label in _COUNTS)
         click.echo(header)
         for _, row in block.iterrows():
             mark = []
             if math.isclose(row["mu"], crit, rel_tol=1e-12):
                 mark.append("critical")
-            if math.isclose(row["mu"], auto, rel_tol=1e-12):
+            if on_axis and math.isclose(row["mu"], auto, rel_tol=1e-12):
                 mark.append("auto")
+            if math.isclose(row["mu"], paper, rel_tol=1e-12):
+                mark.append("paper")
             line = f"{row['mu']:>10.4f}" + "".join(f"{int(row[c]):>8d}" for c, _ in _COUNTS)
             click.echo(line + (f"  <- {' & '.join(mark)}" if mark else ""))
         if by is not None:
@@ -122,11 +135,12 @@ def _plot(table, by, path):
     for ax, (key, block) in zip(axes.flat, blocks):
         for col, label in _COUNTS:
             ax.step(block["mu"], block[col], where="post", label=label)
-        crit = float(block["crit_mu"].iloc[0])
-        auto = float(block["auto_mu"].iloc[0])
+        crit, auto, paper, on_axis, _ = _marks(block)
         ax.axvline(crit, color="0.4", ls="--", lw=1, label=f"critical mu {crit:.3f}")
-        if math.isfinite(auto):
-            ax.axvline(auto, color="k", ls=":", lw=1.2, label=f"auto mu {auto:.3f}")
+        if math.isfinite(paper):
+            ax.axvline(paper, color="k", ls=":", lw=1.2, label=f"paper mu {paper:.3f}")
+        if on_axis and math.isfinite(auto) and auto != paper:
+            ax.axvline(auto, color="C3", ls="-.", lw=1.2, label=f"auto mu {auto:.3f}")
         ax.set_xscale("log")
         ax.set_yscale("symlog", linthresh=1)
         ax.set_xlabel("mu")
