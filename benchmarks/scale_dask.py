@@ -174,18 +174,67 @@ class _MemorySampler:
 
 
 def _stream_summary(records):
-    """Compute seconds and bytes moved per task function, from dask's task stream."""
+    """Compute seconds per task function, bytes moved and seconds spent moving them.
+
+    From dask's task stream: ``compute`` start/stops per task, ``transfer``
+    ones (a worker fetching a result from another: serialisation, the
+    socket, deserialisation) and ``deserialize`` ones.
+    """
+    from dask.utils import key_split  # "local_phase-<uuid>" -> "local_phase"
+
     by = {}
     moved = 0
+    transfer = deser = 0.0
     for r in records:
-        name = r["key"][0] if isinstance(r["key"], tuple) else r["key"]
-        name = str(name).rsplit("-", 1)[0]
+        name = key_split(r["key"])
         for ss in r.get("startstops", ()):
             if ss["action"] == "compute":
                 by.setdefault(name, []).append(round(ss["stop"] - ss["start"], 4))
             elif ss["action"] == "transfer":
                 moved += r.get("nbytes", 0) or 0
-    return {"tasks": by, "bytes_moved": int(moved)}
+                transfer += ss["stop"] - ss["start"]
+            elif ss["action"] == "deserialize":
+                deser += ss["stop"] - ss["start"]
+    return {"tasks": by, "bytes_moved": int(moved), "transfer_seconds": round(transfer, 2),
+            "deserialize_seconds": round(deser, 2)}
+
+
+#: Task functions of the whole-layer path, by step (the rows of the breakdown).
+STEPS = {
+    "read the chunks": ("read_chunk", "extract", "get", "working_bounds", "lonlat_sums",
+                        "max_angle"),
+    "spatial shuffle (Hilbert sample sort)": ("bucket", "gather", "getitem"),
+    "partition summaries, occupancy pyramid": ("part_summary", "part_cells",
+                                               "build_occupancy", "make_region", "attr"),
+    "halo selection": ("select_halo",),
+    "local triangulations and certificates": ("local_phase",),
+    "repairs (queries, answers, windows)": ("state_info", "PointIndex", "answer_queries",
+                                            "repair"),
+    "owned stars and thresholds (patches)": ("make_patch",),
+    "boundary at mu": ("patch_boundary", "patch_uncovered_in", "patch_critical"),
+    "per-part count pass": ("patch_part_counts",),
+}
+
+
+def _tasks(row):
+    """Compute seconds per task function (keys of older rows split here)."""
+    from dask.utils import key_split
+
+    by = {}
+    for k, v in row["stream"]["tasks"].items():
+        by.setdefault(key_split(k), []).extend(v)
+    return by
+
+
+def breakdown(row):
+    """Worker compute seconds per step of a run (from its task stream), and the rest."""
+    tasks = _tasks(row)
+    out = {}
+    for step, names in STEPS.items():
+        out[step] = round(sum(sum(tasks.pop(n, [])) for n in names), 2)
+    out["other tasks"] = round(sum(sum(v) for v in tasks.values()), 2)
+    out["moving results between workers"] = row["stream"].get("transfer_seconds", 0.0)
+    return out
 
 
 def _dask_run(client, path, progress=False):
@@ -293,7 +342,7 @@ def simulate(row, workers, bandwidth=1e9):
     """
     import heapq
 
-    tasks = row["stream"]["tasks"]
+    tasks = _tasks(row)
     measured = row["seconds"]
     busy = sum(sum(v) for v in tasks.values())
     w0 = row["workers"]
@@ -374,6 +423,22 @@ def markdown(data, target):
         rep = r["report"]
         out.append(f"| {r['n']:,} | {r['workers']} | "
                    + " | ".join(f"{rep.get(p, 0):.1f}" for p in phases) + " |")
+    rows = [r for r in sorted(list(latest.values()) + list(big.values()), key=lambda r: r["n"])
+            if r.get("stream", {}).get("tasks")]
+    if rows:
+        steps = list(breakdown(rows[0]))
+        out += ["", "Where the workers' time goes (compute seconds summed over the workers, "
+                "from dask's task stream of the same runs; `moving results` is the time "
+                "workers spent fetching other workers' results: serialisation and the "
+                "socket; the client's own time is the wall time the table above gives "
+                "minus the workers' span):", "",
+                "| step | " + " | ".join(f"{r['n']:,} ({r['workers']} w)" for r in rows) + " |",
+                "| --- | " + " | ".join("---:" for _ in rows) + " |"]
+        got = [breakdown(r) for r in rows]
+        for step in steps:
+            out.append(f"| {step} | " + " | ".join(
+                f"{g[step]:.1f} ({100 * g[step] / max(sum(g.values()), 1e-9):.0f} %)"
+                for g in got) + " |")
     sims = [(r, simulate(r, [1, 8, 64])) for r in sorted(latest.values(), key=lambda r: r["n"])
             if r.get("stream", {}).get("tasks")]
     if sims:

@@ -392,7 +392,7 @@ def outline_layer(ddf, geometry, crs, mu, options, npartitions=None, progress=Fa
         else:
             view, mu_val = full, float(mu_in)
         left_out = getattr(run, "outlier_points", None) if view is not full else None
-        records.append(_at_mu(view, mu_val, float(min_hole), float(min_part),
+        records.append(_at_mu(view, mu_val, float(min_hole), float(min_part), n_points,
                               explode=bool(options["explode"]), left_out=left_out,
                               tol=grid.dup_unit))
         # The distributed layer keeps the paper's rule for "auto" (the core's
@@ -829,7 +829,7 @@ def _critical(patches):
     return float(max(vals)) if vals else float("nan")
 
 
-def _at_mu(patches, mu, min_hole, min_part, explode=False, left_out=None, tol=0.0):
+def _at_mu(patches, mu, min_hole, min_part, n_points, explode=False, left_out=None, tol=0.0):
     recs = dask.compute(*[dask.delayed(patch_boundary)(p, mu) for p in patches])
     rings = assemble(recs, min_hole, min_part)
     n_uncov = sum(r["n_uncov"] for r in recs)
@@ -837,8 +837,13 @@ def _at_mu(patches, mu, min_hole, min_part, explode=False, left_out=None, tol=0.
         n_uncov -= sum(dask.compute(*[dask.delayed(patch_uncovered_in)(p, mu, rings.closed_holes)
                                       for p in patches]))
     counts = None
-    # points per part: the exploded rows' n_points, and the layer's "covered" share
-    if rings.n_parts:
+    n_labelled = 0
+    if rings.n_parts and not explode and left_out is None and rings.n_dropped == 0:
+        # no part dropped: every input point is labelled with a part or uncovered
+        # (the core's labels >= 0 or uncovered), so no per-point pass is needed
+        n_labelled = n_points - int(n_uncov)
+    elif rings.n_parts:
+        # points per part: the exploded rows' n_points, and the layer's "covered" share
         from ..core.geometry import rings_to_polygons
 
         polys = rings_to_polygons(rings.parts, rings.xy)
@@ -849,16 +854,16 @@ def _at_mu(patches, mu, min_hole, min_part, explode=False, left_out=None, tol=0.
             # tolerance of) a part belong to it, the lowest id winning, as in the core
             import shapely
 
-            tree = shapely.STRtree(polys)
-            pi, gi = tree.query(shapely.points(left_out[0]), predicate="dwithin",
-                                distance=max(tol, 0.0))
+            tree = shapely.STRtree(shapely.points(left_out[0]))  # parts prepared once
+            gi, pi = tree.query(polys, predicate="dwithin", distance=max(tol, 0.0))
             lab = np.full(len(left_out[0]), len(polys), dtype=np.int64)
             np.minimum.at(lab, pi, gi)
             ok = lab < len(polys)
             np.add.at(counts, lab[ok], left_out[1][ok])
+        n_labelled = int(np.sum(counts))
     return {"mu": mu, "rings": rings, "n_free": sum(r["n_free"] for r in recs),
             "n_nonman": sum(r["n_nonman"] for r in recs), "n_uncov": int(n_uncov),
-            "counts": counts}
+            "counts": counts, "n_labelled": n_labelled}
 
 
 def _frame(records, mus, critical, n_points, n_skipped, crs, working, options):
@@ -881,8 +886,7 @@ def _frame(records, mus, critical, n_points, n_skipped, crs, working, options):
         tail = {"n_free": rec["n_free"], "n_nonman": rec["n_nonman"], "n_uncov": rec["n_uncov"],
                 "mu_rule": rec.get("mu_rule", "given"),
                 # the core's share of points labelled with a kept part
-                "covered": (float(np.sum(rec["counts"])) / n_points
-                            if n_points and rec.get("counts") is not None else 0.0),
+                "covered": float(rec["n_labelled"]) / n_points if n_points else 0.0,
                 "n_outliers": 0}
         if rings.n_parts == 0:
             reason = (f"no face kept at mu={rec['mu']:.4g} (every point is covered from "

@@ -1146,8 +1146,11 @@ def patch_part_counts(p, polys):
     own = np.flatnonzero(p.owned)
     if len(own) == 0 or len(polys) == 0:
         return counts
-    tree = shapely.STRtree(polys)
-    pi, gi = tree.query(shapely.points(p.xy[own]), predicate="intersects")
+    # the tree over the points, the parts as queries: shapely prepares each part
+    # once (a tree over the parts tests every point against an unprepared part,
+    # a walk of all its vertices per point: 7 ms a point on a 200k-vertex ring)
+    tree = shapely.STRtree(shapely.points(p.xy[own]))
+    gi, pi = tree.query(polys, predicate="intersects")
     lab = np.full(len(own), len(polys), dtype=np.int64)
     np.minimum.at(lab, pi, gi)
     ok = lab < len(polys)

@@ -39,6 +39,9 @@ class Rings:
         counts as covered).
     n_boundary : int
         Boundary half-edges.
+    n_dropped : int
+        Parts ``min_part`` dropped (their points are neither labelled nor
+        uncovered).
     """
 
     parts: list
@@ -46,6 +49,7 @@ class Rings:
     src: object
     closed_holes: list
     n_boundary: int
+    n_dropped: int = 0
 
     @property
     def n_parts(self):
@@ -162,7 +166,8 @@ def assemble(records, min_hole, min_part):
     for h in np.flatnonzero((area < 0) & ~drop_ring):
         parts[ring_part[h]].append(ring_vertices[h])
     alive = ~drop_part & ~island
-    return Rings([parts[p] for p in np.flatnonzero(alive)], xy, src, closed, nb)
+    return Rings([parts[p] for p in np.flatnonzero(alive)], xy, src, closed, nb,
+                 int(np.count_nonzero(drop_part)))
 
 
 def _owning_shell(holes, ring_probe, ring_vertices, xy, shells, area):
