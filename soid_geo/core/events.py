@@ -46,6 +46,8 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components, minimum_spanning_tree
 
+from .boundary import _symmetric_components
+
 __all__ = ["COUNTS", "TopologyEvents", "mu_range", "next_change_of", "prev_change_of"]
 
 #: The counts whose change is a change of topology, in this order.
@@ -192,6 +194,20 @@ class TopologyEvents:
         ev = np.unique(np.concatenate([fmu, estart[free]]))
         self.events = ev[np.isfinite(ev)]
         self._excess_cache = {}
+        # For the holes of fans joined elsewhere (:meth:`_excess`): the face
+        # across each edge (-1 on the hull picks an appended False), and the
+        # corners at vertices that are ever non-manifold.
+        self._nb = cx.nb
+        self._self_slot = np.arange(m, dtype=self._nb.dtype)[:, None]
+        self._indptr = np.arange(0, 3 * m + 1, 3, dtype=self._nb.dtype)
+        ever = np.zeros(cx.n, dtype=bool)
+        ever[vs] = True
+        corners = np.flatnonzero(ever[cx.he_org])
+        corners = corners[np.argsort(cx.he_org[corners], kind="stable")]  # by vertex
+        self._nm_corner_v = cx.he_org[corners]
+        self._nm_corner_f = corners // 3
+        self._lab_state = None  # (mu, labels, pairs joined, label map): see _labels
+        self._pairs_by_w = None
 
     # -- counts ------------------------------------------------------------
     def _partial(self, t):
@@ -217,8 +233,9 @@ class TopologyEvents:
     def _excess(self, t):
         """Holes added by fans of one vertex that belong to the same part, at mu ``t``.
 
-        Zero unless a non-manifold vertex exists at ``t``; then one
-        connected-components pass over the kept faces.
+        Zero unless a non-manifold vertex exists at ``t``; then the parts
+        of the kept faces (:meth:`_labels`) at the corners of the
+        non-manifold vertices.
         """
         t = float(t)
         if t in self._excess_cache:
@@ -228,23 +245,68 @@ class TopologyEvents:
         if not act.any():
             return 0
         cx = self._cx
-        sel = self._pair_w <= t
-        graph = coo_matrix(
-            (np.ones(int(sel.sum()), dtype=np.int8), (self._pair_a[sel], self._pair_b[sel])),
-            shape=(cx.m, cx.m),
-        )
-        _, label = connected_components(graph, directed=False)
-        nm = np.zeros(cx.n, dtype=bool)
-        nm[vs[act]] = True
-        corner_v = cx.tri.ravel()
-        corner_f = np.repeat(np.arange(cx.m), 3)
-        use = nm[corner_v] & (cx.face_mu[corner_f] <= t)
-        key = corner_v[use].astype(np.int64) * cx.m + label[corner_f[use]]
-        value = int(fans[act].sum()) - len(np.unique(key))
+        kept = cx.face_mu <= t
+        label = self._labels(t, kept)
+        # Parts meeting at each active non-manifold vertex: over its corners
+        # only (the corners of vertices ever non-manifold, grouped once).
+        v = vs[act]  # sorted and distinct: a vertex's spans do not overlap
+        lo = np.searchsorted(self._nm_corner_v, v, side="left")
+        hi = np.searchsorted(self._nm_corner_v, v, side="right")
+        ln = hi - lo
+        at = np.repeat(lo - (np.cumsum(ln) - ln), ln) + np.arange(int(ln.sum()))
+        cv, cf = self._nm_corner_v[at], self._nm_corner_f[at]
+        use = kept[cf]
+        key = cv[use].astype(np.int64) * cx.m + label[cf[use]]
+        key.sort()
+        value = int(fans[act].sum()) - (len(key) > 0) - int(np.count_nonzero(key[1:] != key[:-1]))
         if len(self._excess_cache) > 256:
             self._excess_cache.clear()
         self._excess_cache[t] = value
         return value
+
+    def _labels(self, t, kept):
+        """Part labels of the faces at mu ``t`` (any ids; a face not kept is alone).
+
+        Parts only merge as mu grows, so from the last labelled mu upwards
+        only the face pairs that entered since are joined: a components pass
+        over the few labels they touch and one relabelling gather, instead
+        of a pass over the whole face graph (the spectrum of an explorer
+        asks its mus in ascending order).  Going down, or the first time,
+        one full pass over the face graph in CSR form (three slots per face,
+        a self-loop where the neighbour is not kept).
+        """
+        cx = self._cx
+        state = self._lab_state
+        if state is None or t < state[0]:
+            nb = self._nb
+            slots = np.where(kept[:, None] & np.append(kept, False)[nb], nb, self._self_slot)
+            label = _symmetric_components(slots.ravel(), self._indptr, cx.m)[1].astype(np.int64)
+            if self._pairs_by_w is None:
+                order = np.argsort(self._pair_w, kind="stable")
+                self._pairs_by_w = (self._pair_w[order], self._pair_a[order], self._pair_b[order])
+            done = int(np.searchsorted(self._pairs_by_w[0], t, side="right"))
+            self._lab_state = (t, label, done, np.arange(cx.m, dtype=np.int64))
+            return label
+        _, label, done, to = state
+        w, pa, pb = self._pairs_by_w
+        now = int(np.searchsorted(w, t, side="right"))
+        if now > done:
+            la, lb = label[pa[done:now]], label[pb[done:now]]
+            join = la != lb
+            if join.any():
+                la, lb = la[join], lb[join]
+                nodes, inv = np.unique(np.concatenate([la, lb]), return_inverse=True)
+                k = len(la)
+                graph = coo_matrix(
+                    (np.ones(k, dtype=np.int8), (inv[:k], inv[k:])), shape=(len(nodes),) * 2
+                )
+                n_sub, sub = connected_components(graph, directed=False)
+                rep = np.full(n_sub, np.iinfo(np.int64).max)
+                np.minimum.at(rep, sub, nodes)
+                to[nodes] = rep[sub]  # every touched label to its group's smallest
+                label = to[label]
+        self._lab_state = (t, label, now, to)
+        return label
 
     def counts(self, mus):
         """The counts at each mu, exactly as :meth:`Diagram.profile` gives them.
@@ -269,7 +331,8 @@ class TopologyEvents:
         """
         mus = np.atleast_1d(np.asarray(mus, dtype=float))
         out = self._partial(mus)
-        for i in np.flatnonzero(out[3] > 0):
+        need = np.flatnonzero(out[3] > 0)
+        for i in need[np.argsort(mus[need], kind="stable")]:  # ascending: labels grow
             out[1, i] += self._excess(mus[i])
         res = {"mu": mus}
         res.update({k: out[j] for j, k in enumerate(COUNTS)})

@@ -165,3 +165,18 @@ def test_mu_range_spans_every_groups_critical_and_automatic_mu():
     # unknown automatic mus (not computed yet) are left out; nothing known: the default
     assert mu_range([1.2], [None]) == mu_range(1.2)
     assert mu_range([], None) == (0.5, 2.0)
+
+
+@pytest.mark.parametrize("name,xy", list(layers()), ids=[n for n, _ in layers()])
+def test_counts_in_any_order_of_mus(name, xy):
+    # The part labels behind the hole counts are carried upwards from the last
+    # mu asked and rebuilt going down: any order of queries gives the profile.
+    d = Diagram(xy)
+    ev = TopologyEvents(d)
+    mus = all_mus(ev)
+    _, expected = table(d, mus)
+    rng = np.random.default_rng(0)
+    for order in (np.arange(len(mus)), np.arange(len(mus))[::-1], rng.permutation(len(mus))):
+        for i in order[: 60]:
+            got = ev.state(mus[i])
+            assert [got[k] for k in COUNTS] == expected[i].tolist()
