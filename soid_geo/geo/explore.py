@@ -594,13 +594,18 @@ class Explorer:
                 table[k] = table[k][:i] + [here[k]] + table[k][i:]
         state = {
             "spec": spec, "mu": float(self._mu), "mu_range": list(self._range),
-            "spectrum": table, "counts": self._counts_state(),
-            "buffers": {k: base64.b64encode(np.ascontiguousarray(v).tobytes()).decode("ascii")
-                        for k, v in buffers.items()},
+            "spectrum": table, "counts": self._counts_state(), "buffers": list(buffers),
         }  # fmt: skip
         data = json.dumps(state, separators=(",", ":")).replace("</", "<\\/")
+        # the arrays in script elements of their own, base64 (no "<" to escape): at 1M
+        # points 100 MB the page neither JSON-encodes nor JSON-parses
+        arrays = "".join(
+            f'<script type="application/octet-stream" id="soid-buf-{k}">'
+            f'{base64.b64encode(np.ascontiguousarray(v).tobytes()).decode("ascii")}</script>\n'
+            for k, v in buffers.items())
         js = JS_PATH.read_text(encoding="utf-8").replace("</script", "<\\/script")
-        return _PAGE.format(title=html.escape(title), data=data, esm=js, boot=_BOOT)
+        return _PAGE.format(title=html.escape(title), data=data, arrays=arrays, esm=js,
+                            boot=_BOOT)
 
     def save(self, path, title=None):
         """Write :meth:`to_html` to ``path`` (one file, all scripts and data inside).
@@ -678,7 +683,9 @@ function decode(b64) {
 }
 const values = { spec: state.spec, mu: state.mu, mu_range: state.mu_range,
                  spectrum: state.spectrum, counts: state.counts };
-for (const [k, v] of Object.entries(state.buffers)) values[k] = decode(v);
+for (const k of state.buffers) {
+  values[k] = decode(document.getElementById("soid-buf-" + k).textContent);
+}
 const table = state.spectrum, KEYS = ["n_parts", "n_holes", "n_free", "n_nonman", "n_uncov"];
 const handlers = {};
 function countsAt(mu) {
@@ -740,7 +747,7 @@ h1{{font-size:15px;margin:0 0 8px}}</style>
 <h1>{title}</h1>
 <div id="soid-root"></div>
 <script type="application/json" id="soid-data">{data}</script>
-<script type="text/plain" id="soid-esm">{esm}</script>
+{arrays}<script type="text/plain" id="soid-esm">{esm}</script>
 <script type="module">{boot}</script>
 </body></html>
 """
