@@ -56,7 +56,8 @@ from .lonlat import lonlat_multipolygon
 from .soid_geo_core import Diagram, conformal_proj_string, schema
 from .soid_geo_core.errors import CRSError, ExtentError, InvalidPointsError, SoidError
 from .soid_geo_core.lonlat import planar_measures
-from .soid_geo_core.messages import speaking
+from .soid_geo_core.messages import MESSAGES, render_template, speaking
+from .soid_geo_core.projection import conformal_frame
 from .soid_geo_core.ranges import AOO_CRS, eoo_aoo
 from .soid_geo_core.tuning import DEFAULT_OUTLIER_FACTOR
 
@@ -68,6 +69,7 @@ __all__ = [
     "PointSet",
     "read_points",
     "working_coordinates",
+    "beyond_warning",
     "transform_array",
     "multipolygon",
     "outline_geometry",
@@ -382,13 +384,16 @@ def hemisphere_status(label):
     )
 
 
-def working_coordinates(xy, crs, context):
+def working_coordinates(xy, crs, context, with_beyond=False):
     """Coordinates the diagram is computed in, and the PROJ string used (or None).
 
     Projected layers and layers without CRS are used as they are; lon/lat
     layers go into the core's oblique stereographic projection centred on
-    the points (conformal, and circle-preserving, so the planar diagram is
-    the spherical one).
+    the points other than strays far from the rest (conformal, and
+    circle-preserving, so the planar diagram is the spherical one; see the
+    core's ``conformal_frame``).  With ``with_beyond``, also the (n,) bool of
+    strays beyond that projection's hemisphere (or None), for the Diagram's
+    ``leave_out``; without it such strays are refused as before.
 
     Raises
     ------
@@ -397,16 +402,29 @@ def working_coordinates(xy, crs, context):
         ExtentError (a CRSError) when the points spread over a hemisphere.
     """
     if not crs_is_lonlat(crs):
-        return xy, None
-    proj = conformal_proj_string(xy[:, 0], xy[:, 1])
+        return (xy, None, None) if with_beyond else (xy, None)
+    proj, beyond = conformal_frame(xy[:, 0], xy[:, 1])
+    if not beyond.any():
+        beyond = None
+    elif not with_beyond:
+        conformal_proj_string(xy[:, 0], xy[:, 1])  # raises the hemisphere error
     dest = QgsCoordinateReferenceSystem.fromProj(proj)
     if not dest.isValid():  # pragma: no cover - PROJ always knows sterea
         raise CRSError(f"QGIS could not build the conformal projection {proj!r}")
     transform = QgsCoordinateTransform(crs, dest, context.transformContext())
     try:
-        return transform_array(transform, xy), proj
+        near = xy if beyond is None else np.where(beyond[:, None], xy[~beyond][:1], xy)
+        work = transform_array(transform, near)  # (beyond: stand-ins, left out by the core)
     except QgsCsException as err:
         raise CRSError(f"could not project the points to {proj!r}: {err}") from None
+    return (work, proj, beyond) if with_beyond else (work, proj)
+
+
+def beyond_warning(beyond):
+    """The core's sentence for strays left out beyond the hemisphere (None if there are none)."""
+    if beyond is None:
+        return None
+    return render_template(MESSAGES["beyond_points"], count=int(beyond.sum()), total=len(beyond))
 
 
 def from_working(work, crs, proj, context):

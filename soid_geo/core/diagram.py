@@ -574,6 +574,11 @@ class Diagram:
         ``None`` keeps every point.
     backend : str, default "auto"
         Triangulation backend (see :mod:`soid_geo.core.triangulation`).
+    leave_out : (n,) bool array_like, optional
+        Points to leave out of the diagram whatever mu (labelled -1 and
+        reported as outliers), whose coordinates are not used and may be NaN:
+        e.g. lon/lat strays beyond the hemisphere of the working projection
+        (:func:`soid_geo.core.projection.conformal_frame`).
 
     Examples
     --------
@@ -588,8 +593,23 @@ class Diagram:
     """
 
     def __init__(
-        self, points, *, snap=0.0, outlier_factor=DEFAULT_OUTLIER_FACTOR, backend="auto"
+        self, points, *, snap=0.0, outlier_factor=DEFAULT_OUTLIER_FACTOR, backend="auto",
+        leave_out=None,
     ):
+        leave = None
+        if leave_out is not None:
+            raw = np.array(points, dtype=np.float64)
+            leave = np.asarray(leave_out, dtype=bool)
+            if leave.shape != raw.shape[:1] or raw.ndim != 2:
+                raise InvalidParameterError(
+                    f"leave_out must be one bool per point ({len(raw)}), got shape {leave.shape}")
+            if (~leave).sum() < 1:
+                raise InvalidPointsError("no points given: every point is left out")
+            if not leave.any():
+                leave = None
+            else:  # stand-ins on a kept point: never a vertex, never labelled
+                raw[leave] = raw[np.flatnonzero(~leave)[0]]
+            points = raw
         pts = _validate_points(points)
         snap = check_number("snap", snap, what="a distance")
         if outlier_factor is not None:
@@ -611,11 +631,15 @@ class Diagram:
         self.notes = []
         bulk = None
         if self.far.any():
-            bulk = np.flatnonzero(~self.far)
             first = int(np.flatnonzero(self.far)[0])
             self.notes.append(messages.render_template(
                 messages.MESSAGES["far_points"], count=int(self.far.sum()), factor=FAR_FACTOR,
                 row=first))
+        if leave is not None:  # no note: the caller says why it left them out
+            self.far |= leave
+        self._left_out = leave
+        if self.far.any():
+            bulk = np.flatnonzero(~self.far)
             z = z[bulk]
         # Centre on the bounding box so UTM-sized coordinates keep precision,
         # then bring the centred points to unit size too (areas and squared
@@ -1132,7 +1156,8 @@ class Diagram:
         if not has_v.all() and rings.n_parts:
             # Points left out of the diagram (outliers) that still fall inside
             # the region belong to the part covering them.
-            out = np.flatnonzero(~has_v)
+            out = np.flatnonzero(~has_v if self._left_out is None
+                                 else ~has_v & ~self._left_out)  # stand-ins stay out
             e = -self._exp  # unit-sized coordinates: no overflow in the ring tests
             q = np.ldexp(self.points[out], e)
             tol = np.ldexp(self.merge_tolerance, e)

@@ -151,6 +151,9 @@ ADVICE = {
 MESSAGES = {
     "bad_group": "{count} of {total} outline row(s) have an empty geometry (the reason is "
     "in their status), first {first}; {a:group_errors_fatal}",
+    "beyond_points": "{count} of {total} point(s) lie more than a hemisphere from the others "
+    "(strays far from the rest, found on the sphere): left out of the region (labelled -1, "
+    "reported as outliers); the projection is centred on the others",
     "far_points": "{count} point(s) lie more than {factor:g} times the spread of the others "
     "away (first at row {row}); at double precision the others would merge into one, "
     "so they were left out (labelled -1, reported as outliers)",

@@ -13,6 +13,8 @@ import numpy as np
 from .errors import ExtentError, InvalidParameterError, InvalidPointsError
 
 __all__ = [
+    "conformal_frame",
+    "sphere_strays",
     "conformal_proj_string",
     "conformal_proj_string_at",
     "spherical_centre",
@@ -184,3 +186,82 @@ def conformal_proj_string(lon, lat, *, max_angle=90.0):
             "or {a:metric_crs}", spread=spread, max_angle=max_angle
         )
     return conformal_proj_string_at(*centre)
+
+
+def sphere_strays(lon, lat):
+    """(n,) bool: gross outliers of lon/lat points, found on the sphere.
+
+    The rule of ``mu="auto"`` (:func:`soid_geo.core.robust.robust_scale`) on
+    3D unit vectors, before any projection is chosen: a point whose chord to
+    its :data:`~soid_geo.core.robust.AUTO_K`-th nearest distinct point exceeds
+    :data:`~soid_geo.core.robust.AUTO_GROSS` times the layer's median is a
+    stray (records on other continents, (0, 0) or sign-flipped points), unless
+    such points are no minority.  Duplicates count once.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> g = np.mgrid[0:10, 0:10].reshape(2, -1) * 0.1
+    >>> lon, lat = np.append(g[0] - 84.0, [2.35, 151.2]), np.append(g[1] + 44.0, [48.9, -33.9])
+    >>> np.flatnonzero(sphere_strays(lon, lat)).tolist()
+    [100, 101]
+    """
+    from .robust import AUTO_GROSS, AUTO_K, knn_radius
+
+    v = _unit_vectors(lon, lat)
+    out = np.zeros(len(v), dtype=bool)
+    uniq, inverse = np.unique(v, axis=0, return_inverse=True)
+    if len(uniq) <= AUTO_K:
+        return out
+    d = knn_radius(uniq, AUTO_K)
+    stray = d > AUTO_GROSS * np.median(d)
+    if 2 * stray.sum() >= len(uniq):  # no majority to measure against
+        return out
+    return stray[np.ravel(inverse)]
+
+
+def conformal_frame(lon, lat, *, max_angle=90.0):
+    """PROJ string of the conformal frame centred on the inliers, and the points beyond it.
+
+    Like :func:`conformal_proj_string`, but the centre is that of the points
+    other than :func:`sphere_strays`, so a few strays on other continents
+    neither pull the projection off the region nor make the layer "more than
+    a hemisphere": strays farther than ``max_angle`` from the centre are
+    returned as ``beyond`` (to be left out of the diagram, labelled -1 and
+    reported); the others are projected (``mu="auto"`` leaves them out as
+    gross outliers).
+
+    Returns
+    -------
+    (str, (n,) bool array)
+        The PROJ string and the points beyond ``max_angle``.
+
+    Raises
+    ------
+    ExtentError
+        When the inliers themselves spread over more than ``max_angle``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> g = np.mgrid[0:10, 0:10].reshape(2, -1) * 0.1
+    >>> lon, lat = np.append(g[0] - 84.0, [2.35, 151.2]), np.append(g[1] + 44.0, [48.9, -33.9])
+    >>> proj, beyond = conformal_frame(lon, lat)
+    >>> proj.split()[1:3], np.flatnonzero(beyond).tolist()
+    (['+lat_0=44.4503599088', '+lon_0=-83.5500000000'], [101])
+    """
+    lon = np.asarray(lon, dtype=float)
+    lat = np.asarray(lat, dtype=float)
+    beyond = np.zeros(len(lon), dtype=bool)
+    if not (np.all(np.isfinite(lon)) and np.all(np.isfinite(lat))) or np.any(np.abs(lat) > 90):
+        return conformal_proj_string(lon, lat, max_angle=max_angle), beyond  # its own error
+    stray = sphere_strays(lon, lat)
+    keep = ~stray
+    if not stray.any():
+        return conformal_proj_string(lon, lat, max_angle=max_angle), beyond
+    proj = conformal_proj_string(lon[keep], lat[keep], max_angle=max_angle)
+    centre = spherical_centre(lon[keep], lat[keep])
+    c = _unit_vectors([centre[0]], [centre[1]])[0]
+    ang = np.degrees(np.arccos(np.clip(_unit_vectors(lon, lat) @ c, -1.0, 1.0)))
+    beyond = stray & (ang > max_angle)
+    return proj, beyond

@@ -192,14 +192,20 @@ class _Group:
                 self.error = "no points (every geometry of the group is null or empty)"
                 self.exc = InvalidPointsError(f"group {self.label}: {self.error}")
             else:
+                beyond = getattr(self.frame, "beyond", None)
                 try:
                     self.diagram = Diagram(self.frame.transform(self.xy), snap=snap,
-                                           outlier_factor=outlier_factor)
+                                           outlier_factor=outlier_factor, leave_out=beyond)
                 except (DegenerateInputError, InvalidPointsError) as err:
                     self.error = str(err)
                     self.exc = err if self.label == "all" else type(err)(
                         f"group {self.label}: {err}")
                 else:
+                    if beyond is not None:
+                        where = "" if self.label == "all" else f"group {self.label}: "
+                        log.warning("%s%s", where, messages.render_template(
+                            messages.MESSAGES["beyond_points"], count=int(beyond.sum()),
+                            total=len(beyond)))
                     for note in self.diagram.notes:
                         where = "" if self.label == "all" else f"group {self.label}: "
                         log.warning("%s%s", where, note)

@@ -41,7 +41,7 @@ import pyproj
 
 from ..core.errors import CRSError, ExtentError
 from ..core.messages import render_template
-from ..core.projection import conformal_proj_string
+from ..core.projection import conformal_frame
 
 __all__ = [
     "MAX_SHAPE_DISTORTION",
@@ -173,12 +173,17 @@ class WorkingFrame:
         CRS of the working frame (None for planar data).
     proj_string : str or None
         PROJ string of the working CRS, for provenance.
+    beyond : (n,) bool array or None
+        Lon/lat strays farther than a hemisphere from the centre of the others
+        (:func:`soid_geo.core.projection.conformal_frame`): left out of the
+        diagram, labelled -1 and reported.  None when there are none.
     """
 
     kind: str
     source_crs: Optional[pyproj.CRS]
     crs: Optional[pyproj.CRS]
     proj_string: Optional[str]
+    beyond: Optional[np.ndarray] = None
 
     def transform(self, xy):
         """Source coordinates (n, 2) -> working-frame coordinates (n, 2), float64."""
@@ -362,13 +367,16 @@ def working_frame(xy, source_crs, crs=None):
     if source_crs.is_geographic:
         lonlat = _apply(_transformer(source_crs, _WGS84), xy)
         try:
-            proj = conformal_proj_string(lonlat[:, 0], lonlat[:, 1])
+            # Centred on the points other than strays far from the rest, found on
+            # the sphere first; strays beyond the hemisphere are left out.
+            proj, beyond = conformal_frame(lonlat[:, 0], lonlat[:, 1])
         except ExtentError as err:
             if err.template is None:
                 raise
             raise ExtentError.words(
                 err.template + ". For a polar region, {a:to_polar}", **err.values) from err
-        return WorkingFrame("conformal", source_crs, pyproj.CRS.from_proj4(proj), proj)
+        return WorkingFrame("conformal", source_crs, pyproj.CRS.from_proj4(proj), proj,
+                            beyond if beyond.any() else None)
     if source_crs.is_projected:
         distortion = shape_distortion(xy, source_crs)
         if distortion > MAX_SHAPE_DISTORTION:

@@ -237,3 +237,15 @@ def test_auto_is_invariant_under_similarity(process):
     assert b.n_outliers == a.n_outliers
     # The same points in the same parts (part ids may be numbered alike).
     assert (b.labels == a.labels).mean() > 0.999
+
+
+def test_leave_out_is_the_diagram_of_the_others():
+    pts, _ = sample("uniform", n=800, seed=4)
+    extra = np.array([[np.nan, np.nan], [1e30, 0.0], [3.0, 2.0]])  # the last one inside
+    d = Diagram(np.vstack([pts, extra]), leave_out=np.r_[np.zeros(len(pts), bool), [1, 1, 1]])
+    ref = Diagram(pts)
+    for mu in ("auto", 3.0):
+        a, b = d.reconstruct(mu), ref.reconstruct(mu)
+        assert shapely.equals_exact(a.geometry, b.geometry, 0.0)
+        assert (a.labels[-3:] == -1).all() and (a.labels[:-3] == b.labels).all()
+        assert set(range(len(pts), len(pts) + 3)) <= set(a.outliers.tolist())

@@ -83,3 +83,23 @@ def test_part_around_the_pole_is_closed_along_it(run, make_layer, shape):
     expected = core().Diagram(disk).reconstruct(1.0)
     assert (expected.n_parts, expected.n_holes) == (1, 1)
     assert feat["area_m2"] == pytest.approx(core_area(expected.rings, disk), rel=1e-2)
+
+
+def test_strays_on_other_continents_are_left_out(run, make_layer):
+    # One state plus records on other continents: the state's region, strays -1 and said.
+    rng = np.random.default_rng(0)
+    lon, lat = rng.uniform(-86.5, -83, 2500), rng.uniform(42, 45.5, 2500)
+    keep = (lon + 84.75) ** 2 + (lat - 43.75) ** 2 < 1.6**2
+    strays = np.array([[2.35, 48.86], [151.2, -33.87], [139.7, 35.7], [18.4, -33.9], [0.0, 0.0]])
+    pts = np.vstack([np.column_stack([lon[keep], lat[keep]]), strays])
+    res, fb = run("soid:outline", {"INPUT": make_layer(pts, crs="EPSG:4326"),
+                                   "OUTPUT": "TEMPORARY_OUTPUT",
+                                   "OUTPUT_LABELS": "TEMPORARY_OUTPUT"})  # fmt: skip
+    (feat,) = features(res["OUTPUT"])
+    assert (feat["n_parts"], feat["status"]) == (1, "ok")
+    assert feat["n_outliers"] >= len(strays)
+    box = feat.geometry().boundingBox()
+    assert box.xMinimum() >= -86.5 and box.xMaximum() <= -83 and box.yMinimum() >= 42
+    assert any("more than a hemisphere" in w for w in fb.warnings)
+    labels = sorted(features(res["OUTPUT_LABELS"]), key=lambda f: f.id())
+    assert all(f["part_id"] == -1 for f in labels[-len(strays):])

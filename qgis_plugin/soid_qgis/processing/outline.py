@@ -25,6 +25,7 @@ from ..common import (
     STATUS_LEN,
     Measurer,
     SoidAlgorithm,
+    beyond_warning,
     check_point_source,
     crs_is_lonlat,
     crs_is_undefined,
@@ -482,10 +483,12 @@ class _Run:
         xy = data.xy[idx]
         prefix = [key] if self.group_field else []
         try:
-            work, proj = working_coordinates(xy, self.crs, self.context)
+            work, proj, beyond = working_coordinates(xy, self.crs, self.context, True)
             self.working[label] = proj or ("planar (no CRS)" if crs_is_undefined(self.crs)
                                            else self.crs.authid() or "layer CRS")
-            diagram = Diagram(work, **self.dopts)
+            diagram = Diagram(work, leave_out=beyond, **self.dopts)
+            if beyond is not None:
+                self.feedback.pushWarning(alg.tr(f"{label}: {beyond_warning(beyond)}"))
             carto = {k: recon[k] for k in ("grow", "smooth") if recon.get(k) is not None}
             result = diagram.reconstruct(
                 **{k: v for k, v in recon.items() if k not in alg.CARTO})

@@ -14,6 +14,7 @@ from qgis.core import (
 
 from ..common import (
     SoidAlgorithm,
+    beyond_warning,
     check_point_source,
     crs_is_undefined,
     group_label,
@@ -155,10 +156,12 @@ class SpectrumAlgorithm(SoidAlgorithm):
             prefix = [key] if has_key else []
             label = group_label(key, group_field)
             try:
-                work, proj = working_coordinates(data.xy[idx], crs, context)
+                work, proj, beyond = working_coordinates(data.xy[idx], crs, context, True)
                 working[label] = proj or ("planar (no CRS)" if crs_is_undefined(crs)
                                           else crs.authid() or "layer CRS")  # fmt: skip
-                diagram = Diagram(work, **dopts)
+                diagram = Diagram(work, leave_out=beyond, **dopts)
+                if beyond is not None:
+                    feedback.pushWarning(self.tr(f"{label}: {beyond_warning(beyond)}"))
                 marks = diagram.marks()
                 crit, auto, paper = marks["crit_mu"], marks["auto_mu"], marks["paper_mu"]
                 prof = diagram.profile(self._mus(crit, paper, lo, hi, steps) if custom else None)
