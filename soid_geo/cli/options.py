@@ -367,7 +367,7 @@ grow_opt = click.option(
 smooth_opt = click.option(
     "--smooth", "smooth", is_flag=False, flag_value="1", default=None, metavar="[WIDTH]",
     callback=smooth_callback,
-    help="Smooth boundary with about half the vertices, still covering every covered "
+    help="Smooth boundary with at most half the vertices, still covering every covered "
     "point; WIDTH in local spacings (default 1). Combines with --grow.",
 )
 ranges_opt = click.option(

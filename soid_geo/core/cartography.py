@@ -633,7 +633,7 @@ def _signed_depth(rings, xy, pts, pts_part, home=None, k=6, w=3):
 
 
 def smooth_rings(rings, xy, sigma, step, margin, pts, pts_part, pts_home=None, *, rounds=8):
-    """Smoothed rings with about half the vertices, covering ``pts``, always valid.
+    """Smoothed rings with at most half the vertices, covering ``pts``, always valid.
 
     Parameters
     ----------

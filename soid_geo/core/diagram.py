@@ -494,7 +494,7 @@ class Reconstruction:
             holes never close.
         smooth : bool or float, optional
             ``True`` (or a width in local spacings, default 1): a Gaussian
-            filter along each ring, about half the vertices, every covered
+            filter along each ring, at most half the vertices, every covered
             point still covered.
 
         Returns

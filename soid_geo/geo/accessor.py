@@ -1069,7 +1069,7 @@ class SoidAccessor:
             close.
         smooth : bool or float, optional
             ``True`` (or a Gaussian width in local spacings, default 1): a
-            smooth boundary with about half the vertices that still covers
+            smooth boundary with at most half the vertices that still covers
             every covered point.  Combines with ``grow``.
         ranges : bool, default False
             Add ``eoo_km2`` and ``aoo_km2`` (IUCN Red List criterion B) of
