@@ -47,6 +47,8 @@ DEFAULT_SMOOTH = 1.0
 COVER_MARGIN = 0.05
 #: Neighbours looked at for the gap (k nearest boundary vertices).
 _GAP_NEIGHBOURS = 12
+#: Points per block of the depth test (bounds its (points x 42) temporaries).
+_DEPTH_CHUNK = 16384
 _EPS = 1e-300
 
 
@@ -538,7 +540,7 @@ def _gauss_along(rings, xy, sigma, step, kmax=24):
     return acc / wsum[:, None]
 
 
-def _decimate(rings, forced, budget, f_min=1.0 / 3.0):
+def _decimate(rings, forced, budget, f_min=0.25):
     """(k,) bool: vertices a smoothed ring keeps, at most ``budget`` in all where possible.
 
     Every ``forced`` vertex (pinches, stretches kept as they were), all of a
@@ -605,31 +607,36 @@ def _signed_depth(rings, xy, pts, pts_part, home=None, k=6, w=3):
     if home is not None:
         own[:, -1] &= home >= 0
     nxt = rings.shift(1)
-    best = np.full(n, np.inf)
+    depth = np.full(n, np.inf)
     best_edge = np.zeros(n, dtype=np.int64)
-    best_side = np.zeros(n)
-    for c in range(nv.shape[1]):  # the edges around each candidate vertex of the part
-        v0 = nv[:, c]
-        pos, ln = rings.pos[v0], rings.ring_len[rings.ring_id[v0]]
-        st = rings.ring_start[rings.ring_id[v0]]
-        for s in range(-w, w):  # 2w vectorised passes
-            e = st + (pos + s) % ln
-            a, ab = xy[e], xy[nxt[e]] - xy[e]
-            ap = pts - a
-            ab2 = np.maximum((ab * ab).sum(1), _EPS)
-            t = np.clip((ap * ab).sum(1) / ab2, 0.0, 1.0)
-            dist = np.where(own[:, c], np.hypot(*(ap - t[:, None] * ab).T), np.inf)
-            side = (ab[:, 0] * ap[:, 1] - ab[:, 1] * ap[:, 0]) / np.sqrt(ab2)
-            # The nearest edge decides; at a corner both edges are equally
-            # near, and the one the point is farther off the line of decides
-            # (the pseudo-normal rule).
-            better = dist < best * (1 - 1e-12)
-            tie = ~better & (dist <= best * (1 + 1e-12)) & (np.abs(side) > np.abs(best_side))
-            upd = better | tie
-            best = np.where(better, dist, best)
-            best_edge = np.where(upd, e, best_edge)
-            best_side = np.where(upd, side, best_side)
-    return np.where(best_side >= 0, best, -best), best_edge
+    steps = np.arange(-w, w)
+    for lo in range(0, n, _DEPTH_CHUNK):  # all candidate edges of a chunk at once
+        sl = slice(lo, lo + _DEPTH_CHUNK)
+        cand = nv[sl]
+        rid = rings.ring_id[cand]
+        ln = rings.ring_len[rid][:, :, None]
+        e = (rings.ring_start[rid][:, :, None]
+             + (rings.pos[cand][:, :, None] + steps) % ln).reshape(len(cand), -1)
+        ok = np.repeat(own[sl], 2 * w, axis=1)
+        a = xy[e]
+        ab = xy[nxt[e]] - a
+        ap = pts[sl, None, :] - a
+        ab2 = np.maximum((ab * ab).sum(-1), _EPS)
+        t = np.clip((ap * ab).sum(-1) / ab2, 0.0, 1.0)
+        off = ap - t[..., None] * ab
+        dist = np.where(ok, np.hypot(off[..., 0], off[..., 1]), np.inf)
+        side = (ab[..., 0] * ap[..., 1] - ab[..., 1] * ap[..., 0]) / np.sqrt(ab2)
+        # The nearest edge decides; at a corner both edges are equally near,
+        # and the one the point is farther off the line of decides (the
+        # pseudo-normal rule).
+        best = dist.min(axis=1)
+        tie = ok & (dist <= best[:, None] * (1 + 1e-12))
+        pick = np.where(tie, np.abs(side), -1.0).argmax(axis=1)
+        rows = np.arange(len(cand))
+        found = np.isfinite(best)  # no vertex of its part among them: deep inside
+        depth[sl] = np.where(found, np.where(side[rows, pick] >= 0, best, -best), np.inf)
+        best_edge[sl] = np.where(found, e[rows, pick], 0)
+    return depth, best_edge
 
 
 def smooth_rings(rings, xy, sigma, step, margin, pts, pts_part, pts_home=None, *, rounds=8):
@@ -694,16 +701,22 @@ def smooth_rings(rings, xy, sigma, step, margin, pts, pts_part, pts_home=None, *
             wrap = (h < 0) | (rings.ring_id[idx[np.maximum(h, 0)]] != ring)
             h = np.where(wrap, np.searchsorted(idx, end, side="right") - 1, h)
             home = np.where(pts_home >= 0, h, -1)
-        for _ in range(rounds):  # push out where a covered point is too near
-            depth, edge = _signed_depth(out, cur, pts, pts_part, home)
-            short = np.flatnonzero(depth < mg[edge])
-            if not len(short):
+        # Push out where a covered point is too near.  Pushes only grow the
+        # region, so a point once deep enough stays so: later rounds look at
+        # the points still too near only (the full test below checks all).
+        active = np.arange(len(pts))
+        for _ in range(rounds):
+            depth, edge = _signed_depth(out, cur, pts[active], pts_part[active],
+                                        None if home is None else home[active])
+            short = depth < mg[edge]
+            if not short.any():
                 break
             need = mg[edge[short]] - depth[short]
             push = np.zeros(len(cur))
             np.maximum.at(push, edge[short], need)
             np.maximum.at(push, out.shift(1)[edge[short]], need)
             cur = cur + (push * movable)[:, None] * _vertex_normals(out, cur)
+            active = active[short]
         bad_edge = crossing_segments(out, cur)
         depth, edge = _signed_depth(out, cur, pts, pts_part, home)
         bad_edge[edge[depth < 0]] = True
