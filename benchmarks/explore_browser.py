@@ -3,7 +3,8 @@
 For each size (the benchmark points of benchmarks/data.py, UTM and lon/lat):
 
 * ``explore()``: ``gdf.soid.explore(mu=1.0)`` until it returns, with its
-  widget made (the payload the browser is sent), best of ``--repeat``;
+  widget made (the payload the browser is sent), best of ``--repeat``; then
+  how much longer the spectrum plot takes (its background thread);
 * the kernel's side of a slider move: setting ``ex.mu`` (one
   reconstruction per group, for the counts under the slider);
 * the saved page: ``ex.save()`` time and size, then in Debian's chromium
@@ -97,7 +98,15 @@ def run(n, repeat, crs, browser=True):
         ex.widget  # noqa: B018  (the widget, as the notebook makes it to show the cell)
         return ex
 
-    row["explore_s"], ex = best(make, repeat, after=lambda ex: ex._spectrum_thread.join())
+    spectrum = []
+
+    def wait_spectrum(ex):  # the spectrum thread starts with the widget: until it is done
+        t = time.perf_counter()
+        ex._spectrum_thread.join()
+        spectrum.append(time.perf_counter() - t)
+
+    row["explore_s"], ex = best(make, repeat, after=wait_spectrum)
+    row["spectrum_s"] = min(spectrum)
     rng = np.random.default_rng(0)
     row["kernel_move_s"], _ = best(lambda: setattr(ex, "mu", float(rng.uniform(0.9, 1.4))),
                                    repeat)
@@ -151,11 +160,12 @@ def main():
         print(json.dumps(row), flush=True)
     if args.kernel_only:
         return
-    print("\n| points | explore() returns | kernel: new mu | save() | page | page load "
-          "| slider move in the browser (median / worst) | pan |")
-    print("| --- | --- | --- | --- | --- | --- | --- | --- |")
+    print("\n| points | explore() returns | spectrum after | kernel: new mu | save() | page "
+          "| page load | slider move in the browser (median / worst) | pan |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for r in rows:
-        print(f"| {r['n']:,} | {r['explore_s']:.2f} s | {r['kernel_move_s']:.2f} s | "
+        print(f"| {r['n']:,} | {r['explore_s']:.2f} s | {r['spectrum_s']:.1f} s | "
+              f"{r['kernel_move_s']:.2f} s | "
               f"{r['save_s']:.1f} s | {r['page_mb']:.0f} MB | {r['page_load_s']:.1f} s | "
               f"{r['browser_move_median_s'] * 1000:.0f} / "
               f"{r['browser_move_max_s'] * 1000:.0f} ms | "

@@ -118,11 +118,10 @@ const FS_FULL = `#version 300 es
 precision highp float; precision highp int; precision highp usampler2D;
 uniform highp usampler2D u_rank; uniform sampler2D u_points; uniform uint u_r;
 uniform int u_step; uniform vec4 u_colour; uniform vec4 u_stroke; out vec4 colour;
-bool kept(ivec2 p) {
-  ivec2 top = textureSize(u_rank, 0) - 1;
-  return texelFetch(u_rank, clamp(p, ivec2(0), top), 0).r < u_r;
-}
+ivec2 top;
+bool kept(ivec2 p) { return texelFetch(u_rank, clamp(p, ivec2(0), top), 0).r < u_r; }
 void main() {
+  top = textureSize(u_rank, 0) - 1;
   ivec2 px = ivec2(gl_FragCoord.xy);
   bool in0 = kept(px);
   if (in0 != kept(px + ivec2(u_step, 0)) || in0 != kept(px - ivec2(u_step, 0)) ||
