@@ -604,10 +604,8 @@ def range_measures(xy, crs, context, aoo_cell, aoo_grid):
     on the WGS 84 ellipsoid (GeographicLib's geodesic polygon area, the
     number pyproj's ``Geod`` gives the accessor).  Null without a CRS.
 
-    Raises
-    ------
-    ExtentError
-        The points do not lie within one hemisphere.
+    Points spread over more than a hemisphere have no convex hull: their EOO
+    is null (the AOO is still counted), as in the accessor's rows.
     """
     if crs_is_undefined(crs) or len(xy) == 0:
         return {"eoo_km2": None, "aoo_km2": None}
@@ -628,8 +626,8 @@ def range_measures(xy, crs, context, aoo_cell, aoo_grid):
         ring = [QgsPointXY(float(a), float(b)) for a, b in zip(lon, lat)]  # hull vertices only
         return da.measureArea(QgsGeometry.fromPolygonXY([ring]))
 
-    eoo, aoo, _ = eoo_aoo(ll, to_grid, area, aoo_cell=aoo_cell, aoo_grid=aoo_grid)
-    return {"eoo_km2": eoo, "aoo_km2": aoo}
+    eoo, aoo, _ = eoo_aoo(ll, to_grid, area, aoo_cell=aoo_cell, aoo_grid=aoo_grid, wide="nan")
+    return {"eoo_km2": None if eoo != eoo else eoo, "aoo_km2": aoo}  # NaN: null
 
 
 # -- fields ------------------------------------------------------------------

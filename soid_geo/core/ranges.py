@@ -57,7 +57,8 @@ def check_grid(aoo_grid):
     return aoo_grid
 
 
-def eoo_aoo(lonlat, to_grid, polygon_area, *, aoo_cell=DEFAULT_AOO_CELL, aoo_grid="fixed"):
+def eoo_aoo(lonlat, to_grid, polygon_area, *, aoo_cell=DEFAULT_AOO_CELL, aoo_grid="fixed",
+            wide="raise"):
     """``(eoo_km2, aoo_km2, aoo_cells)`` of lon/lat records; the shells supply the geodesy.
 
     The rules live here, once, for the accessor (pyproj) and the QGIS plugin
@@ -76,6 +77,10 @@ def eoo_aoo(lonlat, to_grid, polygon_area, *, aoo_cell=DEFAULT_AOO_CELL, aoo_gri
     aoo_cell : float, default 2000
         Cell size, metres.
     aoo_grid : {"fixed", "min"}, default "fixed"
+    wide : {"raise", "nan"}, default "raise"
+        Records spread over more than a hemisphere have no convex hull:
+        raise :class:`ExtentError`, or give a NaN EOO (one row of a
+        layer outlined group by group; the AOO is still counted).
 
     Examples
     --------
@@ -93,7 +98,12 @@ def eoo_aoo(lonlat, to_grid, polygon_area, *, aoo_cell=DEFAULT_AOO_CELL, aoo_gri
     x, y = to_grid(ll[:, 0], ll[:, 1])
     cells = occupied_cells(x, y, cell, shifts=1 if aoo_grid == "fixed" else 4)
     aoo = cells * cell * cell / 1e6
-    hull = spherical_hull(ll[:, 0], ll[:, 1])
+    try:
+        hull = spherical_hull(ll[:, 0], ll[:, 1])
+    except ExtentError:
+        if wide == "raise":
+            raise
+        return float("nan"), aoo, cells
     eoo = abs(float(polygon_area(ll[hull, 0], ll[hull, 1]))) / 1e6 if len(hull) >= 3 else 0.0
     return max(eoo, aoo), aoo, cells
 

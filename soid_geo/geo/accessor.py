@@ -598,8 +598,9 @@ def _ranges(inp, grp, idx, carto):
     from .crs import to_lonlat
     from .ranges import eoo_aoo_lonlat
 
+    # Over a hemisphere: a NaN EOO in this group's row, not an error for the layer.
     eoo, aoo, _ = eoo_aoo_lonlat(to_lonlat(grp.xy[idx], inp.crs), aoo_cell=carto["aoo_cell"],
-                                 aoo_grid=carto["aoo_grid"])
+                                 aoo_grid=carto["aoo_grid"], wide="nan")
     return {"eoo_km2": eoo, "aoo_km2": aoo}
 
 

@@ -40,7 +40,7 @@ def _to_cea():
     return _TO_CEA
 
 
-def eoo_aoo_lonlat(lonlat, *, aoo_cell=DEFAULT_AOO_CELL, aoo_grid="fixed"):
+def eoo_aoo_lonlat(lonlat, *, aoo_cell=DEFAULT_AOO_CELL, aoo_grid="fixed", wide="raise"):
     """``(eoo_km2, aoo_km2, aoo_cells)`` of lon/lat records (degrees, WGS 84).
 
     :func:`soid_geo.core.ranges.eoo_aoo` with pyproj's transformer into
@@ -48,7 +48,7 @@ def eoo_aoo_lonlat(lonlat, *, aoo_cell=DEFAULT_AOO_CELL, aoo_grid="fixed"):
     """
     return eoo_aoo(lonlat, _to_cea().transform,
                    lambda lon, lat: _GEOD.polygon_area_perimeter(lon, lat)[0],
-                   aoo_cell=aoo_cell, aoo_grid=aoo_grid)
+                   aoo_cell=aoo_cell, aoo_grid=aoo_grid, wide=wide)
 
 
 def range_measures(data, *, crs=None, aoo_cell=DEFAULT_AOO_CELL, aoo_grid="fixed"):

@@ -114,3 +114,22 @@ def test_eoo_refuses_more_than_a_hemisphere():
         range_measures(ll, crs="EPSG:4326")
     with pytest.raises(InvalidParameterError, match="CRS"):
         range_measures(ll)
+
+
+def test_a_group_over_a_hemisphere_is_one_row_not_an_error(countries):
+    """by=: the wide group's EOO is NaN (its AOO counted), the other groups' rows stand."""
+    wide = gpd.GeoDataFrame(
+        {"name": ["wide"] * 4},
+        geometry=gpd.points_from_xy([0.0, 120.0, -120.0, 0.0], [0.0, 0.0, 0.0, 80.0]),
+        crs=countries.crs)
+    layer = gpd.GeoDataFrame(
+        gpd.pd.concat([countries[["name", "geometry"]], wide], ignore_index=True),
+        crs=countries.crs)
+    out = layer.soid.outline(mu="auto", by="name", ranges=True).set_index("name")
+    assert out.loc["wide", "status"].startswith("empty:")  # the outline's own reason
+    assert np.isnan(out.loc["wide", "eoo_km2"]) and out.loc["wide", "aoo_km2"] == 16.0
+    ref = countries.soid.outline(mu="auto", by="name", ranges=True).set_index("name")
+    np.testing.assert_allclose(out.loc[ref.index, "eoo_km2"], ref["eoo_km2"])
+    # Two records: no hull, so the EOO is the AOO (the IUCN's rule), as in QGIS.
+    two = range_measures(np.array([[10.0, 50.0], [10.5, 50.0]]), crs="EPSG:4326")
+    assert two["eoo_km2"] == two["aoo_km2"] == 8.0

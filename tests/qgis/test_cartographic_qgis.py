@@ -210,3 +210,21 @@ def test_bad_amounts_are_one_line_errors(qgis, run, make_layer, utm_points, para
     message = message.strip().splitlines()[-1]
     for word in words:
         assert word in message.lower(), message
+
+
+def test_ranges_of_groups_that_cannot_be_outlined(run, make_layer, lonlat_records):
+    """As the accessor: two records have EOO = AOO; records over a hemisphere a null EOO."""
+    import numpy as np
+
+    wide = np.array([[0.0, 0.0], [120.0, 0.0], [-120.0, 0.0], [0.0, 80.0]])
+    two = np.array([[10.0, 50.0], [10.5, 50.0]])
+    xy = np.vstack([lonlat_records, wide, two])
+    group = ["ok"] * len(lonlat_records) + ["wide"] * 4 + ["two"] * 2
+    layer = make_layer(xy, crs="EPSG:4326", fields={"g": group})
+    res, _ = run("soid:outline", {"INPUT": layer, "GROUP_FIELD": "g", "RANGES": True,
+                                  "OUTPUT": "TEMPORARY_OUTPUT"})
+    rows = {f["g"]: f for f in features(res["OUTPUT"])}
+    assert rows["two"]["status"].startswith("empty:")
+    assert rows["two"]["eoo_km2"] == rows["two"]["aoo_km2"] == pytest.approx(8.0)
+    assert is_null(rows["wide"]["eoo_km2"]) and rows["wide"]["aoo_km2"] == pytest.approx(16.0)
+    assert rows["ok"]["eoo_km2"] == pytest.approx(_hull_area_km2(lonlat_records), rel=2e-3)

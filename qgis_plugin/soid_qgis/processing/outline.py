@@ -510,9 +510,16 @@ class _Run:
             self.notes.append(f"{label}: {status}")
             self.failed.append(f"{label}: {status}")
             mu = None if recon["mu"] == "auto" else recon["mu"]
+            ranges = {"eoo_km2": None, "aoo_km2": None}
+            if recon["ranges"]:  # the records have a range even where no outline
+                try:
+                    ranges = range_measures(xy, self.crs, self.context, recon["aoo_cell"],
+                                            recon["aoo_grid"])
+                except alg.group_errors():
+                    pass
             self._outline_row(prefix, mu, len(idx), skipped, 0, 0, multipolygon([], xy),
                               Measurer.empty(self.measurer.planar), {}, status,
-                              {"eoo_km2": None, "aoo_km2": None})  # fmt: skip
+                              ranges)  # fmt: skip
             if alg.OUTPUT_LABELS in self.sinks:
                 self._write_labels(idx, np.full(len(idx), -1))
             return self.failed[-1]
