@@ -22,9 +22,34 @@ def _flatten(rings):
     if not parts:
         return None, None, None
     verts = np.concatenate(parts)
-    ring_id = np.repeat(np.arange(len(parts)), [len(r) for r in parts])
-    part_of_ring = np.repeat(np.arange(len(rings)), [len(p) for p in rings])
-    return verts, ring_id, part_of_ring
+    length = np.fromiter((len(r) for r in parts), dtype=np.int64, count=len(parts))
+    per_part = np.fromiter((len(p) for p in rings), dtype=np.int64, count=len(rings))
+    part_of_ring = np.repeat(np.arange(len(rings)), per_part)
+    return verts, length, part_of_ring
+
+
+def _ragged(vertices, length, part, coords):
+    """Closed ring coordinates and GeoArrow offsets of flat rings: ``(xy, ring_off, part_off)``.
+
+    Polygons are then built in one shapely call from flat coordinates and
+    offsets: no intermediate ring and polygon objects to create, copy into
+    their parents and free, which cost twice the building at 200k parts.
+    """
+    length = np.asarray(length, dtype=np.int64)
+    part = np.asarray(part, dtype=np.int64)
+    closed = length + 1
+    ring_off = np.zeros(len(length) + 1, dtype=np.int64)
+    np.cumsum(closed, out=ring_off[1:])
+    k = np.arange(int(ring_off[-1])) - np.repeat(ring_off[:-1], closed)  # place in its ring
+    k[ring_off[1:] - 1] = 0  # the closing vertex is the first
+    src = np.repeat(np.cumsum(length) - length, closed) + k
+    # points as complex numbers: x and y of a vertex in one gather
+    z = np.ascontiguousarray(coords, dtype=float).view(np.complex128).ravel()
+    xy = z[np.asarray(vertices)[src]].view(np.float64).reshape(-1, 2)
+    n_parts = int(part[-1]) + 1
+    part_off = np.zeros(n_parts + 1, dtype=np.int64)
+    np.cumsum(np.bincount(part, minlength=n_parts), out=part_off[1:])
+    return xy, ring_off, part_off
 
 
 def rings_to_polygons(rings, coords):
@@ -50,11 +75,11 @@ def rings_to_polygons(rings, coords):
     """
     import shapely
 
-    verts, ring_id, part_of_ring = _flatten(rings)
+    verts, length, part_of_ring = _flatten(rings)
     if verts is None:
         return np.empty(0, dtype=object)
-    lr = shapely.linearrings(np.asarray(coords, dtype=float)[verts], indices=ring_id)
-    return shapely.polygons(lr, indices=part_of_ring)
+    xy, ring_off, part_off = _ragged(verts, length, part_of_ring, coords)
+    return shapely.from_ragged_array(shapely.GeometryType.POLYGON, xy, (ring_off, part_off))
 
 
 def rings_to_multipolygon(rings, coords):
@@ -91,23 +116,8 @@ def flat_rings_to_multipolygon(vertices, length, part, coords):
 
     if len(length) == 0:
         return shapely.MultiPolygon()
-    # One call from flat coordinates and offsets (GeoArrow's layout, rings
-    # closed): no intermediate ring and polygon objects to create, copy into
-    # their parents and free, which cost twice the building at 200k parts.
-    length = np.asarray(length, dtype=np.int64)
-    part = np.asarray(part, dtype=np.int64)
-    closed = length + 1
-    ring_off = np.zeros(len(length) + 1, dtype=np.int64)
-    np.cumsum(closed, out=ring_off[1:])
-    k = np.arange(int(ring_off[-1])) - np.repeat(ring_off[:-1], closed)  # place in its ring
-    k[ring_off[1:] - 1] = 0  # the closing vertex is the first
-    src = np.repeat(np.cumsum(length) - length, closed) + k
-    # points as complex numbers: x and y of a vertex in one gather
-    z = np.ascontiguousarray(coords, dtype=float).view(np.complex128).ravel()
-    xy = z[np.asarray(vertices)[src]].view(np.float64).reshape(-1, 2)
-    n_parts = int(part[-1]) + 1
-    part_off = np.zeros(n_parts + 1, dtype=np.int64)
-    np.cumsum(np.bincount(part, minlength=n_parts), out=part_off[1:])
+    xy, ring_off, part_off = _ragged(vertices, length, part, coords)
+    n_parts = len(part_off) - 1
     offsets = (ring_off, part_off, np.array([0, n_parts], dtype=np.int64))
     return shapely.from_ragged_array(shapely.GeometryType.MULTIPOLYGON, xy, offsets)[0]
 

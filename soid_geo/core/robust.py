@@ -37,7 +37,8 @@ import copy
 
 import numpy as np
 
-from .arrays import _workers
+from .arrays import _workers, run_blocks
+from .complex import _BLOCK
 
 __all__ = [
     "AUTO_K",
@@ -150,16 +151,15 @@ def rescaled(cx, scale, excluded):
     out.r = np.asarray(scale, dtype=float).copy()
     z = out._scaled_points()
     face_mu = np.empty(cx.m)
-    cover = np.full(cx.n, np.inf)
-    step = 1 << 16
-    for s in range(0, cx.m, step):
-        f = slice(s, min(s + step, cx.m))
-        em = out._face_edge_mu(z, f)
-        fm = em.max(axis=1)
+
+    def block(f, _, cover):  # on all cores, as the complex's own thresholds
+        fm = out._face_edge_mu(z, f).max(axis=1)
         if excluded is not None:
             fm[excluded[cx.tri[f]].any(axis=1)] = np.inf
         face_mu[f] = fm
         np.minimum.at(cover, cx.tri[f].ravel(), np.repeat(fm, 3))
+
+    cover = out._min_over_blocks(block)
     out.face_mu = face_mu
     out.cover_mu = cover
     return out
@@ -168,11 +168,16 @@ def rescaled(cx, scale, excluded):
 def face_areas(cx):
     """Unsigned area of every face of the complex ((m,) float)."""
     out = np.empty(cx.m)
-    step = 1 << 16
-    for s in range(0, cx.m, step):
-        t = cx.xy[cx.tri[s : s + step]]
-        e1, e2 = t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]
-        out[s : s + step] = 0.5 * np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
+    # The corners as complex numbers (x and y in one gather), on all cores;
+    # the same differences and products as on separate x and y.
+    z = np.ascontiguousarray(cx.xy, dtype=np.float64).view(np.complex128).ravel()
+
+    def block(f, _, __):
+        c = z[cx.tri[f]]
+        e1, e2 = c[:, 1] - c[:, 0], c[:, 2] - c[:, 0]
+        out[f] = 0.5 * np.abs(e1.real * e2.imag - e1.imag * e2.real)
+
+    run_blocks(block, cx.m, _BLOCK)
     return out
 
 

@@ -418,9 +418,25 @@ def ring_measures(rings, lonlat, geod):
     """
     area = np.empty(len(rings))
     perim = np.empty(len(rings))
-    for i, ring in enumerate(rings):  # one C call per ring, not per vertex
-        pts = lonlat[ring]
-        area[i], perim[i] = geod.polygon_area_perimeter(pts[:, 0], pts[:, 1])
+    if not len(rings):
+        return area, perim
+    # All vertices gathered at once, longitudes and latitudes contiguous; then
+    # one C call per ring on its slices.  pyproj's public method copies its
+    # inputs through Python-level buffer checks first (80 % of the time at
+    # 40k rings); its C kernel is called directly where present, with
+    # arrays of the kind it is given after those checks (same numbers).
+    length = np.fromiter((len(r) for r in rings), dtype=np.int64, count=len(rings))
+    flat = np.concatenate(rings)
+    lon = np.ascontiguousarray(lonlat[flat, 0], dtype=np.float64)
+    lat = np.ascontiguousarray(lonlat[flat, 1], dtype=np.float64)
+    ends = np.cumsum(length).tolist()
+    kernel = getattr(geod, "_polygon_area_perimeter", None)
+    if kernel is None:  # pragma: no cover - older or newer pyproj
+        kernel = geod.polygon_area_perimeter
+    start = 0
+    for i, end in enumerate(ends):  # one C call per ring, not per vertex
+        area[i], perim[i] = kernel(lon[start:end], lat[start:end], radians=False)
+        start = end
     return area, perim
 
 

@@ -206,3 +206,20 @@ def test_multipolygon_from_flat_rings_is_the_ring_by_ring_one(mu):
     got = flat_rings_to_multipolygon(f.vertices, f.length, f.part, xy)
     assert shapely.to_wkb(got) == shapely.to_wkb(want)
     assert got.is_valid
+
+
+def test_polygons_per_part_are_the_ring_by_ring_ones():
+    import shapely
+
+    from soid_geo.core.geometry import rings_to_polygons
+
+    xy = np.random.default_rng(2).random((3000, 2)) * 1e4 + 5e5
+    rings = soid_geo.Diagram(xy).reconstruct(1.3).rings
+    assert sum(len(p) for p in rings) > len(rings) > 20
+    flat = [r for p in rings for r in p]
+    lr = shapely.linearrings(xy[np.concatenate(flat)],
+                             indices=np.repeat(np.arange(len(flat)), [len(r) for r in flat]))
+    want = shapely.polygons(lr, indices=np.repeat(np.arange(len(rings)), [len(p) for p in rings]))
+    got = rings_to_polygons(rings, xy)
+    assert len(got) == len(want)
+    assert all(shapely.to_wkb(a) == shapely.to_wkb(b) for a, b in zip(got, want))

@@ -180,3 +180,22 @@ def test_planar_area_perimeter_large_coordinates():
     a, p = planar_area_perimeter([[np.arange(4), np.arange(4, 8)]], np.vstack([sq, hole]))
     assert a[0] == pytest.approx(4.0 - 0.25) and p[0] == pytest.approx(8.0 + 2.0)
     assert planar_area_perimeter([], sq)[0].shape == (0,)
+
+
+def test_ring_measures_are_pyprojs_bit_for_bit_and_leave_the_points():
+    # The fast path calls pyproj's kernel on slices of one gathered array:
+    # the same numbers as the public method, ring by ring, input untouched.
+    import pyproj
+
+    from soid_geo.geo.crs import ring_measures
+
+    rng = np.random.default_rng(4)
+    ll = np.column_stack([rng.uniform(24, 26, 3000), rng.uniform(60, 61, 3000)])
+    before = ll.copy()
+    rings = [rng.choice(3000, k, replace=False) for k in rng.integers(3, 12, 500)]
+    geod = pyproj.Geod(ellps="WGS84")
+    area, perim = ring_measures(rings, ll, geod)
+    want = np.array([geod.polygon_area_perimeter(ll[r, 0], ll[r, 1]) for r in rings])
+    assert np.array_equal(area, want[:, 0]) and np.array_equal(perim, want[:, 1])
+    assert np.array_equal(ll, before)
+    assert ring_measures([], ll, geod)[0].shape == (0,)

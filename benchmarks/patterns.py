@@ -1,0 +1,216 @@
+"""Speed on any point pattern (#12 part 4): each process of the quality benchmark at 1M points.
+
+``python benchmarks/patterns.py [--n 1000000] [--only uniform thomas ...] [--repeat 2] [--docs]``
+
+The six processes of ``benchmarks/quality/processes.py`` (uniform random,
+Thomas clusters, a 20x density gradient, geocoded addresses with 30 % exact
+duplicates, uniform plus 1 % gross outliers, maximal blue noise as the
+control) sample the region of ``benchmarks/data.py`` (2 parts, 3 holes, in UTM
+metres, 20 km across); the blue noise is the benchmark's own cached maximal
+Poisson-disk sample of it.  Each process runs in a fresh process (one
+``--case`` child per process and repeat); the faster of ``--repeat`` runs of
+each case is kept.  Timed, each from its own start:
+
+``outline``
+    ``Diagram(xy).reconstruct().geometry``: what ``soid_geo.outline(xy)``
+    does (``mu="auto"``, the default).
+``outline mu=1``
+    ``Diagram(xy).reconstruct(1.0).geometry``: the paper's diagram.
+``new mu``
+    On that diagram, ``reconstruct(mu).geometry`` at mu = 1.2 and 1.5 (the
+    slower is kept): a new mu with all its rings, parts and polygons.
+``accessor``
+    ``gdf.soid.outline()`` on a lon/lat GeoDataFrame of the points (making
+    the frame is not timed): projection, outline, lon/lat rows, measures.
+
+``--docs`` writes the table into ``docs/benchmarks.md`` (between
+``<!-- patterns:start -->`` and ``<!-- patterns:end -->``) and the raw figures
+to ``docs/img/bench_patterns.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+REPO = HERE.parent
+sys.path.insert(0, str(REPO))
+sys.path.insert(0, str(HERE))
+
+import data  # noqa: E402
+
+PROCESSES = ("blue_noise", "uniform", "thomas", "gradient", "geocoded", "outliers")
+NEW_MUS = (1.2, 1.5)
+
+
+def points(process: str, n: int) -> np.ndarray:
+    """The points of ``process`` (UTM metres), cached next to the benchmark's own."""
+    if process == "blue_noise":
+        return np.load(data.dataset(n, gpkg=False)["xy"])
+    path = data.cache_dir() / f"pattern_{process}_{n}_0.npy"
+    if not path.exists():
+        import shapely.affinity
+
+        from benchmarks.quality import processes
+
+        reg = shapely.affinity.affine_transform(
+            data.region(), [data.SCALE, 0, 0, data.SCALE, *data.OFFSET])
+        xy, _ = processes.sample(process, reg, n, seed=0)
+        np.save(path, xy)
+    return np.load(path)
+
+
+def _case(process: str, n: int) -> dict:
+    """All timings of one process, in this (fresh) process."""
+    import soid_geo
+
+    xy = points(process, n)
+    out = {"process": process, "n": int(len(xy))}
+    t0 = time.perf_counter()
+    r = soid_geo.Diagram(xy).reconstruct()
+    r.geometry  # noqa: B018 - part of the work
+    out["outline"] = time.perf_counter() - t0
+    out["auto_mu"], out["auto_rule"], out["auto_parts"] = float(r.mu), r.mu_rule, r.n_parts
+    out["status"] = r.status
+    del r
+    t0 = time.perf_counter()
+    d = soid_geo.Diagram(xy)
+    r = d.reconstruct(1.0)
+    r.geometry  # noqa: B018
+    out["outline_mu1"] = time.perf_counter() - t0
+    out["mu1_parts"] = r.n_parts
+    new = []
+    for mu in NEW_MUS:
+        t0 = time.perf_counter()
+        r = d.reconstruct(mu)
+        r.geometry  # noqa: B018
+        new.append((time.perf_counter() - t0, mu, r.n_parts))
+    out["new_mu"], out["new_mu_at"], out["new_mu_parts"] = max(new)
+    del d, r
+    import geopandas as gpd
+    from pyproj import Transformer
+
+    lon, lat = Transformer.from_crs(data.UTM_EPSG, 4326, always_xy=True).transform(*xy.T)
+    gdf = gpd.GeoDataFrame(geometry=gpd.points_from_xy(lon, lat), crs=4326)
+    t0 = time.perf_counter()
+    frame = gdf.soid.outline()
+    out["accessor"] = time.perf_counter() - t0
+    out["accessor_rows"] = len(frame)
+    return out
+
+
+def run(process: str, n: int, repeat: int, timeout: float) -> dict:
+    """Best of ``repeat`` fresh-process runs of one process (per timing)."""
+    best: dict = {}
+    for _ in range(max(1, repeat)):
+        cmd = [sys.executable, __file__, "--case", process, "--n", str(n)]
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
+        if proc.returncode:
+            raise RuntimeError(f"{process}: {proc.stderr.strip().splitlines()[-1:]}")
+        res = json.loads(proc.stdout.strip().splitlines()[-1])
+        for k, v in res.items():
+            if k in ("outline", "outline_mu1", "new_mu", "accessor"):
+                best[k] = min(v, best.get(k, np.inf))
+            else:
+                best.setdefault(k, v)
+    return best
+
+
+def table(results: dict) -> str:
+    """The markdown table, each time also as a multiple of blue noise's in the same run."""
+    rows = results["rows"]
+    base = next((r for r in rows if r["process"] == "blue_noise"), None)
+
+    def cell(r, key):
+        s = f"{r[key]:.2f} s"
+        if base is not None and r is not base:
+            s += f" ({r[key] / base[key]:.2f}x)"
+        return s
+
+    lines = [
+        "| process | n | outline (mu='auto') | mu chosen, parts, status | outline mu=1 (parts) "
+        "| new mu on the diagram (parts) | auto / outline mu=1 | gdf.soid.outline() |",
+        "| --- | ---: | ---: | --- | ---: | ---: | ---: | ---: |",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['process']} | {r['n']:,} | {cell(r, 'outline')} "
+            f"| {r['auto_mu']:.3g} ({r['auto_rule']}), {r['auto_parts']}, {r['status']} "
+            f"| {cell(r, 'outline_mu1')} ({r['mu1_parts']:,}) "
+            f"| {r['new_mu']:.2f} s at {r['new_mu_at']} ({r['new_mu_parts']:,}) "
+            f"| {r['outline'] / r['outline_mu1']:.2f}x | {cell(r, 'accessor')} |"
+        )
+    return "\n".join(lines)
+
+
+def report(results: dict) -> str:
+    return (
+        f"Generated by `{results['command']}` on {results['date']} ({results['machine']}; "
+        f"load average before each process's runs: {results['load']}). Best of "
+        f"{results['repeat']} fresh-process runs per cell; in brackets, the multiple of blue "
+        "noise's time in the same run.\n\n" + table(results)
+    )
+
+
+def write_docs(results: dict, text: str) -> None:
+    img = REPO / "docs" / "img"
+    img.mkdir(parents=True, exist_ok=True)
+    (img / "bench_patterns.json").write_text(json.dumps(results, indent=1))
+    doc = REPO / "docs" / "benchmarks.md"
+    start, end = "<!-- patterns:start -->", "<!-- patterns:end -->"
+    body = doc.read_text()
+    if start not in body:
+        body += f"\n{start}\n{end}\n"
+    pre, rest = body.split(start, 1)
+    post = rest.split(end, 1)[1]
+    doc.write_text(f"{pre}{start}\n{text}\n{end}{post}")
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=int, default=1_000_000, help="points per process")
+    ap.add_argument("--only", nargs="+", choices=PROCESSES, help="run only these processes")
+    ap.add_argument("--repeat", type=int, default=2, help="fresh-process runs; the fastest kept")
+    ap.add_argument("--timeout", type=float, default=900.0, help="seconds per run")
+    ap.add_argument("--merge", action="store_true", help="add to the last results")
+    ap.add_argument("--docs", action="store_true", help="write docs/benchmarks.md's table")
+    ap.add_argument("--case", choices=PROCESSES, help=argparse.SUPPRESS)
+    args = ap.parse_args(argv)
+    if args.case:
+        print(json.dumps(_case(args.case, args.n)))
+        return
+    out_json = data.cache_dir() / f"patterns_{args.n}.json"
+    cmd = " ".join(["benchmarks/patterns.py", *(sys.argv[1:] if argv is None else argv)])
+    results = {"command": cmd, "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+               "machine": f"{os.cpu_count()} cores", "repeat": args.repeat, "load": "",
+               "rows": []}
+    if args.merge and out_json.exists():
+        results = json.loads(out_json.read_text())
+        results["command"] += "; " + cmd
+    for process in args.only or PROCESSES:
+        for p in (process,):
+            points(p, args.n)  # drawn once, outside the timing
+        load = " ".join(f"{x:.1f}" for x in os.getloadavg())
+        row = run(process, args.n, args.repeat, args.timeout)
+        results["rows"] = [r for r in results["rows"] if r["process"] != process] + [row]
+        results["load"] = (results["load"] + "; " if results["load"] else "") + \
+            f"{process} {load}"
+        print(json.dumps(row), file=sys.stderr)
+    results["rows"].sort(key=lambda r: PROCESSES.index(r["process"]))
+    out_json.write_text(json.dumps(results, indent=1))
+    text = report(results)
+    print(text)
+    if args.docs:
+        write_docs(results, text)
+
+
+if __name__ == "__main__":
+    main()
