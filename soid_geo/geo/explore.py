@@ -176,7 +176,9 @@ class Explorer:
     gdf : GeoDataFrame or GeoSeries
         Points (or MultiPoints).
     mu : float or "auto", default 1
-        The mu to start at.
+        The mu to start at (1, the paper's starting point).  ``"auto"``: the
+        paper's automatic mu, :attr:`auto_mu` (``mu="auto"`` of the outline
+        may choose on another scale, which the slider's axis does not show).
     by : str or list of str, optional
         Group column(s): one diagram and outline per group, counts summed.
     snap : float, default 0
@@ -202,7 +204,8 @@ class Explorer:
         ``diagram``, ``events`` (built on first use), ``auto_mu`` (or
         ``error`` when the group has too few or collinear points).
     critical_mu, auto_mu : float
-        The largest over the groups.
+        The largest over the groups; ``auto_mu`` is the paper's rule (the first
+        regular mu >= 1, :meth:`Diagram.auto_mu`, the spectrum's ``paper_mu``).
     n_built : int
         Diagrams built: one per group, at construction, never again.
 

@@ -576,7 +576,11 @@ function render({ model, el: root }) {
   const prev = btn("prev", "◀ previous change", "where the previous topology begins");
   const next = btn("next", "next change ▶", "the next mu where the topology changes");
   const crit = btn("critical", `critical ${spec.critical_mu.toPrecision(4)}`, "smallest mu covering every point");
-  const auto = btn("auto", `auto ${spec.auto_mu.toPrecision(4)}`, "smallest regular mu >= 1");
+  // the paper's rule (the spectrum's paper_mu): on this mu axis always, where
+  // mu="auto" may choose on the k-th-neighbour scale instead
+  const auto = btn("auto", `paper μ ${spec.auto_mu.toPrecision(4)}`,
+                   "the paper's automatic mu: the first regular mu >= 1 (no free edge, " +
+                   "no non-manifold or uncovered point); mu='auto' is this one where it stops early");
   const groupSel = el("select", { class: "soid-group", "aria-label": "zoom to group" });
   groupSel.append(el("option", { value: "-1", text: spec.groups.length > 1 ? "all groups" : "whole layer" }));
   spec.groups.forEach((g, i) => { if (spec.groups.length > 1) groupSel.append(el("option", { value: String(i), text: g.label })); });
@@ -594,7 +598,7 @@ function render({ model, el: root }) {
   const map = new MapView(mapBox, spec);
   mapBox.insertBefore(note, null);
   const spectrum = new Spectrum(specBox, (mu) => setMu(mu, true));
-  spectrum.marks = [["critical", spec.critical_mu, [2, 2]], ["auto", spec.auto_mu, [5, 3]]];
+  spectrum.marks = [["critical", spec.critical_mu, [2, 2]], ["paper", spec.auto_mu, [5, 3]]];
 
   // geometry: each edge once with the ranks of its two faces, sorted by the
   // lower one (the boundary at rank r lies in a prefix)
