@@ -432,6 +432,27 @@ def write(args, argv):
     L.append("## Share of runs with the true number of parts\n")
     L.append(_md(_pivot(per, order, "parts_right", procs), ["label", *procs],
                  ["method", *procs]) + "\n")
+    if "soid_auto" in set(df["method"]):
+        from .parts import diagnose
+
+        diag = diagnose(df)
+        allr = sum(r["runs"] for r in diag)
+        ceil = sum(r["ceiling"] * r["runs"] for r in diag) / allr if allr else float("nan")
+        L.append("### Why the parts are wrong, per region\n")
+        L.append(_md(diag, ["region", "truth", "gap", "runs", "right", "fewer", "more",
+                            "ceiling"],
+                     ["region", "true parts", "narrowest gap / point spacing", "runs",
+                      "soid auto right", "too few (bridged)", "too many", "any mu right"])
+                 + "\n")
+        L.append("*Narrowest gap / point spacing*: the distance between the two closest parts "
+                 "of the truth over the mean spacing of the points, sqrt(area / n). *Any mu "
+                 "right*: share of the runs in which some mu of the same diagram (22 values "
+                 "0.7 to 8 on the k-th-neighbour scale, 12 values 1 to 8 on the paper's "
+                 "radius, parts under 10 points left out) gives the true number of parts: the "
+                 "ceiling of a perfect choice of mu, per run (an oracle no user has). Over all "
+                 f"runs it is {ceil:.1%}. Where a gap is narrower than the spacing, the points "
+                 "across it are as close as the points within a part, and the parts are bridged "
+                 "at every mu that keeps each part whole (`benchmarks/quality/parts.py`).\n")
     L.append("## Same runs: soid auto against each method\n")
     pr = harness.paired(df)
     L.append(_md(pr.to_dict("records"), ["label", "runs", "soid_auto", "other", "wins"],
