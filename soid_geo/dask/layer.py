@@ -54,6 +54,7 @@ from .local import (
     patch_boundary,
     patch_critical,
     patch_intervals,
+    patch_kept_areas,
     patch_outliers,
     patch_part_counts,
     patch_uncovered_in,
@@ -374,6 +375,10 @@ def outline_layer(ddf, geometry, crs, mu, options, npartitions=None, progress=Fa
     # 6. per mu
     records, auto_cache = [], {}
     view_cache = {}
+    n_distinct = None
+    from ..core.geometry import flat_rings_area
+
+    hull_area = flat_rings_area(np.arange(len(hull[1])), [len(hull[1])], hull[1])
     for mu_in in mus:
         auto = mu_in == "auto"
         min_hole = options["min_hole"]
@@ -398,6 +403,15 @@ def outline_layer(ddf, geometry, crs, mu, options, npartitions=None, progress=Fa
         # The distributed layer keeps the paper's rule for "auto" (the core's
         # k-th-neighbour scale needs neighbours across partitions).
         records[-1]["mu_rule"] = "regular" if auto else "given"
+        if records[-1]["rings"].n_parts:
+            if n_distinct is None:
+                n_distinct = sum(dask.compute(*[dask.delayed(_n_owned_vertices)(p)
+                                                for p in full]))
+            records[-1]["status"], warns = _status(records[-1], view, n_points, n_distinct,
+                                                   hull_area)
+            if warns:  # the accessor's warning for a region that is there but not sound
+                log.warning("1 of 1 outline row(s) are not sound (see their status), first "
+                            "the layer: %s", records[-1]["status"])
     critical = _critical(full)
     clock("seconds_mu")
     out = _frame(records, mus, critical, n_points, n_skipped, crs, working, options)
@@ -840,9 +854,12 @@ def _at_mu(patches, mu, min_hole, min_part, n_points, explode=False, left_out=No
     n_labelled = 0
     if rings.n_parts and not explode and left_out is None and rings.n_dropped == 0:
         # no part dropped: every input point is labelled with a part or uncovered
-        # (the core's labels >= 0 or uncovered), so no per-point pass is needed
+        # (the core's labels >= 0 or uncovered), so no per-point pass is needed,
+        # unless the status needs the points per part (the core's judge: a median
+        # part size from 10 parts on, and in its message when under half is covered)
         n_labelled = n_points - int(n_uncov)
-    elif rings.n_parts:
+    if rings.n_parts and (n_labelled == 0 or rings.n_parts >= 10
+                          or 2 * n_labelled < n_points):
         # points per part: the exploded rows' n_points, and the layer's "covered" share
         from ..core.geometry import rings_to_polygons
 
@@ -864,6 +881,33 @@ def _at_mu(patches, mu, min_hole, min_part, n_points, explode=False, left_out=No
     return {"mu": mu, "rings": rings, "n_free": sum(r["n_free"] for r in recs),
             "n_nonman": sum(r["n_nonman"] for r in recs), "n_uncov": int(n_uncov),
             "counts": counts, "n_labelled": n_labelled}
+
+
+def _status(rec, patches, n_points, n_distinct, hull_area):
+    """The core's status of a numeric mu's region (``Reconstruction._judge``), from summaries.
+
+    Area of the surviving rings, the hull's area, points per part when the rule
+    needs them, and (only for a region near its hull) the share of the kept
+    faces' area in faces spanning gaps, from the owned kept faces' areas.
+    """
+    from ..core.geometry import flat_rings_area
+    from ..core.robust import AUTO_GAP_FACE, AUTO_NEAR_HULL, judge
+
+    rings = rec["rings"]
+    flat = [ring for part in rings.parts for ring in part]
+    area = flat_rings_area(np.concatenate(flat), [len(r) for r in flat], rings.xy) if flat \
+        else 0.0
+    gaps = None
+    if area >= AUTO_NEAR_HULL * hull_area:
+        a = np.concatenate(dask.compute(*[dask.delayed(patch_kept_areas)(p, rec["mu"])
+                                          for p in patches]))
+        tot = a.sum()
+        gaps = float(a[a > AUTO_GAP_FACE * np.median(a)].sum() / tot) if tot > 0 else 0.0
+    sizes = rec["counts"] if rec["counts"] is not None else np.full(rings.n_parts, n_points)
+    status, warns = judge(n_distinct=n_distinct, covered=rec["n_labelled"] / n_points,
+                          part_sizes=sizes, area=area, hull_area=hull_area,
+                          mu_rule="given", mu=rec["mu"], gaps=gaps)
+    return status, warns
 
 
 def _frame(records, mus, critical, n_points, n_skipped, crs, working, options):
@@ -907,7 +951,8 @@ def _frame(records, mus, critical, n_points, n_skipped, crs, working, options):
             for pid, geom in enumerate(parts):
                 row = dict(base, n_points=int(rec["counts"][pid]), n_parts=1,
                            n_holes=len(rings.parts[pid]) - 1, area_m2=a_m2[pid],
-                           perim_m=p_m[pid], status=schema.STATUS_OK, **tail)
+                           perim_m=p_m[pid], status=rec.get("status", schema.STATUS_OK),
+                           **tail)
                 row[schema.PART_ID] = pid
                 if planar:
                     row.update(area=a_pl[pid], perim=p_pl[pid])
@@ -916,7 +961,7 @@ def _frame(records, mus, critical, n_points, n_skipped, crs, working, options):
             continue
         row = dict(base, n_points=n_points, n_parts=rings.n_parts, n_holes=rings.n_holes,
                    area_m2=float(a_m2.sum()), perim_m=float(p_m.sum()),
-                   status=schema.STATUS_OK, **tail)
+                   status=rec.get("status", schema.STATUS_OK), **tail)
         if planar:
             row.update(area=float(a_pl.sum()), perim=float(p_pl.sum()))
         rows.append(row)

@@ -1158,6 +1158,14 @@ def patch_part_counts(p, polys):
     return counts
 
 
+def patch_kept_areas(p, mu):
+    """Areas of the kept faces this partition owns at ``mu`` (each face counted once)."""
+    keep = np.flatnonzero((p.face_mu <= mu) & p.owned[_owner_vertex(p)])
+    t = p.xy[p.tri[keep]]
+    e1, e2 = t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]
+    return 0.5 * np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
+
+
 def _merge_intervals(starts, ends):
     keep = ends > starts
     s, e = starts[keep], ends[keep]

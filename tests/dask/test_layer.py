@@ -281,3 +281,16 @@ def test_extent_errors_are_the_accessors_in_every_shell(client, lons):
     for shell in ("python", "cli", "qgis"):
         assert render(ours.value, shell) == render(theirs.value, shell)
     assert "--by FIELD" in render(ours.value, "cli") and "by=" not in render(ours.value, "cli")
+
+
+def test_numeric_mu_status_is_the_accessors(client, caplog):
+    # three far clusters: at a large mu the region is their hull, mostly faces
+    # spanning the empty space between them (the core says "near_hull")
+    a = poisson_disk_in(Point(0, 0).buffer(10), 1.0, seed=1)
+    xy = np.vstack([a + [500, 0], a + [560, 0], a + [530, 50]])
+    g = gpd.GeoDataFrame(geometry=gpd.points_from_xy(*xy.T))
+    ddf = dask_geopandas.from_geopandas(_shuffled(g), npartitions=3)
+    with caplog.at_level("WARNING", logger="soid_geo"):
+        out, _ = _compare(ddf, mu=[1.0, 30.0], npartitions=4)
+    assert out.status.tolist() == ["ok", "near_hull"]
+    assert "not sound" in caplog.text and "near_hull" in caplog.text
