@@ -680,11 +680,29 @@ function render({ model, el: root }) {
     map.draw();
     spectrum.mu = mu;
     spectrum.draw(model.get("spectrum"), range);
-    if (push) {
-      model.set("mu", mu);
-      model.save_changes();
-    }
+    if (push) pushMu(mu);
     showCounts();
+  }
+
+  // The kernel's counts at a new mu take one reconstruction (0.05 to 0.3 s at
+  // 100k points, seconds at 1M): while it computes, slider moves only replace
+  // the mu sent next, so the counts follow the slider instead of a backlog.
+  // (The saved page's model is local: its counts come at once.)
+  let sent = null, queued = null, sentAt = 0, asked = 0;
+  function pushMu(v) {
+    if (model.local) { model.set("mu", v); model.save_changes(); return; }
+    if (sent !== null && performance.now() - sentAt < 20000) { queued = v; return; }
+    queued = null;
+    sent = null;
+    if ((model.get("counts") || {}).mu === v) return;  // the kernel is there already
+    sent = v; sentAt = performance.now(); asked++;
+    model.set("mu", v);
+    model.save_changes();
+  }
+  function countsArrived() {
+    if (sent === null || (model.get("counts") || {}).mu !== sent) return;
+    sent = null;
+    if (queued !== null) pushMu(queued);
   }
 
   slider.addEventListener("input", () => setMu(lmu(Number(slider.value)), true));
@@ -733,7 +751,7 @@ function render({ model, el: root }) {
   });
 
   const onMu = () => setMu(model.get("mu"), false);
-  const onCounts = () => showCounts();
+  const onCounts = () => { countsArrived(); showCounts(); };
   const onSpectrum = () => spectrum.draw(model.get("spectrum"), range);
   const onRange = () => { range = model.get("mu_range"); setMu(mu, false); };
   model.on("change:mu", onMu);
@@ -752,6 +770,7 @@ function render({ model, el: root }) {
     // per-stage ms of the last frame (GPU waited for at each): on for timings only
     profile: (on) => { map.stages = on ? (map.stages || {}) : null; return map.stages; },
     boundaryEdges: () => map.nBoundary,
+    kernelAsked: () => asked,  // mus sent to the kernel (moves coalesce while it computes)
     finish: () => {  // wait for the GPU (a one-pixel read), for timings
       map.gl.readPixels(0, 0, 1, 1, map.gl.RGBA, map.gl.UNSIGNED_BYTE, new Uint8Array(4));
       return performance.now();
