@@ -20,7 +20,7 @@ from .robust import (
     AUTO_PAPER_UNCOVERED,
     area_stable_mu,
     face_areas,
-    gap_share,
+    gap_share_at,
     judge,
     rescaled,
     robust_scale,
@@ -532,7 +532,7 @@ class Reconstruction:
             else 0.0
         gaps = None
         if self.mu_rule == "given" and area >= AUTO_NEAR_HULL * hull_area:
-            gaps = gap_share(self._diagram.points[self.kept_triangles])  # only near the hull
+            gaps = gap_share_at(self._diagram.points, self.kept_triangles)  # only near the hull
         self.status, self.warnings = judge(
             gaps=gaps,
             n_distinct=n_distinct,

@@ -66,6 +66,7 @@ __all__ = [
     "AUTO_GAP_SHARE",
     "gap_share",
     "judge",
+    "gap_share_at",
 ]
 
 #: The scale of a point is its distance to the AUTO_K-th nearest distinct point.
@@ -270,7 +271,36 @@ def gap_share(tri_xy):
     # unit-sized first (a ratio of areas): no overflow at 1e300
     t = np.ldexp(tri_xy, -int(np.frexp(float(np.abs(tri_xy).max()))[1]))
     e1, e2 = t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]
-    a = 0.5 * np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
+    return _gap_share(0.5 * np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]))
+
+
+def gap_share_at(points, triangles):
+    """:func:`gap_share` of ``points[triangles]``, bit for bit, without the (k, 3, 2) copy.
+
+    The corners are gathered as complex numbers (x and y in one gather) and
+    scaled after the differences: a power-of-two scale commutes exactly with
+    them, so the areas are those of :func:`gap_share`.
+
+    Examples
+    --------
+    >>> p = np.array([[0.0, 0], [1, 0], [0, 1], [100, 0], [0, 100]])
+    >>> t = np.array([[0, 1, 2]] * 9 + [[0, 3, 4]])
+    >>> gap_share_at(p, t) == gap_share(p[t])
+    True
+    """
+    if len(triangles) == 0:
+        return 0.0
+    z = np.ascontiguousarray(points, dtype=np.float64).view(np.complex128).ravel()
+    c = z[triangles]
+    big = max(float(np.abs(c.real).max()), float(np.abs(c.imag).max()))
+    e = -int(np.frexp(big)[1])
+    e1, e2 = c[:, 1] - c[:, 0], c[:, 2] - c[:, 0]
+    x1, y1 = np.ldexp(e1.real, e), np.ldexp(e1.imag, e)
+    x2, y2 = np.ldexp(e2.real, e), np.ldexp(e2.imag, e)
+    return _gap_share(0.5 * np.abs(x1 * y2 - y1 * x2))
+
+
+def _gap_share(a):
     tot = a.sum()
     if not tot > 0:
         return 0.0
