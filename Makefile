@@ -8,7 +8,7 @@ STAMP  := $(VENV)/.installed
 # Debian's Python, the one QGIS uses: QGIS tests run with it and nothing else.
 QGIS_PYTHON ?= /usr/bin/python3
 
-.PHONY: install demo test test-core test-qgis lint plugin bench bench-postgis bench-dask paper samples quality clean
+.PHONY: install demo test test-core test-qgis lint plugin bench bench-patterns bench-postgis bench-dask paper samples quality clean
 
 install: $(STAMP)
 
@@ -38,6 +38,11 @@ test-qgis: plugin
 
 bench: install
 	$(PY) benchmarks/run.py $(BENCH_ARGS)
+
+# Speed on each point process of the quality benchmark at 1M points, against
+# blue noise in the same run (#12 part 4); table in docs/benchmarks.md.
+bench-patterns: install
+	nice -n 5 $(PY) benchmarks/patterns.py --repeat 2 --docs $(BENCH_ARGS)
 
 # ST_ConcaveHull, ST_OptimalAlphaShape and soid side by side on one PostGIS table
 # (a throwaway cluster: tests/postgis/server.sh); results in docs/benchmarks.md.

@@ -182,12 +182,21 @@ def main(argv=None):
     ap.add_argument("--timeout", type=float, default=900.0, help="seconds per run")
     ap.add_argument("--merge", action="store_true", help="add to the last results")
     ap.add_argument("--docs", action="store_true", help="write docs/benchmarks.md's table")
+    ap.add_argument("--report", action="store_true",
+                    help="run nothing: print (and with --docs write) the last results")
     ap.add_argument("--case", choices=PROCESSES, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.case:
         print(json.dumps(_case(args.case, args.n)))
         return
     out_json = data.cache_dir() / f"patterns_{args.n}.json"
+    if args.report:
+        results = json.loads(out_json.read_text())
+        text = report(results)
+        print(text)
+        if args.docs:
+            write_docs(results, text)
+        return
     cmd = " ".join(["benchmarks/patterns.py", *(sys.argv[1:] if argv is None else argv)])
     results = {"command": cmd, "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
                "machine": f"{os.cpu_count()} cores", "repeat": args.repeat, "load": "",

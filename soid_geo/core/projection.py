@@ -207,17 +207,34 @@ def sphere_strays(lon, lat):
     [100, 101]
     """
     from .robust import AUTO_GROSS, AUTO_K, knn_radius
+    from .triangulation import spatial_order
 
     v = _unit_vectors(lon, lat)
     out = np.zeros(len(v), dtype=bool)
-    uniq, inverse = np.unique(v, axis=0, return_inverse=True)
+    if len(v) <= AUTO_K:
+        return out
+    # Distinct vectors by one lexsort of the rows (np.unique(axis=0) sorts a
+    # structured view, several times slower; equal by value either way).
+    order = np.lexsort((v[:, 2], v[:, 1], v[:, 0]))
+    s = v[order]
+    new = np.empty(len(s), dtype=bool)
+    new[0] = True
+    np.any(s[1:] != s[:-1], axis=1, out=new[1:])
+    inverse = np.empty(len(v), dtype=np.int64)
+    inverse[order] = np.cumsum(new) - 1
+    uniq = s[new]
     if len(uniq) <= AUTO_K:
         return out
-    d = knn_radius(uniq, AUTO_K)
+    # The tree built and queried in a Z-order of lon/lat: each query then
+    # walks the nodes the last one did (the distances do not depend on it).
+    z = spatial_order(np.column_stack([np.asarray(lon, float), np.asarray(lat, float)])[
+        order[new]])
+    d = np.empty(len(uniq))
+    d[z] = knn_radius(uniq[z], AUTO_K)
     stray = d > AUTO_GROSS * np.median(d)
     if 2 * stray.sum() >= len(uniq):  # no majority to measure against
         return out
-    return stray[np.ravel(inverse)]
+    return stray[inverse]
 
 
 def conformal_frame(lon, lat, *, max_angle=90.0):

@@ -14,3 +14,20 @@ def test_gap_share_at_is_gap_share(scale, offset):
     tri = rng.integers(0, 400, (900, 3))
     assert gap_share_at(pts, tri) == gap_share(pts[tri])
     assert gap_share_at(pts, tri[:0]) == gap_share(pts[tri[:0]]) == 0.0
+
+
+def test_sphere_strays_is_the_plain_rule():
+    # Distinct vectors by a lexsort and the tree in Z-order: the same strays as
+    # np.unique(axis=0) and the tree in input order.
+    from soid_geo.core.projection import _unit_vectors, sphere_strays
+    from soid_geo.core.robust import AUTO_GROSS, knn_radius
+
+    rng = np.random.default_rng(3)
+    lon = np.concatenate([rng.uniform(24, 25, 3000), [2.35, 151.2, 151.2, -70.0, 0.0]])
+    lat = np.concatenate([rng.uniform(60, 60.5, 3000), [48.9, -33.9, -33.9, -33.0, 0.0]])
+    lon[:300], lat[:300] = lon[300:600], lat[300:600]  # exact duplicates
+    uniq, inv = np.unique(_unit_vectors(lon, lat), axis=0, return_inverse=True)
+    d = knn_radius(uniq)
+    want = (d > AUTO_GROSS * np.median(d))[np.ravel(inv)]
+    got = sphere_strays(lon, lat)
+    assert np.array_equal(got, want) and 4 <= got.sum() <= 5
