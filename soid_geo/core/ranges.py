@@ -26,7 +26,8 @@ import numpy as np
 
 from .errors import ExtentError, InvalidParameterError
 
-__all__ = ["spherical_hull", "occupied_cells", "validate_cell", "check_grid", "eoo_aoo",
+__all__ = ["spherical_hull", "occupied_cells", "cell_keys", "union_count", "validate_cell",
+           "check_grid", "grid_shifts", "eoo_aoo", "eoo_of",
            "AOO_CRS", "AOO_GRIDS", "DEFAULT_AOO_CELL"]
 
 #: Equal-area CRS of the AOO grid (World Cylindrical Equal Area).
@@ -96,16 +97,30 @@ def eoo_aoo(lonlat, to_grid, polygon_area, *, aoo_cell=DEFAULT_AOO_CELL, aoo_gri
     if len(ll) == 0:
         return float("nan"), float("nan"), 0
     x, y = to_grid(ll[:, 0], ll[:, 1])
-    cells = occupied_cells(x, y, cell, shifts=1 if aoo_grid == "fixed" else 4)
+    cells = occupied_cells(x, y, cell, shifts=grid_shifts(aoo_grid))
     aoo = cells * cell * cell / 1e6
+    return eoo_of(ll, polygon_area, aoo, wide=wide), aoo, cells
+
+
+def grid_shifts(aoo_grid):
+    """Grid shifts per axis of an ``aoo_grid`` value (1: the fixed grid)."""
+    return 1 if check_grid(aoo_grid) == "fixed" else 4
+
+
+def eoo_of(lonlat, polygon_area, aoo, *, wide="raise"):
+    """EOO (km^2) of lon/lat records (or of their chunks' hull vertices), at least ``aoo``.
+
+    See :func:`eoo_aoo` for ``polygon_area`` and ``wide``.
+    """
+    ll = np.asarray(lonlat, dtype=float).reshape(-1, 2)
     try:
         hull = spherical_hull(ll[:, 0], ll[:, 1])
     except ExtentError:
         if wide == "raise":
             raise
-        return float("nan"), aoo, cells
+        return float("nan")
     eoo = abs(float(polygon_area(ll[hull, 0], ll[hull, 1]))) / 1e6 if len(hull) >= 3 else 0.0
-    return max(eoo, aoo), aoo, cells
+    return max(eoo, aoo)
 
 
 def _unit_vectors(lon, lat):
@@ -182,12 +197,46 @@ def occupied_cells(x, y, cell, *, origin=(0.0, 0.0), shifts=1):
     y = np.asarray(y, dtype=float) - origin[1]
     if len(x) == 0:
         return 0
-    best = None
+    return min(len(k) for k in cell_keys(x, y, cell, shifts=shifts))
+
+
+def cell_keys(x, y, cell, *, shifts=1):
+    """Occupied cells, one ``(k, 2)`` int64 array of distinct ``(column, row)`` per grid.
+
+    The grids of :func:`occupied_cells` (``shifts**2`` of them, shifted by
+    ``cell / shifts``), with absolute cell numbers, so the cells of separate
+    chunks of a layer unite by a plain union (:func:`union_count`).
+
+    Examples
+    --------
+    >>> [k.tolist() for k in cell_keys(np.array([0.0, 100.0, 2500.0]), np.zeros(3), 2000.0)]
+    [[[0, 0], [1, 0]]]
+    """
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    out = []
     for i in range(int(shifts)):  # k^2 vectorised passes
         for j in range(int(shifts)):
             cx = np.floor((x - i * cell / shifts) / cell).astype(np.int64)
             cy = np.floor((y - j * cell / shifts) / cell).astype(np.int64)
-            key = (cx - cx.min()) * (int(cy.max() - cy.min()) + 1) + (cy - cy.min())
-            n = len(np.unique(key))
-            best = n if best is None else min(best, n)
-    return int(best)
+            out.append(np.unique(np.column_stack([cx, cy]), axis=0))
+    return out
+
+
+def union_count(pieces):
+    """Cells occupied in the union of chunks: the minimum over grids of the distinct cells.
+
+    ``pieces`` holds one :func:`cell_keys` list per chunk (the same grids).
+
+    Examples
+    --------
+    >>> a = cell_keys(np.array([0.0, 2500.0]), np.zeros(2), 2000.0)
+    >>> b = cell_keys(np.array([100.0, 4100.0]), np.zeros(2), 2000.0)
+    >>> union_count([a, b])
+    3
+    """
+    pieces = [p for p in pieces if p]
+    if not pieces:
+        return 0
+    return min(len(np.unique(np.concatenate([p[g] for p in pieces]), axis=0))
+               for g in range(len(pieces[0])))

@@ -60,10 +60,12 @@ def outline(ddf, mu=None, *, by=None, min_hole=None, min_part=None, snap=0.0, cr
         As in the accessor, with ``by=`` (each group is the accessor's row)
         and with ``mu="auto"`` on one layer (outlined on the client, exactly
         as the accessor does).  A numeric mu on one layer (the distributed
-        path) refuses them with an :class:`InvalidParameterError`: growing
-        needs the kept faces at the boundary and smoothing every covered
-        point near it, which live spread over the workers (see
-        ``docs/scale.md``).
+        path) has ``ranges=`` (from each chunk's hull vertices and cells: the
+        accessor's numbers) but refuses ``grow=``, ``smooth=`` and
+        ``ranges=`` with ``explode=True`` with an
+        :class:`InvalidParameterError`: growing needs the kept faces at the
+        boundary and smoothing every covered point near it, which live spread
+        over the workers (see ``docs/scale.md``).
     npartitions : int, optional
         Partitions to spread the work over: after the key shuffle with
         ``by=`` (default: as the input), the number of spatial partitions
@@ -128,10 +130,13 @@ def outline(ddf, mu=None, *, by=None, min_hole=None, min_part=None, snap=0.0, cr
         geometry, layer_crs, is_series = frame_info(ddf)
     mus = check_mus(mu)
     check_options(snap, outlier_factor, explode, min_hole, min_part)
-    if carto and by is None and any(not isinstance(m, str) for m in mus):
+    # The distributed path (a numeric mu on one layer) has ranges= (each chunk's
+    # hull and cells), not yet grow= / smooth= nor per-part ranges (explode=).
+    refused = [k for k in carto if k in ("grow", "smooth") or (k == "ranges" and explode)]
+    if refused and by is None and any(not isinstance(m, str) for m in mus):
         from ..core.errors import InvalidParameterError
 
-        names = ", ".join(f"{k}=" for k in carto if k in ("grow", "smooth", "ranges"))
+        names = ", ".join(f"{k}=" for k in refused)
         raise InvalidParameterError(
             f"{names} with a numeric mu on one layer is not supported by "
             "soid_geo.dask.outline yet: use mu='auto' (outlined on the client), by=, or "
@@ -155,4 +160,4 @@ def outline(ddf, mu=None, *, by=None, min_hole=None, min_part=None, snap=0.0, cr
     from .layer import outline_layer
 
     return outline_layer(ddf if source is None else source, geometry, layer_crs, mu, options,
-                         npartitions=npartitions, progress=progress, carto=carto)
+                         npartitions=npartitions, progress=progress, carto=carto, extra=extra)

@@ -267,7 +267,7 @@ def _working_frame(stats, source_crs, crs, exts):
 
 
 def outline_layer(ddf, geometry, crs, mu, options, npartitions=None, progress=False,
-                  carto=None):
+                  carto=None, extra=None):
     """``gdf.soid.outline(mu, **options)`` for one huge point set (no ``by=``).
 
     ``ddf`` is a dask-geopandas collection or a :class:`.parquet.ParquetPoints`
@@ -296,6 +296,11 @@ def outline_layer(ddf, geometry, crs, mu, options, npartitions=None, progress=Fa
                                for i, p in enumerate(ddf.to_delayed())])
         stats = dask.compute(*[dask.delayed(_get)(e, 1) for e in reads])
     frames = [dask.delayed(_get)(e, 0) for e in reads]
+    ranges = None
+    if (carto or {}).get("ranges") and not any(isinstance(m, str) for m in mus):
+        # EOO / AOO of all the points from each chunk's hull vertices and cells
+        # (the accessor's numbers exactly: geo.ranges.combine_pieces)
+        ranges = dask.compute(*[dask.delayed(_range_piece)(f, crs, carto) for f in frames])
     n_points = sum(s["n"] for s in stats)
     n_skipped = sum(s["n_skipped"] for s in stats)
     notes = []
@@ -415,9 +420,12 @@ def outline_layer(ddf, geometry, crs, mu, options, npartitions=None, progress=Fa
     critical = _critical(full)
     clock("seconds_mu")
     out = _frame(records, mus, critical, n_points, n_skipped, crs, working, options)
+    if ranges is not None:
+        out = _with_ranges(out, ranges, crs, carto, options)
     clock("seconds_output")
     work = {"all": working.description}
-    out.attrs = provenance_attrs("outline", outline_params(mu, None, **options), crs, work, notes)
+    params = dict(outline_params(mu, None, **options), **(extra or {}))
+    out.attrs = provenance_attrs("outline", params, crs, work, notes)
     LAST_REPORT = dict(run.report(), n_points=n_points, cell=grid.size,
                        occupied_cells=int(dask.compute(
                            dask.delayed(_attr)(run.occ, "n_cells"))[0]),
@@ -435,6 +443,30 @@ class _Clock:
         now = time.perf_counter()
         self.laps[name] = round(now - self.t, 3)
         self.t = now
+
+
+def _range_piece(frame, crs, carto):
+    from ..geo.ranges import range_piece
+
+    if crs is None or not len(frame):
+        return None
+    return range_piece(frame[["sx", "sy"]].to_numpy(), crs, aoo_cell=carto["aoo_cell"],
+                       aoo_grid=carto["aoo_grid"])
+
+
+def _with_ranges(out, pieces, crs, carto, options):
+    """The outline frame with the accessor's eoo_km2 / aoo_km2 columns (same on every row)."""
+    from ..core import schema
+    from ..geo.ranges import combine_pieces
+
+    eoo = aoo = np.nan
+    if crs is not None:
+        eoo, aoo = combine_pieces([p for p in pieces if p is not None],
+                                  aoo_cell=carto["aoo_cell"])
+    out = out.assign(eoo_km2=float(eoo), aoo_km2=float(aoo))
+    cols = [n for n, _ in schema.outline_columns(None, planar=crs is None,
+                                                 explode=bool(options["explode"]), ranges=True)]
+    return out[cols + [out.geometry.name]]
 
 
 def _on_client(ddf, mu, options):

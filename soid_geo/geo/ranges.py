@@ -22,11 +22,24 @@ Examples
 import numpy as np
 import pyproj
 
-from ..core.errors import InvalidParameterError
-from ..core.ranges import AOO_CRS, AOO_GRIDS, DEFAULT_AOO_CELL, check_grid, eoo_aoo
+from ..core.errors import ExtentError, InvalidParameterError
+from ..core.ranges import (
+    AOO_CRS,
+    AOO_GRIDS,
+    DEFAULT_AOO_CELL,
+    cell_keys,
+    check_grid,
+    eoo_aoo,
+    eoo_of,
+    grid_shifts,
+    spherical_hull,
+    union_count,
+    validate_cell,
+)
 from .crs import as_crs, to_lonlat
 
-__all__ = ["range_measures", "eoo_aoo_lonlat", "AOO_CRS", "AOO_GRIDS", "DEFAULT_AOO_CELL"]
+__all__ = ["range_measures", "eoo_aoo_lonlat", "range_piece", "combine_pieces", "AOO_CRS",
+           "AOO_GRIDS", "DEFAULT_AOO_CELL"]
 
 _GEOD = pyproj.Geod(ellps="WGS84")
 _TO_CEA = None
@@ -46,9 +59,56 @@ def eoo_aoo_lonlat(lonlat, *, aoo_cell=DEFAULT_AOO_CELL, aoo_grid="fixed", wide=
     :func:`soid_geo.core.ranges.eoo_aoo` with pyproj's transformer into
     ESRI:54034 and ``Geod`` geodesic polygon areas on the WGS 84 ellipsoid.
     """
-    return eoo_aoo(lonlat, _to_cea().transform,
-                   lambda lon, lat: _GEOD.polygon_area_perimeter(lon, lat)[0],
-                   aoo_cell=aoo_cell, aoo_grid=aoo_grid, wide=wide)
+    return eoo_aoo(lonlat, _to_cea().transform, _area, aoo_cell=aoo_cell, aoo_grid=aoo_grid,
+                   wide=wide)
+
+
+def _area(lon, lat):
+    return _GEOD.polygon_area_perimeter(lon, lat)[0]
+
+
+def range_piece(xy, crs, *, aoo_cell=DEFAULT_AOO_CELL, aoo_grid="fixed"):
+    """What one chunk of a layer adds to its EOO and AOO (for a layer split over workers).
+
+    Returns ``{"hull": lon/lat of the chunk's hull vertices (None: over a
+    hemisphere), "keys": its occupied cells per grid}``: the layer's hull is
+    the hull of its chunks' hull vertices, its cells the union of theirs, so
+    :func:`combine_pieces` gives exactly :func:`eoo_aoo_lonlat` of all the
+    points.
+
+    Examples
+    --------
+    >>> ll = np.array([[10.0, 50.0], [10.5, 50.0], [10.5, 50.5], [10.0, 50.5]])
+    >>> pieces = [range_piece(ll[:2], "EPSG:4326"), range_piece(ll[2:], "EPSG:4326")]
+    >>> combine_pieces(pieces) == eoo_aoo_lonlat(ll)[:2]
+    True
+    """
+    cell = validate_cell(aoo_cell)
+    ll = to_lonlat(np.asarray(xy, dtype=float).reshape(-1, 2), as_crs(crs))
+    ll = ll[np.isfinite(ll).all(axis=1)]
+    x, y = _to_cea().transform(ll[:, 0], ll[:, 1]) if len(ll) else (ll[:, 0], ll[:, 1])
+    keys = cell_keys(x, y, cell, shifts=grid_shifts(aoo_grid))
+    try:
+        hull = ll[spherical_hull(ll[:, 0], ll[:, 1])] if len(ll) >= 3 else ll
+    except ExtentError:
+        hull = None
+    return {"hull": hull, "keys": keys, "n": len(ll)}
+
+
+def combine_pieces(pieces, *, aoo_cell=DEFAULT_AOO_CELL):
+    """``(eoo_km2, aoo_km2)`` of the union of :func:`range_piece` results.
+
+    A chunk over a hemisphere, or a union that is, gives a NaN EOO (the AOO
+    is still counted), as one group of the accessor's rows.
+    """
+    cell = validate_cell(aoo_cell)
+    pieces = [p for p in pieces if p["n"]]
+    if not pieces:
+        return float("nan"), float("nan")
+    aoo = union_count([p["keys"] for p in pieces]) * cell * cell / 1e6
+    if any(p["hull"] is None for p in pieces):
+        return float("nan"), aoo
+    return eoo_of(np.vstack([p["hull"] for p in pieces]), _area, aoo, wide="nan"), aoo
 
 
 def range_measures(data, *, crs=None, aoo_cell=DEFAULT_AOO_CELL, aoo_grid="fixed"):

@@ -52,13 +52,13 @@ def test_bad_values_one_line(tmp_path, args, words):
 
 
 def test_dask_says_not_yet_with_a_numeric_mu_on_one_layer():
-    """Its distributed path has no grow / smooth / ranges yet (tests/dask has the rest)."""
+    """Its distributed path has no grow / smooth / per-part ranges yet (tests/dask: the rest)."""
     dask_geopandas = pytest.importorskip("dask_geopandas")
     xy = np.mgrid[0:5, 0:5].reshape(2, -1).T.astype(float)
     ddf = dask_geopandas.from_geopandas(
         gpd.GeoDataFrame(geometry=gpd.points_from_xy(*xy.T)), npartitions=2)
     from soid_geo.dask import outline
 
-    for kw in (dict(grow=True), dict(smooth=True), dict(ranges=True)):
+    for kw in (dict(grow=True), dict(smooth=True), dict(ranges=True, explode=True)):
         with pytest.raises(InvalidParameterError, match="not supported by soid_geo.dask"):
             outline(ddf, mu=1.0, **kw)

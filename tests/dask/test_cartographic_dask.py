@@ -46,9 +46,25 @@ def test_one_layer_at_auto_mu_is_the_accessors_row(client, layer):
     assert out["area_m2"].iloc[0] > exact["area_m2"].iloc[0]  # grown
 
 
+@pytest.mark.parametrize("mu", [1.0, [1.0, 1.3]])
+def test_ranges_on_the_distributed_path(client, layer, settings, mu):
+    """A numeric mu on one layer: each chunk's hull and cells give the accessor's EOO / AOO."""
+    settings.points_per_partition = 300  # several spatial partitions
+    ddf = dask_geopandas.from_geopandas(layer, npartitions=4)
+    kw = dict(mu=mu, ranges=True, aoo_cell=500.0, aoo_grid="min")
+    out = soid_geo.dask.outline(ddf, **kw)
+    ref = ddf.compute().soid.outline(**kw)
+    assert list(out.columns) == list(ref.columns)
+    for col in ("eoo_km2", "aoo_km2"):
+        assert out[col].tolist() == pytest.approx(ref[col].tolist(), rel=1e-12)
+    assert out.attrs["soid_geo"]["params"] == ref.attrs["soid_geo"]["params"]
+    assert (out["eoo_km2"] > out["aoo_km2"]).all()
+
+
 @pytest.mark.parametrize("kw, words", [
     (dict(mu=1.0, grow=True), "grow= with a numeric mu on one layer"),
-    (dict(mu=[1.0, "auto"], ranges=True), "ranges= with a numeric mu"),
+    (dict(mu=[1.0, "auto"], ranges=True, explode=True), "ranges= with a numeric mu"),
+    (dict(mu=1.0, smooth=True, ranges=True), "smooth= with a numeric mu"),
     (dict(ranges=True, aoo_cell=0), "aoo_cell must be a cell size > 0"),
     (dict(smooth=-1), "smooth must be"),
 ])

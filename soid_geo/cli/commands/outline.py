@@ -278,11 +278,11 @@ def outline(ctx, input_path, output, mu, by, min_hole, min_part, snap, outlier_f
         bar(0.02)
         if scheduler is not None or workers is not None:
             extras = [f"--{n}" for n, v in (("grow", grow), ("smooth", smooth),
-                                             ("ranges", ranges)) if v]
+                                             ("ranges", ranges and explode)) if v]
             mus = mu if isinstance(mu, (list, tuple)) else [mu]
             if extras and by is None and any(not isinstance(m, str) for m in mus):
                 # soid_geo.dask applies them on the client (--mu auto) or per group
-                # (--by); its distributed path for a numeric mu does not have them yet
+                # (--by); its distributed path for a numeric mu has --ranges only
                 raise CliError(f"{', '.join(extras)}: not supported with --scheduler/--workers "
                                "and a numeric --mu on one layer yet; use --mu auto or --by, "
                                "or run without --scheduler/--workers", 2, soid_path(ctx))
