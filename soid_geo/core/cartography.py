@@ -708,7 +708,9 @@ def smooth_rings(rings, xy, sigma, step, margin, pts, pts_part, pts_home=None, *
         for _ in range(rounds):
             depth, edge = _signed_depth(out, cur, pts[active], pts_part[active],
                                         None if home is None else home[active])
-            short = depth < mg[edge]
+            # Too near, on an edge with an end that may move (a pinch or a kept
+            # stretch does not: pushing again would not help).
+            short = (depth < mg[edge]) & (movable[edge] | movable[out.shift(1)[edge]])
             if not short.any():
                 break
             need = mg[edge[short]] - depth[short]
