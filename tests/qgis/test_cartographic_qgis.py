@@ -228,3 +228,27 @@ def test_ranges_of_groups_that_cannot_be_outlined(run, make_layer, lonlat_record
     assert rows["two"]["eoo_km2"] == rows["two"]["aoo_km2"] == pytest.approx(8.0)
     assert is_null(rows["wide"]["eoo_km2"]) and rows["wide"]["aoo_km2"] == pytest.approx(16.0)
     assert rows["ok"]["eoo_km2"] == pytest.approx(_hull_area_km2(lonlat_records), rel=2e-3)
+
+
+def test_a_distance_is_metres_on_a_lonlat_layer(run, make_layer, utm_points):
+    """Lon/lat: the working frame is a stereographic projection in metres, so 5 means 5 m."""
+    import numpy as np
+    from qgis.core import (
+        QgsCoordinateReferenceSystem,
+        QgsCoordinateTransform,
+        QgsPointXY,
+        QgsProject,
+    )
+
+    xy, _ = utm_points
+    tr = QgsCoordinateTransform(QgsCoordinateReferenceSystem(UTM),
+                                QgsCoordinateReferenceSystem("EPSG:4326"), QgsProject.instance())
+    ll = np.array([[p.x(), p.y()] for p in
+                   (tr.transform(QgsPointXY(*map(float, q))) for q in xy)])
+    layer = make_layer(ll, crs="EPSG:4326")
+    base = {"INPUT": layer, "MU": 1.0, "AUTO_MU": False, "OUTPUT": "TEMPORARY_OUTPUT"}
+    (ex,) = features(run("soid:outline", base)[0]["OUTPUT"])
+    (gr,) = features(run("soid:outline", dict(base, GROW_DISTANCE=5.0))[0]["OUTPUT"])
+    assert gr.geometry().isGeosValid()
+    gained = gr["area_m2"] - ex["area_m2"]
+    assert gained == pytest.approx(5.0 * ex["perim_m"], rel=0.1)
