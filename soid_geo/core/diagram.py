@@ -13,6 +13,7 @@ from .boundary import extract_boundary, gap_components, points_in_ring
 from .complex import SoidComplex
 from .errors import DegenerateInputError, InvalidMuError, InvalidParameterError, InvalidPointsError
 from .robust import (
+    AUTO_FEW_POINTS,
     AUTO_MIN_POINTS,
     AUTO_NEAR_HULL,
     AUTO_NU0,
@@ -835,21 +836,42 @@ class Diagram:
         aside; a layer with more than AUTO_PAPER_UNCOVERED of its points
         uncovered there is not in it (uniform random points leave about 3 %).
         """
+        if not self._paper_covered(mu_min):
+            return None
+        mu = self._view_auto_mu(self._inlier_view() if exclude else self._full, mu_min)
+        return mu if mu <= max(AUTO_PAPER_MAX, mu_min) else None
+
+    def _paper_covered(self, mu_min):
+        """Whether at most AUTO_PAPER_UNCOVERED of the points are uncovered at AUTO_PAPER_MAX."""
         limit = max(AUTO_PAPER_MAX, mu_min)
         full = self._full
-        if np.count_nonzero(full.cx.cover_mu > limit) > AUTO_PAPER_UNCOVERED * full.cx.n:
-            return None
-        mu = self._view_auto_mu(self._inlier_view() if exclude else full, mu_min)
-        return mu if mu <= limit else None
+        return np.count_nonzero(full.cx.cover_mu > limit) <= AUTO_PAPER_UNCOVERED * full.cx.n
+
+    def _settled(self, mu_min, exclude):
+        """The area-stability rule on the paper's radius, from mu = max(1, mu_min); None if capped.
+
+        For well-spread layers (every point covered by AUTO_PAPER_MAX) whose
+        first regular mu comes late (an irregularity along a thin coast or
+        neck): their radius is the right scale, and the k-th-neighbour one
+        would bridge gaps up to about three spacings wide.
+        """
+        view = self._inlier_view() if exclude else self._full
+        areas = getattr(view, "face_areas", None)
+        if areas is None:
+            areas = view.face_areas = face_areas(view.cx)
+        nu, rule = area_stable_mu(view.cx.face_mu, areas, nu0=max(float(mu_min), 1.0))
+        return None if rule == "capped" else nu
 
     def auto(self, *, mu_min=AUTO_MU_MIN, outliers="exclude"):
         """What ``mu="auto"`` chooses: ``(mu, rule, scale)``.
 
         The paper's rule where it stops early (the first regular mu, at most
         :data:`~soid_geo.core.robust.AUTO_PAPER_MAX`: ``rule="regular"``,
-        ``scale="nn"``); otherwise the area-stability rule on the
-        k-th-neighbour scale (``rule`` ``"stable"``, ``"filled"`` or
-        ``"capped"``, ``scale="knn"``).  See :mod:`soid_geo.core.robust`.
+        ``scale="nn"``); on a well-spread layer whose first regular mu comes
+        later, the area-stability rule on the paper's radius from mu = 1
+        (``rule="settled"``, ``scale="nn"``); otherwise the area-stability
+        rule on the k-th-neighbour scale (``rule`` ``"stable"``, ``"filled"``
+        or ``"capped"``, ``scale="knn"``).  See :mod:`soid_geo.core.robust`.
         ``outliers="keep"`` makes the choice with every point.
 
         Examples
@@ -869,8 +891,14 @@ class Diagram:
         key = (float(mu_min), exclude)
         if key not in self._auto_choice:
             mu = self._paper_regime(key[0], exclude)
+            settled = None
+            # (a handful of points has no area to watch settle: the rules below)
+            if mu is None and self._full.cx.n >= AUTO_FEW_POINTS and self._paper_covered(key[0]):
+                settled = self._settled(key[0], exclude)
             if mu is not None:
                 choice = (float(mu), "regular", "nn")
+            elif settled is not None:
+                choice = (float(settled), "settled", "nn")
             else:
                 cx = self._robust_view(exclude).cx
                 # mu_min above 1 moves the first mu tried by the same factor.
@@ -1005,7 +1033,7 @@ class Diagram:
         if auto:
             mu, rule, scale = self.auto(mu_min=mu_min, outliers=outliers)
         if min_points is None:
-            min_points = AUTO_MIN_POINTS if auto and scale == "knn" else 0
+            min_points = AUTO_MIN_POINTS if auto and rule != "regular" else 0
         if isinstance(min_points, bool) or not (
             isinstance(min_points, (int, np.integer)) and min_points >= 0
         ):

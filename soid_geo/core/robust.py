@@ -216,6 +216,8 @@ MU_RULES = {
     "given": "a numeric mu, as given",
     "regular": "the paper's rule: the first mu >= 1 with every point covered, no free edge "
     "and no non-manifold vertex, kept because it stops early (<= 1.5)",
+    "settled": "the paper's radius: every point is covered by mu=1.5 but an irregularity "
+    "remains past it, so mu is the first from 1 from which the region's area stops growing",
     "stable": "k-th-neighbour scale: the region's area was already stable at the first mu tried",
     "filled": "k-th-neighbour scale: mu stepped up until the area stopped growing "
     "(clustered points filling in)",

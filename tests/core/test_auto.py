@@ -249,3 +249,20 @@ def test_leave_out_is_the_diagram_of_the_others():
         assert shapely.equals_exact(a.geometry, b.geometry, 0.0)
         assert (a.labels[-3:] == -1).all() and (a.labels[:-3] == b.labels).all()
         assert set(range(len(pts), len(pts) + 3)) <= set(a.outliers.tolist())
+
+
+def test_well_spread_layer_with_a_late_irregularity_settles_on_the_papers_radius():
+    # Blue noise plus a thin tail of points in a line: every point but the tail is
+    # covered by mu=1.5, yet the first regular mu waits for the tail (above 5).
+    disk = shapely.Point(0, 0).buffer(10, 64)
+    pts = poisson_disk_in(disk, 0.5, seed=1)
+    tail = np.column_stack([10.3 + 0.55 * np.arange(8), np.zeros(8)])
+    d = Diagram(np.vstack([pts, tail]))
+    assert d.auto_mu() > 3
+    r = d.reconstruct()
+    assert (r.mu_rule, r.scale, r.status) == ("settled", "nn", "ok")
+    assert 1.0 <= r.mu < 1.5 and (r.n_parts, r.n_holes) == (1, 0)
+    own = Diagram(pts).reconstruct()  # the disk alone: the paper's rule
+    assert own.mu_rule == "regular"
+    assert r.geometry.symmetric_difference(own.geometry).area < 0.01 * disk.area
+    assert (r.labels[: len(pts)] >= 0).all()
