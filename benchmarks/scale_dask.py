@@ -42,6 +42,7 @@ from pathlib import Path
 import numpy as np
 
 SECTION = "## Scale-out on dask"
+NOTES = ("<!-- notes: kept by --markdown -->", "<!-- /notes -->")
 
 
 def _region():
@@ -330,7 +331,7 @@ def _log(row, data):
         f.write(json.dumps(row) + "\n")
 
 
-def simulate(row, workers, bandwidth=1e9):
+def simulate(row, workers, bandwidth=1e9, split=False):
     """Wall time on ``workers`` workers from one run's per-task costs and bytes moved.
 
     Each step (a dask computation the client waits for) is a set of tasks:
@@ -339,6 +340,12 @@ def simulate(row, workers, bandwidth=1e9):
     ``bandwidth`` per worker in parallel; the client's own work (what the run
     spent outside the workers) stays as measured.  Per-partition work is kept
     as measured: more workers than partitions leave workers idle.
+
+    With ``split``, a step with fewer tasks than twice the workers has each
+    task cut into that many pieces (``npartitions=`` raised so), each piece's
+    time the task's share plus the halo the extra cuts add: the halo is
+    measured (``halo_points`` / ``owned_points``) and grows with the square
+    root of the number of pieces (a partition's perimeter over its area).
     """
     import heapq
 
@@ -346,12 +353,18 @@ def simulate(row, workers, bandwidth=1e9):
     measured = row["seconds"]
     busy = sum(sum(v) for v in tasks.values())
     w0 = row["workers"]
+    rep = row.get("report", {})
+    halo = rep.get("halo_points", 0) / max(rep.get("owned_points", 1), 1)
     # the client's part: what the measured run did not spend computing on the workers
     total_w0 = 0.0
     out = {}
     for w in [w0] + list(workers):
         span = 0.0
         for durs in tasks.values():
+            cut = max(1, -(-2 * w // len(durs))) if split and w != w0 else 1
+            if cut > 1:
+                grow = (1.0 + halo * np.sqrt(cut)) / (1.0 + halo)
+                durs = [d / cut * grow for d in durs for _ in range(cut)]
             heap = [0.0] * w
             for d in sorted(durs, reverse=True):
                 heapq.heapreplace(heap, heap[0] + d)
@@ -360,7 +373,7 @@ def simulate(row, workers, bandwidth=1e9):
         if w == w0:
             total_w0 = span
             continue
-        out[w] = round(measured - total_w0 + span, 1)
+        out[w] = round(float(measured - total_w0 + span), 1)
     out["client_seconds"] = round(max(measured - total_w0, 0.0), 1)
     out["worker_busy_seconds"] = round(busy, 1)
     return out
@@ -385,8 +398,7 @@ def markdown(data, target):
            "single-threaded worker processes started before the clock.  Command: "
            "`make bench-dask` (`python benchmarks/scale_dask.py ratio ...`).  The machine (2 "
            "cores) was shared with other jobs: `load` is the load average before each run, "
-           "and every figure here is as slow as that load made it (the accessor's 2M outline "
-           "takes about 5 s on a quiet machine).", "",
+           "and every figure here is as slow as that load made it.", "",
            "| points | workers | partitions | dask (s) | accessor (s) | ratio | same region | "
            "worker CPU (s) | worker peak (MB) | halo | repairs (rounds / points) | load |",
            "| ---: | ---: | ---: | ---: | ---: | ---: | --- | ---: | ---: | ---: | ---: | --- |"]
@@ -455,9 +467,20 @@ def markdown(data, target):
             out.append(f"| {r['n']:,} | {r['seconds']:.1f} | {sim[1]} | {sim[8]} | {sim[64]} | "
                        f"{sim['client_seconds']} | {sim['worker_busy_seconds']} | "
                        f"{r['stream']['bytes_moved'] / 1e6:.0f} MB |")
-    section = "\n".join(out) + "\n"
+        out += ["", "The same with the partitions cut finer where a step has fewer tasks than "
+                "twice the workers (`simulate(..., split=True)`: each piece the task's share "
+                "plus the halo the extra cuts add, growing with the square root of the pieces; "
+                "the client's time still as measured, so it bounds the curve):", "",
+                "| points | 8 workers | 64 workers |", "| ---: | ---: | ---: |"]
+        for r, _ in sims:
+            sim = simulate(r, [8, 64], split=True)
+            out.append(f"| {r['n']:,} | {sim[8]} | {sim[64]} |")
     path = Path(target)
     text = path.read_text() if path.exists() else "# Benchmarks\n"
+    # hand-written notes between the markers survive a rewrite of the section
+    if NOTES[0] in text and NOTES[1] in text:
+        out += ["", text[text.index(NOTES[0]):text.index(NOTES[1]) + len(NOTES[1])]]
+    section = "\n".join(out) + "\n"
     if SECTION in text:
         head, rest = text.split(SECTION, 1)
         nxt = rest.find("\n## ")
