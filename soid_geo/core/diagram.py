@@ -533,7 +533,7 @@ class Reconstruction:
             else 0.0
         gaps = None
         if self.mu_rule == "given" and area >= AUTO_NEAR_HULL * hull_area:
-            gaps = gap_share_at(self._diagram.points, self.kept_triangles)  # only near the hull
+            gaps = self._kept_value("gap_share")  # only near the hull
         self.status, self.warnings = judge(
             gaps=gaps,
             n_distinct=n_distinct,
@@ -1205,8 +1205,19 @@ class Diagram:
             "triangles": lambda: vin[cx.tri[faces]],
             "part": lambda: remap[merged_into[face_new[ok]]],
             "mu": lambda: cx.face_mu[faces],
+            # The kept faces' gap share from the input points in the view's
+            # (Z-)order: the same coordinates as points[kept_triangles], but
+            # nearly sequential gathers (the input order is often shuffled).
+            "gap_share": lambda: gap_share_at(self._view_points(view), cx.tri[faces]),
         }
         return Reconstruction(self, mu, auto, rings, labels, irr, kept, params)
+
+    def _view_points(self, view):
+        """The input points of a view's vertices, in vertex order (cached on the view)."""
+        pts = getattr(view, "points", None)
+        if pts is None:
+            pts = view.points = self.points[view.vertex_input]
+        return pts
 
     def _irregularities(self, view, keep, mu, bd, lab, in_dropped_part):
         cx = view.cx

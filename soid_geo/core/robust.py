@@ -293,13 +293,25 @@ def gap_share_at(points, triangles):
     if len(triangles) == 0:
         return 0.0
     z = np.ascontiguousarray(points, dtype=np.float64).view(np.complex128).ravel()
-    c = z[triangles]
-    big = max(float(np.abs(c.real).max()), float(np.abs(c.imag).max()))
-    e = -int(np.frexp(big)[1])
-    e1, e2 = c[:, 1] - c[:, 0], c[:, 2] - c[:, 0]
-    x1, y1 = np.ldexp(e1.real, e), np.ldexp(e1.imag, e)
-    x2, y2 = np.ldexp(e2.real, e), np.ldexp(e2.imag, e)
-    return _gap_share(0.5 * np.abs(x1 * y2 - y1 * x2))
+    triangles = np.asarray(triangles)
+    m = len(triangles)
+
+    def largest(f, _, acc):  # per block: no (k, 3) complex array of the whole
+        c = z[triangles[f]]
+        acc.append(max(float(np.abs(c.real).max()), float(np.abs(c.imag).max())))
+
+    e = -int(np.frexp(max(max(a) for a in run_blocks(largest, m, _BLOCK, local=list)))[1])
+    a = np.empty(m)
+
+    def areas(f, _, __):
+        c = z[triangles[f]]
+        e1, e2 = c[:, 1] - c[:, 0], c[:, 2] - c[:, 0]
+        x1, y1 = np.ldexp(e1.real, e), np.ldexp(e1.imag, e)
+        x2, y2 = np.ldexp(e2.real, e), np.ldexp(e2.imag, e)
+        a[f] = 0.5 * np.abs(x1 * y2 - y1 * x2)
+
+    run_blocks(areas, m, _BLOCK)
+    return _gap_share(a)
 
 
 def _gap_share(a):
