@@ -70,6 +70,8 @@ def points(process: str, n: int) -> np.ndarray:
 
 def _case(process: str, n: int) -> dict:
     """All timings of one process, in this (fresh) process."""
+    import scipy.spatial  # noqa: F401 - imports stay outside the timings (as in run.py)
+
     import soid_geo
 
     xy = points(process, n)
@@ -89,11 +91,11 @@ def _case(process: str, n: int) -> dict:
     out["mu1_parts"] = r.n_parts
     new = []
     for mu in NEW_MUS:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         r = d.reconstruct(mu)
         r.geometry  # noqa: B018
-        new.append((time.perf_counter() - t0, mu, r.n_parts))
-    out["new_mu"], out["new_mu_at"], out["new_mu_parts"] = max(new)
+        new.append((time.perf_counter() - t0, mu, r.n_parts, time.process_time() - c0))
+    out["new_mu"], out["new_mu_at"], out["new_mu_parts"], out["new_mu_cpu"] = max(new)
     del d, r
     import geopandas as gpd
     from pyproj import Transformer
@@ -117,7 +119,7 @@ def run(process: str, n: int, repeat: int, timeout: float) -> dict:
             raise RuntimeError(f"{process}: {proc.stderr.strip().splitlines()[-1:]}")
         res = json.loads(proc.stdout.strip().splitlines()[-1])
         for k, v in res.items():
-            if k in ("outline", "outline_mu1", "new_mu", "accessor"):
+            if k in ("outline", "outline_mu1", "new_mu", "new_mu_cpu", "accessor"):
                 best[k] = min(v, best.get(k, np.inf))
             else:
                 best.setdefault(k, v)
@@ -145,7 +147,8 @@ def table(results: dict) -> str:
             f"| {r['process']} | {r['n']:,} | {cell(r, 'outline')} "
             f"| {r['auto_mu']:.3g} ({r['auto_rule']}), {r['auto_parts']}, {r['status']} "
             f"| {cell(r, 'outline_mu1')} ({r['mu1_parts']:,}) "
-            f"| {r['new_mu']:.2f} s at {r['new_mu_at']} ({r['new_mu_parts']:,}) "
+            f"| {r['new_mu']:.2f} s, CPU {r.get('new_mu_cpu', float('nan')):.2f} s, at "
+            f"{r['new_mu_at']} ({r['new_mu_parts']:,}) "
             f"| {r['outline'] / r['outline_mu1']:.2f}x | {cell(r, 'accessor')} |"
         )
     return "\n".join(lines)
