@@ -4,6 +4,7 @@ Usage::
 
     python benchmarks/scale_dask.py make  --n 2e6 1e7 --data /tmp/soid_scale
     python benchmarks/scale_dask.py ratio --n 2e6 1e7 --data /tmp/soid_scale --repeat 2
+    python benchmarks/scale_dask.py cpu   --n 2e6 --data /tmp/soid_scale   # CPU s, one process
     python benchmarks/scale_dask.py tiles --n 1e8 --data /tmp/soid_scale   # out of core
     python benchmarks/scale_dask.py run   --n 1e8 --data /tmp/soid_scale --workers 2 \
         --memory 2GB --check-up-to 0 --progress
@@ -308,6 +309,38 @@ def ratio(n, data, workers, repeat, memory):
     return row
 
 
+def cpu(n, data):
+    """CPU seconds of both paths in this one process, single-threaded: a load-proof measure.
+
+    dask's synchronous scheduler runs every task here, ``SOID_GEO_THREADS=1``
+    keeps the core's passes on one thread, and ``time.process_time`` counts
+    only this process's CPU: other jobs on the machine slow it, they do not
+    add to it.
+    """
+    import dask
+    import geopandas as gpd
+    import shapely
+
+    import soid_geo.dask
+
+    os.environ["SOID_GEO_THREADS"] = "1"
+    path = Path(data) / f"points_{n:.0e}.parquet"
+    with dask.config.set(scheduler="synchronous"):
+        t = time.process_time()
+        out = soid_geo.dask.outline(str(path), mu=1.0)
+        td = time.process_time() - t
+    t = time.process_time()
+    ref = gpd.read_parquet(path).soid.outline(mu=1.0)
+    ta = time.process_time() - t
+    row = {"kind": "cpu", "n": int(ref.n_points.iloc[0]), "dask_cpu": round(td, 2),
+           "accessor_cpu": round(ta, 2), "ratio": round(td / ta, 3),
+           "symdiff_rel": float(shapely.symmetric_difference(
+               out.geometry.iloc[0], ref.geometry.iloc[0]).area / ref.geometry.iloc[0].area),
+           "load_before": _load(), "when": time.strftime("%Y-%m-%d %H:%M")}
+    _log(row, data)
+    return row
+
+
 def run(n, data, workers, memory, progress, tiled):
     path = Path(data) / (f"tiles_{n:.0e}.parquet" if tiled else f"points_{n:.0e}.parquet")
     rows = []
@@ -435,6 +468,23 @@ def markdown(data, target):
         rep = r["report"]
         out.append(f"| {r['n']:,} | {r['workers']} | "
                    + " | ".join(f"{rep.get(p, 0):.1f}" for p in phases) + " |")
+    cpus = {}
+    for r in lines:
+        if r.get("kind") == "cpu":
+            cpus[r["n"]] = r
+    if cpus:
+        out += ["", "CPU seconds of both paths in one process (`python benchmarks/scale_dask.py "
+                "cpu --n ...`: dask's synchronous scheduler, `SOID_GEO_THREADS=1`, "
+                "`time.process_time`), the measure the load hardly changes (taken outside the "
+                "bench lock: other jobs slow it, they do not add to it).  On 2 idle cores, 2 "
+                "workers would take about half the dask figure; the accessor's threads take "
+                "its wall time below its figure too.", "",
+                "| points | dask (CPU s) | accessor (CPU s) | ratio | same region | load |",
+                "| ---: | ---: | ---: | ---: | --- | ---: |"]
+        for n, r in sorted(cpus.items()):
+            same = "yes" if r["symdiff_rel"] <= 1e-9 else f"no ({r['symdiff_rel']:.1e})"
+            out.append(f"| {n:,} | {r['dask_cpu']:.1f} | {r['accessor_cpu']:.1f} | "
+                       f"**{r['ratio']:.2f}** | {same} | {r['load_before']} |")
     rows = [r for r in sorted(list(latest.values()) + list(big.values()), key=lambda r: r["n"])
             if r.get("stream", {}).get("tasks")]
     if rows:
@@ -494,7 +544,7 @@ def markdown(data, target):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("what", choices=["make", "tiles", "ratio", "run", "markdown"])
+    ap.add_argument("what", choices=["make", "tiles", "ratio", "cpu", "run", "markdown"])
     ap.add_argument("--n", type=float, nargs="+", default=[2e6])
     ap.add_argument("--data", default=os.path.join(os.environ.get("TMPDIR", "/tmp"),
                                                    "soid_scale"))
@@ -515,6 +565,9 @@ def main(argv=None):
     elif a.what == "ratio":
         for n in a.n:
             ratio(int(n), a.data, a.workers[0], a.repeat, a.memory)
+    elif a.what == "cpu":
+        for n in a.n:
+            cpu(int(n), a.data)
     elif a.what == "run":
         for n in a.n:
             run(int(n), a.data, a.workers, a.memory, a.progress, a.tiled)
