@@ -108,8 +108,25 @@ def knn_radius(xy, k=AUTO_K):
     n = len(xy)
     k = int(min(k, n - 1))
     tree = cKDTree(xy, balanced_tree=False, compact_nodes=False)
+    if n >= _KNN_SAMPLED:
+        # A pruning bound from the exact distances of a sample (a thousand
+        # points spread over the input): bounded queries visit fewer nodes
+        # (about a fifth less work); the few points beyond the bound come back
+        # as inf and are queried again without one.  Exact either way.
+        ds, _ = tree.query(xy[:: n // 1000], [k + 1])
+        bound = 2.0 * float(np.median(ds[:, 0]))
+        if bound > 0 and np.isfinite(bound):
+            dist, _ = tree.query(xy, [k + 1], workers=_workers(), distance_upper_bound=bound)
+            far = np.flatnonzero(~np.isfinite(dist[:, 0]))
+            if len(far):
+                dist[far] = tree.query(xy[far], [k + 1], workers=_workers())[0]
+            return dist[:, 0]
     dist, _ = tree.query(xy, [k + 1], workers=_workers())
     return dist[:, 0]
+
+
+#: From this many points on, :func:`knn_radius` prunes its queries by a sampled bound.
+_KNN_SAMPLED = 20_000
 
 
 def _undirected(cx):

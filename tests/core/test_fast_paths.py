@@ -31,3 +31,19 @@ def test_sphere_strays_is_the_plain_rule():
     want = (d > AUTO_GROSS * np.median(d))[np.ravel(inv)]
     got = sphere_strays(lon, lat)
     assert np.array_equal(got, want) and 4 <= got.sum() <= 5
+
+
+def test_knn_radius_with_a_pruning_bound_is_the_plain_query():
+    # Past _KNN_SAMPLED points the queries are bounded by twice a sample's
+    # median and the points beyond are asked again: the same distances.
+    from scipy.spatial import cKDTree
+
+    from soid_geo.core.robust import _KNN_SAMPLED, knn_radius
+
+    rng = np.random.default_rng(11)
+    xy = np.vstack([rng.random((_KNN_SAMPLED, 2)), rng.normal(0, 1e-3, (3000, 2)) + 0.5,
+                    rng.random((40, 2)) * 50 + 10])  # clusters, and sparse points far out
+    want = cKDTree(xy).query(xy, [6])[0][:, 0]
+    got = knn_radius(xy)
+    assert np.array_equal(got, want)
+    assert (got > 4 * np.median(got)).sum() >= 40  # some were beyond the bound
