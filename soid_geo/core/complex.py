@@ -341,6 +341,35 @@ class SoidComplex:
             return np.zeros(0), np.zeros(0)
         return np.concatenate(starts), np.concatenate(ends)
 
+    def free_edge_table(self):
+        """Edges that are free on some interval of mu, sorted by its start (computed once).
+
+        ``(start, end, h)``: the interval ``[start, end)`` and the half-edge
+        representing the edge (on the hull, or the lower of the two), as in
+        :meth:`free_edge_intervals`, in order of ``start``.  The free edges
+        at a mu are then a prefix of it filtered by ``end``: no threshold of
+        the faces not kept is computed again at every query.
+        """
+        table = self.__dict__.get("_free_table")
+        if table is None:
+            z = self._scaled_points()
+            fmu = np.append(self.face_mu, np.inf)  # [-1]: no face beyond the hull
+            starts, ends, hs = [], [], []
+            for f, h in _blocks(self.m):
+                em = self._face_edge_mu(z, f)
+                tw = self.twin[h].reshape(-1, 3)
+                he = np.arange(h.start, h.stop).reshape(-1, 3)
+                once = (tw < 0) | (he < tw)
+                end = np.minimum(self.face_mu[f][:, None], fmu[np.where(tw >= 0, tw // 3, -1)])
+                sel = once & (end > em)
+                starts.append(em[sel])
+                ends.append(end[sel])
+                hs.append(he[sel])
+            start, end, he = (np.concatenate(v) for v in (starts, ends, hs))
+            order = np.argsort(start, kind="stable")
+            table = self._free_table = (start[order], end[order], he[order])
+        return table
+
     def nonmanifold_intervals(self, mu_min=None, *, with_fans=False):
         """Intervals ``[start, end)`` of mu on which a vertex is non-manifold.
 

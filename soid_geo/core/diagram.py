@@ -305,6 +305,11 @@ def _flat_holes(xy, flat, ring_first, lengths, area):
     return out
 
 
+#: Share of faces not kept above which free edges come from the complex's
+#: interval table (built once) instead of the thresholds of those faces.
+_FREE_TABLE_SHARE = 0.05
+
+
 class _View:
     """A complex plus the maps between its vertices and the input points."""
 
@@ -1222,13 +1227,22 @@ class Diagram:
     def _irregularities(self, view, keep, mu, bd, lab, in_dropped_part):
         cx = view.cx
         vin = view.vertex_input
-        # Only an edge of a face that is not kept can be free: look at those
-        # (whole rows of twins gathered at once), each undirected edge once.
         nk = np.flatnonzero(~keep)
-        tw = cx.twin.reshape(-1, 3)[nk]
-        h = 3 * nk[:, None] + np.arange(3)
-        cand = h[((tw < 0) | (h < tw)) & ~np.append(keep, False)[np.where(tw >= 0, tw // 3, -1)]]
-        fh = cand[cx.edge_mu(cand) <= mu]
+        if len(nk) > _FREE_TABLE_SHARE * cx.m:
+            # Many faces not kept (a layer that is not blue noise): the edges
+            # free on some interval of mu, sorted once by its start, are
+            # looked up (free at mu: start <= mu < end), in half-edge order.
+            start, end, he = cx.free_edge_table()
+            first = he[: np.searchsorted(start, mu, side="right")]
+            fh = np.sort(first[end[: len(first)] > mu])
+        else:
+            # Only an edge of a face that is not kept can be free: look at
+            # those (whole rows of twins at once), each undirected edge once.
+            tw = cx.twin.reshape(-1, 3)[nk]
+            h = 3 * nk[:, None] + np.arange(3)
+            keep_x = np.append(keep, False)
+            cand = h[((tw < 0) | (h < tw)) & ~keep_x[np.where(tw >= 0, tw // 3, -1)]]
+            fh = cand[cx.edge_mu(cand) <= mu]
         if view.excluded is not None:
             fh = fh[~(view.excluded[cx.he_org[fh]] | view.excluded[cx.dst_of(fh)])]
         free_edges = np.column_stack([vin[cx.he_org[fh]], vin[cx.dst_of(fh)]])

@@ -164,6 +164,7 @@ def rescaled(cx, scale, excluded):
     """
     out = copy.copy(cx)
     out.__dict__.pop("_vertex_face", None)
+    out.__dict__.pop("_free_table", None)  # the thresholds change: not the original's
     out.__dict__["_vertex_face"] = cx.vertex_face
     out._r_scaled = scale * cx._scale
     out.r = np.asarray(scale, dtype=float).copy()

@@ -47,3 +47,24 @@ def test_knn_radius_with_a_pruning_bound_is_the_plain_query():
     got = knn_radius(xy)
     assert np.array_equal(got, want)
     assert (got > 4 * np.median(got)).sum() >= 40  # some were beyond the bound
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_free_edges_from_the_interval_table_are_the_thresholds_ones(seed, monkeypatch):
+    # Free edges at a mu come from the complex's table of free intervals when
+    # many faces are not kept, else from the thresholds of those faces: the
+    # same edges in the same order at every mu (events and between).
+    import soid_geo.core.diagram as dg
+    from soid_geo import Diagram
+
+    rng = np.random.default_rng(seed)
+    xy = np.vstack([rng.random((1500, 2)), rng.normal(0, 0.01, (300, 2)) + 0.3])
+    mus = np.concatenate([np.geomspace(0.4, 3, 25), Diagram(xy).spectrum()[::97]])
+    got = {}
+    for share in (-1.0, 2.0):  # always the table, never the table
+        monkeypatch.setattr(dg, "_FREE_TABLE_SHARE", share)
+        d = Diagram(xy)
+        got[share] = [d.reconstruct(float(mu)).irregularities["free_edges"] for mu in mus]
+    assert sum(len(f) for f in got[2.0]) > 100
+    for a, b in zip(got[-1.0], got[2.0]):
+        assert a.dtype == b.dtype and np.array_equal(a, b)
