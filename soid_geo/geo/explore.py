@@ -700,7 +700,7 @@ function countsAt(mu) {
 }
 function same(a, b) { return KEYS.every((k) => a[k] === b[k]); }
 const model = {
-  local: true,  // no kernel: counts come with each mu
+  local: true,  // no kernel: the counts of the computed mus
   get: (k) => values[k],
   set(k, v) {
     values[k] = v;

@@ -652,7 +652,11 @@ function render({ model, el: root }) {
     const c = model.get("counts") || {};
     const at = c.mu;
     let head = `μ = ${Number(mu).toPrecision(6)}`;
-    if (at !== undefined && at !== mu) head += ` (counts at μ = ${Number(at).toPrecision(6)}, the nearest computed)`;
+    if (at !== undefined && at !== mu) {
+      // the page: the computed mu at or below; the notebook: the kernel is still computing
+      const why = model.local ? "the nearest computed" : "the kernel is computing this μ's";
+      head += ` (counts at μ = ${Number(at).toPrecision(6)}, ${why})`;
+    }
     info.innerHTML = "";
     info.append(el("span", { text: head }));
     for (const k in NAMES) {
@@ -680,30 +684,15 @@ function render({ model, el: root }) {
     map.draw();
     spectrum.mu = mu;
     spectrum.draw(model.get("spectrum"), range);
-    if (push) pushMu(mu);
+    if (push) {
+      // to the kernel for its counts; while it computes, ipywidgets keeps only the
+      // latest of the moves made meanwhile (one update in flight, one pending)
+      model.set("mu", mu);
+      model.save_changes();
+    }
     showCounts();
   }
 
-  // The kernel's counts at a new mu take one reconstruction (0.05 to 0.3 s at
-  // 100k points, seconds at 1M): while it computes, slider moves only replace
-  // the mu sent next, so the counts follow the slider instead of a backlog.
-  // (The saved page's model is local: its counts come at once.)
-  let sent = null, queued = null, sentAt = 0, asked = 0;
-  function pushMu(v) {
-    if (model.local) { model.set("mu", v); model.save_changes(); return; }
-    if (sent !== null && performance.now() - sentAt < 20000) { queued = v; return; }
-    queued = null;
-    sent = null;
-    if ((model.get("counts") || {}).mu === v) return;  // the kernel is there already
-    sent = v; sentAt = performance.now(); asked++;
-    model.set("mu", v);
-    model.save_changes();
-  }
-  function countsArrived() {
-    if (sent === null || (model.get("counts") || {}).mu !== sent) return;
-    sent = null;
-    if (queued !== null) pushMu(queued);
-  }
 
   slider.addEventListener("input", () => setMu(lmu(Number(slider.value)), true));
   box.addEventListener("change", () => setMu(Number(box.value), true));
@@ -751,7 +740,7 @@ function render({ model, el: root }) {
   });
 
   const onMu = () => setMu(model.get("mu"), false);
-  const onCounts = () => { countsArrived(); showCounts(); };
+  const onCounts = () => showCounts();
   const onSpectrum = () => spectrum.draw(model.get("spectrum"), range);
   const onRange = () => { range = model.get("mu_range"); setMu(mu, false); };
   model.on("change:mu", onMu);
@@ -770,7 +759,7 @@ function render({ model, el: root }) {
     // per-stage ms of the last frame (GPU waited for at each): on for timings only
     profile: (on) => { map.stages = on ? (map.stages || {}) : null; return map.stages; },
     boundaryEdges: () => map.nBoundary,
-    kernelAsked: () => asked,  // mus sent to the kernel (moves coalesce while it computes)
+    hasSpectrum: () => !!model.get("spectrum"),
     finish: () => {  // wait for the GPU (a one-pixel read), for timings
       map.gl.readPixels(0, 0, 1, 1, map.gl.RGBA, map.gl.UNSIGNED_BYTE, new Uint8Array(4));
       return performance.now();

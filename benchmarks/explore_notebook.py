@@ -1,0 +1,137 @@
+"""The explorer at 1M points in a real JupyterLab: cell to map, slider moves, the kernel's counts.
+
+A notebook whose one cell builds ``gdf.soid.explore(mu=1.0)`` on the
+benchmark points of benchmarks/data.py (lon/lat) runs in a JupyterLab server
+on 127.0.0.1, driven in Debian's chromium (headless, software WebGL, no
+other network).  Measured: from Shift+Enter until the map is drawn (the
+kernel builds the explorer, the widget's arrays travel to the browser, the
+page prepares and draws them), four slider moves until drawn, and how long
+the kernel's counts take to reach the last mu (ipywidgets keeps one update in
+flight and the latest pending).  ``--screenshot`` writes the notebook as the user sees it.
+
+Usage::
+
+    flock /work/coord/bench.lock nice -n 5 .venv/bin/python benchmarks/explore_notebook.py \\
+        --size 1000000 --screenshot docs/img/explore_1m_jupyterlab.png
+"""
+
+import argparse
+import json
+import os
+import secrets
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+import urllib.request
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from data import dataset  # noqa: E402
+from explore_browser import FLAGS, MOVE  # noqa: E402
+
+REPO = Path(__file__).resolve().parents[1]
+CELL = """import numpy as np, geopandas as gpd, soid_geo
+xy = np.load({path!r})
+gdf = gpd.GeoDataFrame(geometry=gpd.points_from_xy(*xy.T), crs="EPSG:4326")
+ex = gdf.soid.explore(mu=1.0)
+ex"""
+
+
+def server(root):
+    """A JupyterLab server on a free port (private config, this Python's kernel)."""
+    cfg = root / ".cfg"
+    (cfg / "labconfig").mkdir(parents=True)
+    (cfg / "labconfig" / "page_config.json").write_text(json.dumps({"disabledExtensions": {
+        "@jupyterlab/apputils-extension:announcements": True}}))
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    token = secrets.token_hex(16)
+    env = dict(os.environ, JUPYTER_CONFIG_DIR=str(cfg), JUPYTER_RUNTIME_DIR=str(root / ".rt"),
+               PYTHONPATH=str(REPO))
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "jupyter", "lab", "--no-browser", "--allow-root",
+         "--ip=127.0.0.1", f"--port={port}", f"--IdentityProvider.token={token}",
+         f"--ServerApp.root_dir={root}",
+         "--LabApp.check_for_updates_class=jupyterlab.NeverCheckForUpdate", "--LabApp.news_url=",
+         "--KernelSpecManager.ensure_native_kernel=True"],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env, cwd=root)
+    base = f"http://127.0.0.1:{port}"
+    for _ in range(400):
+        try:
+            urllib.request.urlopen(f"{base}/api/status?token={token}", timeout=2)
+            return proc, f"{base}/lab/tree/explore.ipynb?token={token}"
+        except OSError:
+            if proc.poll() is not None:
+                break
+            time.sleep(0.3)
+    proc.terminate()
+    raise RuntimeError("the JupyterLab server did not start")
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--size", type=int, default=1_000_000)
+    ap.add_argument("--screenshot", help="write the notebook's screenshot here (PNG)")
+    args = ap.parse_args()
+    from playwright.sync_api import TimeoutError as PlaywrightTimeout
+    from playwright.sync_api import sync_playwright
+
+    meta = dataset(args.size, gpkg=False)
+    row = {"n": meta["n"]}
+    with tempfile.TemporaryDirectory() as tmp:
+        root = Path(tmp)
+        cell = {"cell_type": "code", "id": "c1", "metadata": {}, "outputs": [],
+                "execution_count": None, "source": CELL.format(path=str(meta["lonlat"]))}
+        nb = {"cells": [cell], "nbformat": 4, "nbformat_minor": 5,
+              "metadata": {"kernelspec": {"name": "python3", "display_name": "Python 3",
+                                          "language": "python"}}}
+        (root / "explore.ipynb").write_text(json.dumps(nb))
+        proc, url = server(root)
+        try:
+            with sync_playwright() as p:
+                b = p.chromium.launch(executable_path="/usr/bin/chromium",
+                                      args=FLAGS[:-1] + [FLAGS[-1] + ", EXCLUDE 127.0.0.1"])
+                page = b.new_page(viewport={"width": 1300, "height": 980})
+                page.goto(url)
+                page.wait_for_selector(".jp-Notebook .jp-Cell .jp-InputArea-editor",
+                                       timeout=180_000)
+                page.wait_for_timeout(3000)  # the kernel connects
+                t = time.perf_counter()
+                page.locator(".jp-Cell .jp-InputArea-editor").first.click()
+                page.keyboard.press("Shift+Enter")
+                page.wait_for_function("window.soidExplorers && window.soidExplorers.length &&"
+                                       " window.soidExplorers[0].drawn()", timeout=900_000)
+                drawn = time.perf_counter()
+                row["cell_to_map_s"] = drawn - t
+                mus = [0.9, 1.0, 1.2, 0.95]
+                row["moves_ms"] = [round(page.evaluate(MOVE, mu)) for mu in mus]
+                t = time.perf_counter()
+                try:
+                    page.wait_for_function(
+                        "(() => { const t = document.querySelector('.soid-counts').innerText;"
+                        " return t.startsWith('μ = 0.95') && !t.includes('(counts'); })()",
+                        timeout=180_000)
+                    row["counts_caught_up_s"] = time.perf_counter() - t
+                except PlaywrightTimeout:  # said, not hidden: the counts never came
+                    row["counts_caught_up_s"] = None
+                    row["counts_shown"] = page.locator(".soid-counts").inner_text()
+                try:
+                    page.wait_for_function("window.soidExplorers[0].hasSpectrum()",
+                                           timeout=300_000)
+                    row["spectrum_after_map_s"] = time.perf_counter() - drawn
+                except PlaywrightTimeout:
+                    row["spectrum_after_map_s"] = None
+                if args.screenshot:
+                    page.screenshot(path=args.screenshot)
+                b.close()
+        finally:
+            proc.terminate()
+            proc.wait(timeout=30)
+    print(json.dumps(row))
+
+
+if __name__ == "__main__":
+    main()
