@@ -26,8 +26,8 @@ import numpy as np
 
 from .errors import ExtentError, InvalidParameterError
 
-__all__ = ["spherical_hull", "occupied_cells", "cell_keys", "union_count", "validate_cell",
-           "check_grid", "grid_shifts", "eoo_aoo", "eoo_of",
+__all__ = ["range_records", "spherical_hull", "occupied_cells", "cell_keys", "union_count",
+           "validate_cell", "check_grid", "grid_shifts", "eoo_aoo", "eoo_of",
            "AOO_CRS", "AOO_GRIDS", "DEFAULT_AOO_CELL"]
 
 #: Equal-area CRS of the AOO grid (World Cylindrical Equal Area).
@@ -37,6 +37,47 @@ AOO_CRS = "ESRI:54034"
 AOO_GRIDS = ("fixed", "min")
 #: The IUCN's cell size for species AOO, metres.
 DEFAULT_AOO_CELL = 2000.0
+
+
+def range_records(n_points, result=None):
+    """Which of a group's records count for its EOO and AOO: all but the outliers left out.
+
+    The outline leaves gross outliers out (labelled -1, reported with their
+    reason: a record on another continent, a sign-flipped coordinate); the
+    range measures leave out the same records, as the IUCN guidelines
+    exclude vagrant and erroneous records from the EOO, so an outline and
+    its EOO never disagree about which records are the species'.  Without a
+    result (the group could not be outlined) every record counts.
+
+    Parameters
+    ----------
+    n_points : int
+        Number of records of the group (the result's labels' length).
+    result : Reconstruction, optional
+        The group's outline; its ``irregularities["outliers"]`` are left out.
+
+    Returns
+    -------
+    numpy.ndarray of int64
+        Indices of the records that count.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from soid_geo.core import Diagram
+    >>> rng = np.random.default_rng(0)
+    >>> xy = np.vstack([rng.random((300, 2)), [[40.0, 40.0], [90.0, -60.0]]])
+    >>> r = Diagram(xy).reconstruct("auto")
+    >>> keep = range_records(len(xy), r)
+    >>> len(keep), r.n_outliers
+    (300, 2)
+    >>> len(range_records(5))
+    5
+    """
+    keep = np.ones(int(n_points), dtype=bool)
+    if result is not None:
+        keep[np.asarray(result.irregularities["outliers"], dtype=np.int64)] = False
+    return np.flatnonzero(keep)
 
 
 def validate_cell(cell):

@@ -107,6 +107,7 @@ from ..core.errors import (
     InvalidPointsError,
 )
 from ..core.projection import wrap_longitudes
+from ..core.ranges import range_records
 from ..core.tuning import DEFAULT_OUTLIER_FACTOR
 from . import antimeridian
 from .crs import as_crs, working_frame
@@ -882,8 +883,8 @@ def _outline_rows(inp, grp, mu_in, r, planar, explode, carto=None):
         if planar:
             rec.update(area=np.nan, perim=np.nan)
         if ranges:
-            rec.update(_ranges(inp, grp, np.arange(len(grp.xy)), carto) if len(grp.xy) else
-                       {"eoo_km2": np.nan, "aoo_km2": np.nan})
+            rec.update(_ranges(inp, grp, range_records(len(grp.xy), r), carto) if len(grp.xy)
+                       else {"eoo_km2": np.nan, "aoo_km2": np.nan})
         if explode:
             rec[schema.PART_ID] = -1
         return [rec], [MultiPolygon() if not explode else shapely.Polygon()]
@@ -900,7 +901,7 @@ def _outline_rows(inp, grp, mu_in, r, planar, explode, carto=None):
         if planar:
             rec.update(area=float(a_pl.sum()), perim=float(p_pl.sum()))
         if ranges:
-            rec.update(_ranges(inp, grp, np.arange(len(grp.xy)), carto))
+            rec.update(_ranges(inp, grp, range_records(len(grp.xy), r), carto))
         return [rec], [multipolygon(parts, check=check or moved)]
     records, geoms = [], []
     counts = np.bincount(r.labels[r.labels >= 0], minlength=r.n_parts)

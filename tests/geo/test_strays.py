@@ -94,3 +94,21 @@ def test_cli_outlines_a_file_with_strays(tmp_path):
     assert out.n_outliers.iloc[0] >= len(STRAYS) and out.geometry.is_valid.all()
     assert out.geometry.iloc[0].bounds[0] >= -86.5 and out.geometry.iloc[0].bounds[2] <= -83
     assert src.read_bytes() == before  # input untouched
+
+
+def test_the_range_measures_leave_out_the_same_strays():
+    # EOO / AOO of the records the outline keeps: the strays on other continents
+    # would make the hull span the globe (a null EOO) and add cells far away.
+    from soid_geo.geo.ranges import range_measures
+
+    gdf = _state()
+    n_state = len(gdf) - len(STRAYS)
+    (row,) = gdf.soid.outline(ranges=True).itertuples()
+    state = range_measures(gdf.iloc[:n_state])
+    eoo, aoo = state["eoo_km2"], state["aoo_km2"]
+    assert row.n_outliers >= len(STRAYS)
+    assert row.eoo_km2 == pytest.approx(eoo, rel=1e-9) and row.aoo_km2 == pytest.approx(aoo)
+    # a numeric mu leaves no outlier out but the records beyond the hemisphere
+    (row1,) = gdf.soid.outline(mu=3.0, ranges=True).itertuples()
+    assert row1.n_outliers == BEYOND and np.isfinite(row1.eoo_km2)
+    assert row1.eoo_km2 > eoo

@@ -103,3 +103,21 @@ def test_strays_on_other_continents_are_left_out(run, make_layer):
     assert any("more than a hemisphere" in w for w in fb.warnings)
     labels = sorted(features(res["OUTPUT_LABELS"]), key=lambda f: f.id())
     assert all(f["part_id"] == -1 for f in labels[-len(strays):])
+
+
+def test_the_range_measures_leave_out_the_same_strays(run, make_layer):
+    # EOO / AOO of the records the outline keeps, as in the accessor: the strays
+    # would make the hull span the globe (no EOO) and add cells on other continents.
+    rng = np.random.default_rng(1)
+    lon, lat = rng.uniform(-86.5, -83, 1500), rng.uniform(42, 45.5, 1500)
+    state = np.column_stack([lon, lat])
+    strays = np.array([[2.35, 48.86], [151.2, -33.87], [139.7, 35.7], [0.0, 0.0]])
+    params = {"RANGES": True, "OUTPUT": "TEMPORARY_OUTPUT"}
+    res, _ = run("soid:outline", dict(params, INPUT=make_layer(np.vstack([state, strays]),
+                                                               crs="EPSG:4326")))
+    (feat,) = features(res["OUTPUT"])
+    alone, _ = run("soid:outline", dict(params, INPUT=make_layer(state, crs="EPSG:4326")))
+    (ref,) = features(alone["OUTPUT"])
+    assert feat["n_outliers"] >= len(strays) and ref["n_outliers"] == 0
+    assert feat["eoo_km2"] == pytest.approx(ref["eoo_km2"], rel=1e-9)
+    assert feat["aoo_km2"] == pytest.approx(ref["aoo_km2"])

@@ -50,7 +50,7 @@ from ..soid_geo_core import Diagram, schema
 from ..soid_geo_core.cartography import DEFAULT_SMOOTH
 from ..soid_geo_core.errors import InvalidParameterError
 from ..soid_geo_core.messages import MESSAGES, render_template
-from ..soid_geo_core.ranges import AOO_GRIDS, DEFAULT_AOO_CELL, validate_cell
+from ..soid_geo_core.ranges import AOO_GRIDS, DEFAULT_AOO_CELL, range_records, validate_cell
 from ..soid_geo_core.tuning import AUTO_MIN_HOLE, AUTO_MIN_PART
 
 FAST = QgsFeatureSink.FastInsert
@@ -493,9 +493,9 @@ class _Run:
             result = diagram.reconstruct(
                 **{k: v for k, v in recon.items() if k not in alg.CARTO})
             ranges = {}
-            if recon["ranges"]:  # of all the group's points, as the accessor
-                ranges = range_measures(xy, self.crs, self.context, recon["aoo_cell"],
-                                        recon["aoo_grid"])
+            if recon["ranges"]:  # of the records the outline keeps, as the accessor
+                ranges = range_measures(xy[range_records(len(xy), result)], self.crs,
+                                        self.context, recon["aoo_cell"], recon["aoo_grid"])
             rings, rxy = result.rings, xy
             if result.n_parts and carto:
                 # Grown / smoothed in the working plane, back to the layer's CRS.
