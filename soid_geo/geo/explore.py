@@ -178,7 +178,7 @@ class Explorer:
     mu : float or "auto", default 1
         The mu to start at (1, the paper's starting point).  ``"auto"``: the
         paper's automatic mu, :attr:`auto_mu` (``mu="auto"`` of the outline
-        may choose on another scale, which the slider's axis does not show).
+        is that mu where it stops early, else decides by another rule).
     by : str or list of str, optional
         Group column(s): one diagram and outline per group, counts summed.
     snap : float, default 0

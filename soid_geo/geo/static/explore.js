@@ -577,7 +577,7 @@ function render({ model, el: root }) {
   const next = btn("next", "next change ▶", "the next mu where the topology changes");
   const crit = btn("critical", `critical ${spec.critical_mu.toPrecision(4)}`, "smallest mu covering every point");
   // the paper's rule (the spectrum's paper_mu): on this mu axis always, where
-  // mu="auto" may choose on the k-th-neighbour scale instead
+  // mu="auto" decides by another rule when the paper's stops late
   const auto = btn("auto", `paper μ ${spec.auto_mu.toPrecision(4)}`,
                    "the paper's automatic mu: the first regular mu >= 1 (no free edge, " +
                    "no non-manifold or uncovered point); mu='auto' is this one where it stops early");
