@@ -1197,11 +1197,18 @@ class Diagram:
             for pid in range(rings.n_parts - 1, -1, -1):  # lowest id wins
                 part = rings.part_rings(pid)
                 shell = np.ldexp(self.points[part[0]], e)
-                inside = points_in_ring(q, shell) | _points_on_ring(q, shell, tol)
+                # Only points in the shell's box (grown by tol) can be inside
+                # or on it: the ring tests (points x edges) run on those alone.
+                near = np.flatnonzero(((q >= shell.min(axis=0) - tol)
+                                       & (q <= shell.max(axis=0) + tol)).all(axis=1))
+                if len(near) == 0:
+                    continue
+                qn = q[near]
+                inside = points_in_ring(qn, shell) | _points_on_ring(qn, shell, tol)
                 for hole in part[1:]:
                     hxy = np.ldexp(self.points[hole], e)
-                    inside &= ~points_in_ring(q, hxy) | _points_on_ring(q, hxy, tol)
-                labels[out[inside]] = pid
+                    inside &= ~points_in_ring(qn, hxy) | _points_on_ring(qn, hxy, tol)
+                labels[out[near[inside]]] = pid
         irr = self._irregularities(view, keep, mu, bd, lab, in_dropped_part)
         faces = kf[ok]
         # Built on first use: most queries never look at the kept faces, and
