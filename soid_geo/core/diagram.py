@@ -335,7 +335,9 @@ def _points_on_ring(pts, ring_xy, tol):
     a = ring_xy[None, :, :]
     ab = np.roll(ring_xy, -1, axis=0)[None, :, :] - a
     ap = pts[:, None, :] - a
-    with np.errstate(divide="ignore", invalid="ignore"):
+    # a (near-)degenerate edge (|ab|^2 zero or subnormal, e.g. a point at 1e-310)
+    # gives t = +-inf or nan: clipped to an end of the edge, which is the nearest point
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         t = np.clip((ap * ab).sum(axis=2) / (ab * ab).sum(axis=2), 0.0, 1.0)
     t = np.nan_to_num(t)
     gap = ap - t[:, :, None] * ab

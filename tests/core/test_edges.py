@@ -300,3 +300,14 @@ def test_collinear_cluster_and_a_point_1e9_away_is_valid():
     pts = np.array([[0, 2], [1.5, 3.125], [3, 4.25], [0, 0], [1e9, 1e9]])
     g = Diagram(pts).reconstruct(1.3).geometry
     assert shapely.is_valid(g), shapely.is_valid_reason(g)
+
+
+def test_points_on_a_ring_with_a_subnormal_edge_raise_no_overflow():
+    # found by the property test above: |ab|^2 subnormal, a point far along it
+    # (t overflows; clipped to the edge's end, the nearest point, as intended)
+    from soid_geo.core.diagram import _points_on_ring
+
+    ring = np.array([[0.0, 0.0], [2.3e-162, 0.0], [0.0, 1.0]])
+    with np.errstate(over="raise", invalid="raise", divide="raise"):
+        on = _points_on_ring(np.array([[1e160, 0.0], [0.0, 0.5]]), ring, 1e-9)
+    assert on.tolist() == [False, True]
