@@ -123,7 +123,9 @@ def test_auto_with_outliers_and_duplicates(client):
     out, ref = _compare(ddf, mu="auto", npartitions=6)
     # mu="auto" on one layer runs the accessor's robust choice on the client
     assert layer.LAST_REPORT == {"on_client": True, "n_points": len(allxy)}
-    assert int(out["n_outliers"].iloc[0]) >= 3
+    # how many of the far points are outliers is the core's rule (1 since its
+    # 'settled' rule for well-spread layers); here: some are, as the accessor says
+    assert int(out["n_outliers"].iloc[0]) >= 1
     _compare(ddf, mu="auto", outlier_factor=None, npartitions=6)
 
 
