@@ -62,7 +62,7 @@ COUNT_NAMES = {
     "n_nonman": "Non-manifold points",
     "n_uncov": "Uncovered points",
 }
-MARK_COLOURS = {"critical": QColor(200, 60, 40), "auto": QColor(30, 120, 60)}
+MARK_COLOURS = {"critical": QColor(200, 60, 40), "paper": QColor(30, 120, 60)}
 LOG_TAG = "soid"
 
 
@@ -205,7 +205,7 @@ class ExploreDock(QgsDockWidget):
         row.addWidget(QLabel("μ"))
         self.slider = MarkedSlider(body)
         self.slider.setRange(0, STEPS)
-        self.slider.setToolTip(tr("mu, on a log scale; C: critical mu, A: automatic mu"))
+        self.slider.setToolTip(tr("mu, on a log scale; C: critical mu, P: the paper's mu"))
         self.slider.valueChanged.connect(self._slider_moved)
         row.addWidget(self.slider, 1)
         self.mu_box = QDoubleSpinBox(body)
@@ -228,9 +228,13 @@ class ExploreDock(QgsDockWidget):
         self.crit_button = QPushButton(tr("Critical"), body)
         self.crit_button.setToolTip(tr("The smallest mu at which every point is covered"))
         self.crit_button.clicked.connect(lambda: self.set_mu(self.session.marks()[0]))
-        self.auto_button = QPushButton(tr("Auto"), body)
+        # The paper's rule (the spectrum's paper_mu) is always on this mu axis; the
+        # outline's automatic mu may decide on a k-th-neighbour scale the slider cannot show.
+        self.auto_button = QPushButton(tr("Paper μ"), body)
         self.auto_button.setToolTip(
-            tr("The smallest mu >= 1 without free edges, non-manifold or uncovered points")
+            tr("The paper's automatic mu: the smallest mu >= 1 without free edges, "
+               "non-manifold or uncovered points (soid:outline's 'Choose mu automatically' "
+               "may choose by another rule on clustered points)")
         )
         self.auto_button.clicked.connect(lambda: self.set_mu(self.session.marks()[1]))
         for b in (self.prev_button, self.next_button, self.crit_button, self.auto_button):
@@ -365,8 +369,8 @@ class ExploreDock(QgsDockWidget):
         marks = {"critical": self._position(crit)}
         text = tr(f"critical μ = {crit:.4g}")
         if auto is not None:
-            marks["auto"] = self._position(auto)
-            text += tr(f", auto μ = {auto:.4g}")
+            marks["paper"] = self._position(auto)
+            text += tr(f", paper μ = {auto:.4g}")
         self.slider.set_marks(marks)
         self.marks_label.setText(text)
 
