@@ -15,7 +15,6 @@ from .errors import DegenerateInputError, InvalidMuError, InvalidParameterError,
 from .robust import (
     AUTO_FEW_POINTS,
     AUTO_MIN_POINTS,
-    AUTO_NEAR_HULL,
     AUTO_NU0,
     AUTO_PAPER_MAX,
     AUTO_PAPER_UNCOVERED,
@@ -25,6 +24,7 @@ from .robust import (
     judge,
     rescaled,
     robust_scale,
+    wants_gap_share,
 )
 from .triangulation import spatial_order
 from .tuning import (
@@ -536,11 +536,13 @@ class Reconstruction:
         from .geometry import flat_rings_area
 
         f = self._flat
-        area = flat_rings_area(f.vertices, f.length, self._diagram.points) if self.n_parts \
-            else 0.0
+        # In the complex's frame, as hull_area (the points times 2**-exp: exact), so
+        # their ratio is the share of the hull whatever the layer's units.
+        area = flat_rings_area(np.arange(len(f.vertices)), f.length, np.ldexp(
+            self._diagram.points[f.vertices], -self._diagram._exp)) if self.n_parts else 0.0
         gaps = None
-        if self.mu_rule == "given" and area >= AUTO_NEAR_HULL * hull_area:
-            gaps = self._kept_value("gap_share")  # only near the hull
+        if self.mu_rule == "given" and wants_gap_share(area, hull_area):
+            gaps = self._kept_value("gap_share")  # only where it can decide
         self.status, self.warnings = judge(
             gaps=gaps,
             n_distinct=n_distinct,

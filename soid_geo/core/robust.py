@@ -64,6 +64,9 @@ __all__ = [
     "AUTO_NEAR_HULL",
     "AUTO_GAP_FACE",
     "AUTO_GAP_SHARE",
+    "AUTO_GAP_MOSTLY",
+    "AUTO_GAP_FROM",
+    "wants_gap_share",
     "gap_share",
     "judge",
     "gap_share_at",
@@ -269,6 +272,26 @@ AUTO_GAP_FACE = 20.0
 #: A region (numeric mu) near the hull with at least this share of its area in
 #: gap-bridging faces is "near_hull": it spans empty space between the points.
 AUTO_GAP_SHARE = 0.2
+#: A region (numeric mu) with at least this share of its area in gap-bridging faces
+#: is "near_hull" wherever it lies: it is mostly empty space (e.g. bridged to outliers).
+AUTO_GAP_MOSTLY = 0.5
+#: The gap share of a numeric mu's region is worth computing from this share of the
+#: hull on (below, neither rule above can call it near_hull).
+AUTO_GAP_FROM = 0.5
+
+
+def wants_gap_share(area, hull_area):
+    """Whether :func:`judge` needs the gap share of a numeric mu's region.
+
+    Both areas in one frame.  The share costs a pass over the kept faces, so it
+    is computed only where it can decide the status.
+
+    Examples
+    --------
+    >>> wants_gap_share(0.3, 1.0), wants_gap_share(0.8, 1.0)
+    (False, True)
+    """
+    return bool(area >= AUTO_GAP_FROM * hull_area) if hull_area > 0 else False
 
 
 def gap_share(tri_xy):
@@ -376,7 +399,8 @@ def judge(*, n_distinct, covered, part_sizes, area, hull_area, mu_rule, mu, gaps
         share = area / hull_area if hull_area > 0 else 0.0
     share = 1.0 if np.isnan(share) else share
     if given:
-        if share >= AUTO_NEAR_HULL and gaps is not None and gaps >= AUTO_GAP_SHARE:
+        if gaps is not None and (gaps >= AUTO_GAP_MOSTLY or (
+                share >= AUTO_NEAR_HULL and gaps >= AUTO_GAP_SHARE)):
             found.append(("near_hull", f"at mu={mu:.3g} the region is {share:.0%} of the "
                           f"convex hull, {gaps:.0%} of it in faces spanning empty space "
                           "between the points: try a smaller mu or mu='auto'"))

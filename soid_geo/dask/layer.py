@@ -920,17 +920,17 @@ def _status(rec, patches, n_points, n_distinct, hull_area):
 
     Area of the surviving rings, the hull's area, points per part when the rule
     needs them, and (only for a region near its hull) the share of the kept
-    faces' area in faces spanning gaps, from the owned kept faces' areas.
+    faces' area in faces spanning gaps (where it can decide), from the owned kept faces' areas.
     """
     from ..core.geometry import flat_rings_area
-    from ..core.robust import AUTO_GAP_FACE, AUTO_NEAR_HULL, judge
+    from ..core.robust import AUTO_GAP_FACE, judge, wants_gap_share
 
     rings = rec["rings"]
     flat = [ring for part in rings.parts for ring in part]
     area = flat_rings_area(np.concatenate(flat), [len(r) for r in flat], rings.xy) if flat \
         else 0.0
     gaps = None
-    if area >= AUTO_NEAR_HULL * hull_area:
+    if wants_gap_share(area, hull_area):
         a = np.concatenate(dask.compute(*[dask.delayed(patch_kept_areas)(p, rec["mu"])
                                           for p in patches]))
         tot = a.sum()

@@ -266,3 +266,14 @@ def test_well_spread_layer_with_a_late_irregularity_settles_on_the_papers_radius
     assert own.mu_rule == "regular"
     assert r.geometry.symmetric_difference(own.geometry).area < 0.01 * disk.area
     assert (r.labels[: len(pts)] >= 0).all()
+
+
+@pytest.mark.parametrize("scale", [1e-3, 1.0, 1e3, 1e6])
+def test_a_numeric_mu_status_does_not_depend_on_the_units(scale):
+    # The share of the hull is a ratio of areas in one frame: three blobs are a sound
+    # region at mu=3 and span the empty space between them at mu=20, in any units.
+    rng = np.random.default_rng(0)
+    blobs = np.vstack([rng.normal(0, 1, (800, 2)) + c for c in ([0, 0], [12, 0], [6, 10])])
+    d = Diagram(blobs * scale + [3e5 * scale, 0])
+    assert d.reconstruct(3.0).status == "ok"
+    assert d.reconstruct(20.0).status == "near_hull"
