@@ -65,10 +65,15 @@ of its end points' nearest-neighbour distances. The kept triangles form the
 region: several parts and holes, every vertex an input point.</p>
 <p><b>mu</b> is scale-free: 1 is the paper's starting point and useful values stay
 near 1. Raise it to close false holes and gaps, lower it to open true ones.
-<b>Automatic mu</b> takes the smallest mu &ge; 1 at which every point is covered
-with no free edge and no non-manifold vertex, closes holes smaller than
-8 r&sup2; (r: nearest-neighbour distance on the hole's ring) and leaves out
-isolated outliers.</p>
+<b>Automatic mu</b> (on by default) keeps the paper's choice on evenly spaced
+samples (the smallest mu &ge; 1 with every point covered, no free edge and no
+non-manifold vertex, where that comes early); on clustered, duplicated or noisy
+points it works on a 5th-neighbour scale, leaves gross outliers out (also records
+on other continents of a lon/lat layer), steps mu up while the area still grows,
+keeps a part only with 10 points or more and closes holes smaller than
+8 r&sup2;. The columns <code>mu_rule</code> (which rule decided),
+<code>covered</code>, <code>n_outliers</code> and <code>status</code> say what was
+chosen and whether the region is sound.</p>
 <p>Lon/lat layers are worked in an oblique stereographic projection centred on the
 points (conformal, so mu keeps its meaning); the output keeps the layer's CRS and
 its vertices are the input coordinates, never reprojected. Areas and perimeters
@@ -174,8 +179,10 @@ class OutlineAlgorithm(SoidAlgorithm):
         )
         p.setHelp(
             self.tr(
-                "Smallest mu >= 1 with every point covered, no free edge and no non-manifold "
-                "point; small holes are closed and outliers left out. Per group."
+                "Per group: the paper's first regular mu on evenly spaced points; on "
+                "clustered or noisy points mu on a 5th-neighbour scale where the area stops "
+                "growing, gross outliers and parts under 10 points left out, holes under "
+                "8 r^2 closed. mu_rule and status in the output say what was chosen."
             )
         )
         self.addParameter(p)
