@@ -6,6 +6,7 @@ needs click and the GDAL stack (geopandas, pyogrio), which come with the
 there, so ``soid`` without them says what to install instead of a traceback.
 """
 
+import os
 import signal
 import sys
 from importlib.metadata import PackageNotFoundError, version
@@ -40,6 +41,18 @@ def main():
 
     try:
         cli()
+    except SystemExit as done:
+        if done.code == 130:
+            # Interrupted: the outputs are settled (committed or rolled back) and the
+            # message is out. Leave without the interpreter's teardown: an interrupt
+            # can land while a worker thread of numpy or GDAL is mid-task, and tearing
+            # modules down under it crashed the process (seen once: SIGSEGV after the
+            # message, instead of exit 130).
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os._exit(130)
+        raise
     finally:
         # The command has ended and said how (outputs committed or not): a
         # Ctrl-C from here on would only kill the interpreter's shutdown,
