@@ -156,11 +156,25 @@ def drag_slider(page, fraction, index=0):
 
 def zoom(page, factor, index=0):
     """Turn the mouse wheel over the map's centre (as a user zooms in)."""
-    box = page.locator(".soid-map").nth(index).bounding_box()
-    page.mouse.move(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
+    from playwright.sync_api import TimeoutError as PlaywrightTimeout
+
+    the_map = page.locator(".soid-map").nth(index)
     before = page.evaluate(f"window.soidExplorers[{index}].view().scale")
-    page.mouse.wheel(0, -np.log(factor) / 0.0015)
-    page.wait_for_function(f"window.soidExplorers[{index}].view().scale > {before} * 1.01")
+    for attempt in range(3):
+        # JupyterLab may have scrolled the output (or still lay it out): the wheel
+        # must land on the map, not on the notebook around it
+        the_map.scroll_into_view_if_needed()
+        box = the_map.bounding_box()
+        page.mouse.move(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
+        page.mouse.wheel(0, -np.log(factor) / 0.0015)
+        try:
+            page.wait_for_function(
+                f"window.soidExplorers[{index}].view().scale > {before} * 1.01",
+                timeout=10_000)
+            break
+        except PlaywrightTimeout:
+            if attempt == 2:
+                raise
     page.wait_for_timeout(150)
 
 
