@@ -14,6 +14,18 @@ import pytest
 REPO = Path(__file__).resolve().parents[1]
 REQUIRE_ALL = os.environ.get("SOID_REQUIRE_ALL") == "1"
 
+try:  # hypothesis is a test dependency; the QGIS harness has its own conftest
+    from hypothesis import settings as _hypothesis_settings
+
+    # CI (SOID_REQUIRE_ALL=1) runs the property tests on a fixed set of examples, so a
+    # landing is judged on the code, not on the draw; a developer's run explores new
+    # examples each time (the property tests found two core bugs that way).
+    _hypothesis_settings.register_profile("ci", derandomize=True, print_blob=True)
+    if REQUIRE_ALL:
+        _hypothesis_settings.load_profile("ci")
+except ImportError:  # pragma: no cover
+    pass
+
 
 def shared_dir():
     """Folder of the public test data, or None."""
