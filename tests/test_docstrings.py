@@ -1,7 +1,8 @@
 """Every docstring example of the package runs as written (numpydoc ``Examples``).
 
-The examples are the first code a user copies; a stale one is a bug. Each
-module's examples run from the repository root (some read ``sample_data/``).
+The examples are the first code a user copies; a stale one is a bug, and so is
+one that warns. Each module's examples run from the repository root (some read
+``sample_data/``).
 """
 
 import doctest
@@ -25,7 +26,9 @@ def test_examples_run_as_written(monkeypatch, name):
     monkeypatch.setenv("MPLBACKEND", "Agg")
     module = importlib.import_module(name)
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # a warning an example shows is not its failure
+        # an example that warns (lon/lat guessed, a non-conformal CRS) shows a
+        # user something the docs do not say: a failure too
+        warnings.simplefilter("error")
         result = doctest.testmod(module, optionflags=doctest.ELLIPSIS |
                                  doctest.NORMALIZE_WHITESPACE, report=True)
     assert result.failed == 0, f"{result.failed} example(s) of {name} fail (see above)"

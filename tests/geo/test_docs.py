@@ -1,9 +1,11 @@
-"""docs/usage.md and the docstring examples run as written; the figure script works."""
+"""docs/usage.md runs as written; the figure script works.
+
+The docstring examples of every module: tests/test_docstrings.py.
+"""
 
 import doctest
 import os
 import runpy
-import warnings
 from pathlib import Path
 
 import pytest
@@ -17,19 +19,6 @@ def test_usage_md_examples(monkeypatch):
         str(REPO / "docs" / "usage.md"), module_relative=False,
         optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
     assert result.attempted > 20
-    assert result.failed == 0
-
-
-@pytest.mark.parametrize("module", ["soid_geo.geo.accessor", "soid_geo.geo.crs"])
-def test_docstring_examples_on_sample_data(monkeypatch, module):
-    # as `pytest --doctest-modules soid_geo/accessor.py` runs them, from the root
-    import importlib
-
-    monkeypatch.chdir(REPO)
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")  # no lon/lat warning on the planar samples
-        result = doctest.testmod(importlib.import_module(module))
-    assert result.attempted > 10
     assert result.failed == 0
 
 
