@@ -40,6 +40,7 @@ from qgis.core import (
     QgsProcessing,
     QgsProcessingAlgorithm,
     QgsProcessingException,
+    QgsProcessingParameterBoolean,
     QgsProcessingParameterDefinition,
     QgsProcessingParameterFeatureSource,
     QgsProcessingParameterField,
@@ -797,62 +798,56 @@ class SoidAlgorithm(QgsProcessingAlgorithm):
         """Return the toolbox group id."""
         return "outlines"
 
+    # -- declaring parameters: one shape for every parameter -----------------
+    def add(self, param, help_text, advanced=False):
+        """Add ``param`` with its (translated) help, under *Advanced* if ``advanced``.
+
+        Returns the parameter, for the few that need more setting up.
+        """
+        param.setHelp(self.tr(help_text))
+        if advanced:
+            param.setFlags(param.flags() | QgsProcessingParameterDefinition.FlagAdvanced)
+        self.addParameter(param)
+        return param
+
+    def add_flag(self, name, label, help_text, default=False, advanced=False):
+        """Add a checkbox parameter."""
+        return self.add(QgsProcessingParameterBoolean(name, self.tr(label), defaultValue=default),
+                        help_text, advanced)
+
+    def add_number(self, name, label, help_text, integer=False, advanced=False, **limits):
+        """Add a number parameter; ``limits``: defaultValue, minValue, maxValue, optional."""
+        kind = (QgsProcessingParameterNumber.Integer if integer
+                else QgsProcessingParameterNumber.Double)
+        return self.add(QgsProcessingParameterNumber(name, self.tr(label), kind, **limits),
+                        help_text, advanced)
+
     # -- parameters shared by both algorithms --------------------------------
     def add_input_parameters(self):
         """Add INPUT and GROUP_FIELD."""
-        p = QgsProcessingParameterFeatureSource(
-            self.INPUT, self.tr("Input point layer"), [QgsProcessing.TypeVectorPoint]
-        )
-        p.setHelp(
-            self.tr(
-                "Points sampling the region(s) to outline (multipoints are exploded). "
-                "With 'Selected features only', only the selection is used."
-            )
-        )
-        self.addParameter(p)
-        p = QgsProcessingParameterField(
-            self.GROUP_FIELD,
-            self.tr("Group field (one outline per value)"),
-            parentLayerParameterName=self.INPUT,
-            optional=True,
-        )
-        p.setHelp(self.tr("Points with the same value are outlined together; NULL is a group."))
-        self.addParameter(p)
+        self.add(QgsProcessingParameterFeatureSource(
+            self.INPUT, self.tr("Input point layer"), [QgsProcessing.TypeVectorPoint]),
+            "Points sampling the region(s) to outline (multipoints are exploded). "
+            "With 'Selected features only', only the selection is used.")
+        self.add(QgsProcessingParameterField(
+            self.GROUP_FIELD, self.tr("Group field (one outline per value)"),
+            parentLayerParameterName=self.INPUT, optional=True),
+            "Points with the same value are outlined together; NULL is a group.")
 
     def add_diagram_parameters(self):
         """Add the advanced SNAP and OUTLIER_FACTOR parameters of the core's Diagram."""
-        p = QgsProcessingParameterNumber(
-            self.SNAP,
-            self.tr("Snap distance (points closer are merged)"),
-            QgsProcessingParameterNumber.Double,
-            defaultValue=0.0,
-            minValue=0.0,
-        )
-        p.setHelp(
-            self.tr(
-                "Points closer than this are merged into one (exact duplicates always are): "
-                "near-duplicates otherwise stay uncovered up to a huge mu. In layer units, "
-                "or metres for a lon/lat layer."
-            )
-        )
-        p.setFlags(p.flags() | QgsProcessingParameterDefinition.FlagAdvanced)
-        self.addParameter(p)
-        p = QgsProcessingParameterNumber(
-            self.OUTLIER_FACTOR,
-            self.tr("Outlier factor for automatic mu (0: keep every point)"),
-            QgsProcessingParameterNumber.Double,
-            defaultValue=DEFAULT_OUTLIER_FACTOR,
-            minValue=0.0,
-        )
-        p.setHelp(
-            self.tr(
-                "With automatic mu, a point whose nearest-neighbour distance exceeds this many "
-                "times the median of its Delaunay neighbours' is an outlier: left out and "
-                "reported, so one stray point cannot inflate mu. 0 keeps every point."
-            )
-        )
-        p.setFlags(p.flags() | QgsProcessingParameterDefinition.FlagAdvanced)
-        self.addParameter(p)
+        self.add_number(
+            self.SNAP, "Snap distance (points closer are merged)",
+            "Points closer than this are merged into one (exact duplicates always are): "
+            "near-duplicates otherwise stay uncovered up to a huge mu. In layer units, "
+            "or metres for a lon/lat layer.",
+            advanced=True, defaultValue=0.0, minValue=0.0)
+        self.add_number(
+            self.OUTLIER_FACTOR, "Outlier factor for automatic mu (0: keep every point)",
+            "With automatic mu, a point whose nearest-neighbour distance exceeds this many "
+            "times the median of its Delaunay neighbours' is an outlier: left out and "
+            "reported, so one stray point cannot inflate mu. 0 keeps every point.",
+            advanced=True, defaultValue=DEFAULT_OUTLIER_FACTOR, minValue=0.0)
 
     def diagram_options(self, parameters, context):
         """Return the keyword options of the core's Diagram from the parameters."""

@@ -11,11 +11,8 @@ from qgis.core import (
     QgsProcessing,
     QgsProcessingException,
     QgsProcessingOutputNumber,
-    QgsProcessingParameterBoolean,
-    QgsProcessingParameterDefinition,
     QgsProcessingParameterEnum,
     QgsProcessingParameterFeatureSink,
-    QgsProcessingParameterNumber,
     QgsProcessingUtils,
     QgsWkbTypes,
 )
@@ -163,66 +160,41 @@ class OutlineAlgorithm(SoidAlgorithm):
     def initAlgorithm(self, config=None):
         """Declare parameters and outputs."""
         self.add_input_parameters()
-        p = QgsProcessingParameterNumber(
-            self.MU, self.tr("mu"), QgsProcessingParameterNumber.Double,
-            defaultValue=1.0, minValue=MU_MIN,
-        )  # fmt: skip
-        p.setHelp(
-            self.tr(
-                "Scale of the spheres of influence (> 0, scale-free). 1 is the starting "
-                "point; raise it to close gaps and false holes. Ignored with automatic mu."
-            )
-        )
-        self.addParameter(p)
-        p = QgsProcessingParameterBoolean(
-            self.AUTO_MU, self.tr("Choose mu automatically"), defaultValue=True
-        )
-        p.setHelp(
-            self.tr(
-                "Per group: the paper's first regular mu on evenly spaced points; on "
-                "clustered or noisy points mu on a 5th-neighbour scale where the area stops "
-                "growing, gross outliers and parts under 10 points left out, holes under "
-                "8 r^2 closed. mu_rule and status in the output say what was chosen."
-            )
-        )
-        self.addParameter(p)
+        self.add_number(
+            self.MU, "mu",
+            "Scale of the spheres of influence (> 0, scale-free). 1 is the starting "
+            "point; raise it to close gaps and false holes. Ignored with automatic mu.",
+            defaultValue=1.0, minValue=MU_MIN)
+        self.add_flag(
+            self.AUTO_MU, "Choose mu automatically",
+            "Per group: the paper's first regular mu on evenly spaced points; on "
+            "clustered or noisy points mu on a 5th-neighbour scale where the area stops "
+            "growing, gross outliers and parts under 10 points left out, holes under "
+            "8 r^2 closed. mu_rule and status in the output say what was chosen.",
+            default=True)
         for name, text, what, auto in (
             (self.MIN_HOLE, "Close holes smaller than (x r^2)", "holes", AUTO_MIN_HOLE),
             (self.MIN_PART, "Drop parts smaller than (x r^2)", "parts", AUTO_MIN_PART),
         ):
-            p = QgsProcessingParameterNumber(
-                name, self.tr(text), QgsProcessingParameterNumber.Double,
-                optional=True, minValue=0.0,
-            )  # fmt: skip
-            p.setHelp(
-                self.tr(
-                    f"Filter {what} whose area is below this many r^2, r the mean "
-                    "nearest-neighbour distance on the ring (scale-free). Empty: off with a "
-                    f"fixed mu, {auto:g} with automatic mu."
-                )
-            )
-            self.addParameter(p)
+            self.add_number(
+                name, text,
+                f"Filter {what} whose area is below this many r^2, r the mean "
+                "nearest-neighbour distance on the ring (scale-free). Empty: off with a "
+                f"fixed mu, {auto:g} with automatic mu.",
+                optional=True, minValue=0.0)
         self._add_carto_parameters()
         self.add_diagram_parameters()
         # A failing group (too few points, over a hemisphere...) is an empty row with its
         # reason by default, as in Python and the CLI; this makes it fatal (CLI -strict).
-        p = QgsProcessingParameterBoolean(
-            self.STOP_ON_GROUP_ERROR, self.tr("Stop on a group that fails"), defaultValue=False
-        )
-        p.setHelp(
-            self.tr(
-                "Off: a group that cannot be outlined gives an empty feature whose status says "
-                "why, and the other groups are outlined. On: the run stops at the first such "
-                "group and writes nothing."
-            )
-        )
-        p.setFlags(p.flags() | QgsProcessingParameterDefinition.FlagAdvanced)
-        self.addParameter(p)
-        p = QgsProcessingParameterFeatureSink(
-            self.OUTPUT, self.tr("Outline"), QgsProcessing.TypeVectorPolygon
-        )
-        p.setHelp(self.tr("One MultiPolygon per group, with the columns described above."))
-        self.addParameter(p)
+        self.add_flag(
+            self.STOP_ON_GROUP_ERROR, "Stop on a group that fails",
+            "Off: a group that cannot be outlined gives an empty feature whose status says "
+            "why, and the other groups are outlined. On: the run stops at the first such "
+            "group and writes nothing.",
+            advanced=True)
+        self.add(QgsProcessingParameterFeatureSink(
+            self.OUTPUT, self.tr("Outline"), QgsProcessing.TypeVectorPolygon),
+            "One MultiPolygon per group, with the columns described above.")
         for name, text, kind, help_text in (
             (self.OUTPUT_LABELS, "Points with part id", QgsProcessing.TypeVectorPoint,
              "Optional: the input points (multipoints exploded) with their attributes and "
@@ -233,80 +205,60 @@ class OutlineAlgorithm(SoidAlgorithm):
              "Optional: free edges (at their midpoint), non-manifold, uncovered and outlier "
              "points, with kind, row (the input feature id) and point."),
         ):  # fmt: skip
-            p = QgsProcessingParameterFeatureSink(
-                name, self.tr(text), kind, optional=True, createByDefault=False
-            )
-            p.setHelp(self.tr(help_text))
-            self.addParameter(p)
+            self.add(QgsProcessingParameterFeatureSink(
+                name, self.tr(text), kind, optional=True, createByDefault=False), help_text)
         self.addOutput(QgsProcessingOutputNumber(self.MU_USED, self.tr("mu used (largest)")))
         self.addOutput(QgsProcessingOutputNumber(self.N_PARTS, self.tr("Number of parts")))
         self.addOutput(QgsProcessingOutputNumber(self.N_HOLES, self.tr("Number of holes")))
 
     def _add_carto_parameters(self):
         """The block of #18: grow, smooth (with their amounts), EOO and AOO."""
-        for name, text, help_text in (
-            (self.GROW, "Grow the outline so its area is unbiased",
-             "The exact outline runs through the outermost points, inside the true "
-             "boundary. Push it outward by the local offset that makes the area unbiased "
-             "(about half a Delaunay triangle per boundary point), capped at 0.45 of the gap "
-             "to any other boundary: parts never merge, holes never close."),
-        ):  # fmt: skip
-            p = QgsProcessingParameterBoolean(name, self.tr(text), defaultValue=False)
-            p.setHelp(self.tr(help_text))
-            self.addParameter(p)
-        for name, text, help_text in (
-            (self.GROW_DISTANCE, "Grow by a distance (working-frame units)",
-             "Optional: grow by this distance instead of the unbiased offset (metres for a "
-             "lon/lat layer, whose working frame is a stereographic projection in metres; "
-             "layer units otherwise). Setting it grows the outline. Still capped by the gaps."),
-            (self.GROW_SPACINGS, "Grow by local spacings",
-             "Optional: grow by this many local spacings (sqrt of twice the mean area of the "
-             "Delaunay triangles at each boundary point; scale-free). Setting it grows the "
-             "outline. Not together with a distance."),
-        ):  # fmt: skip
-            p = QgsProcessingParameterNumber(
-                name, self.tr(text), QgsProcessingParameterNumber.Double, optional=True,
-                minValue=0.0)
-            p.setHelp(self.tr(help_text))
-            self.addParameter(p)
-        p = QgsProcessingParameterBoolean(self.SMOOTH, self.tr("Smooth the outline"),
-                                          defaultValue=False)
-        p.setHelp(self.tr(
+        self.add_flag(
+            self.GROW, "Grow the outline so its area is unbiased",
+            "The exact outline runs through the outermost points, inside the true "
+            "boundary. Push it outward by the local offset that makes the area unbiased "
+            "(about half a Delaunay triangle per boundary point), capped at 0.45 of the gap "
+            "to any other boundary: parts never merge, holes never close.")
+        self.add_number(
+            self.GROW_DISTANCE, "Grow by a distance (working-frame units)",
+            "Optional: grow by this distance instead of the unbiased offset (metres for a "
+            "lon/lat layer, whose working frame is a stereographic projection in metres; "
+            "layer units otherwise). Setting it grows the outline. Still capped by the gaps.",
+            optional=True, minValue=0.0)
+        self.add_number(
+            self.GROW_SPACINGS, "Grow by local spacings",
+            "Optional: grow by this many local spacings (sqrt of twice the mean area of the "
+            "Delaunay triangles at each boundary point; scale-free). Setting it grows the "
+            "outline. Not together with a distance.",
+            optional=True, minValue=0.0)
+        self.add_flag(
+            self.SMOOTH, "Smooth the outline",
             "A smooth boundary (Gaussian along the rings, one local spacing wide) with at most "
             "half the vertices; every part and hole kept, every covered point still "
-            "covered. Combines with growing."))
-        self.addParameter(p)
-        p = QgsProcessingParameterNumber(
-            self.SMOOTH_WIDTH, self.tr("Smoothing width (local spacings)"),
-            QgsProcessingParameterNumber.Double, optional=True, minValue=0.0)
-        p.setHelp(self.tr(
+            "covered. Combines with growing.")
+        self.add_number(
+            self.SMOOTH_WIDTH, "Smoothing width (local spacings)",
             f"Optional: width of the Gaussian in local spacings (above 0; empty: "
-            f"{DEFAULT_SMOOTH:g}). Setting it smooths the outline."))
-        self.addParameter(p)
-        p = QgsProcessingParameterBoolean(
-            self.RANGES, self.tr("Add EOO and AOO (IUCN Red List criterion B)"),
-            defaultValue=False)
-        p.setHelp(self.tr(
+            f"{DEFAULT_SMOOTH:g}). Setting it smooths the outline.",
+            optional=True, minValue=0.0)
+        self.add_flag(
+            self.RANGES, "Add EOO and AOO (IUCN Red List criterion B)",
             "Adds eoo_km2 (extent of occurrence: geodesic area of the points' convex hull on "
             "the sphere, raised to the AOO if smaller) and aoo_km2 (area of occupancy: "
             "occupied cells of an equal-area grid, ESRI:54034, times the cell area) of each "
-            "group's points. Null for a layer without CRS."))
-        self.addParameter(p)
-        p = QgsProcessingParameterNumber(
-            self.AOO_CELL, self.tr("AOO grid cell size (metres)"),
-            QgsProcessingParameterNumber.Double, defaultValue=DEFAULT_AOO_CELL, minValue=0.0)
-        p.setHelp(self.tr("Side of the AOO grid's cells in metres (above 0; IUCN: 2000)."))
-        self.addParameter(p)
-        p = QgsProcessingParameterEnum(
+            "group's points. Null for a layer without CRS.")
+        self.add_number(
+            self.AOO_CELL, "AOO grid cell size (metres)",
+            "Side of the AOO grid's cells in metres (above 0; IUCN: 2000).",
+            defaultValue=DEFAULT_AOO_CELL, minValue=0.0)
+        self.add(QgsProcessingParameterEnum(
             self.AOO_GRID, self.tr("AOO grid position"),
             options=[self.tr("Fixed origin (0, 0 of ESRI:54034)"),
                      self.tr("Minimum over 16 grids shifted by a quarter cell")],
-            defaultValue=0)
-        p.setHelp(self.tr(
+            defaultValue=0),
             "The cell count depends on where the grid lies: a fixed origin is reproducible "
             "across assessments; the minimum over shifted grids is what the IUCN guidelines "
-            "suggest to reduce that dependence."))
-        self.addParameter(p)
+            "suggest to reduce that dependence.")
 
     def _carto_values(self, parameters, context):
         """The core's grow / smooth / range options from the block's parameters."""

@@ -8,7 +8,6 @@ from qgis.core import (
     QgsProcessingException,
     QgsProcessingOutputNumber,
     QgsProcessingParameterFeatureSink,
-    QgsProcessingParameterNumber,
     QgsWkbTypes,
 )
 
@@ -94,24 +93,16 @@ class SpectrumAlgorithm(SoidAlgorithm):
             (self.MU_MIN, "Smallest mu (empty: half the critical or auto mu)"),
             (self.MU_MAX, "Largest mu (empty: twice the critical or auto mu)"),
         ):
-            p = QgsProcessingParameterNumber(
-                name, self.tr(text), QgsProcessingParameterNumber.Double,
-                optional=True, minValue=1e-6,
-            )  # fmt: skip
-            p.setHelp(self.tr("Range of the table (> 0); the critical and auto mu are always in."))
-            self.addParameter(p)
-        p = QgsProcessingParameterNumber(
-            self.STEPS, self.tr("Number of mu values"), QgsProcessingParameterNumber.Integer,
-            defaultValue=DEFAULT_STEPS, minValue=2, maxValue=100000,
-        )  # fmt: skip
-        p.setHelp(self.tr("mu values spread geometrically over the range."))
-        self.addParameter(p)
+            self.add_number(
+                name, text, "Range of the table (> 0); the critical and auto mu are always in.",
+                optional=True, minValue=1e-6)
+        self.add_number(
+            self.STEPS, "Number of mu values", "mu values spread geometrically over the range.",
+            integer=True, defaultValue=DEFAULT_STEPS, minValue=2, maxValue=100000)
         self.add_diagram_parameters()
-        p = QgsProcessingParameterFeatureSink(
-            self.OUTPUT, self.tr("mu spectrum"), QgsProcessing.TypeVector
-        )
-        p.setHelp(self.tr("The table: one row per group and mu, with the columns above."))
-        self.addParameter(p)
+        self.add(QgsProcessingParameterFeatureSink(
+            self.OUTPUT, self.tr("mu spectrum"), QgsProcessing.TypeVector),
+            "The table: one row per group and mu, with the columns above.")
         for name, text in (
             (self.CRITICAL_MU, "Critical mu (largest)"), (self.AUTO_MU, "Automatic mu (largest)"),
             (self.PAPER_MU, "Paper's mu, first regular (largest)"),
