@@ -35,11 +35,8 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from browser import CHROMIUM, FLAGS, OFFLINE  # noqa: E402
 from data import dataset  # noqa: E402
-
-FLAGS = ["--no-sandbox", "--headless", "--disable-gpu", "--disable-quic", "--no-first-run",
-         "--disable-background-networking", "--disable-component-update", "--disable-sync",
-         "--host-resolver-rules=MAP * ~NOTFOUND"]
 
 MOVE = """async (mu) => {
   const e = window.soidExplorers[0];
@@ -119,7 +116,7 @@ def run(n, repeat, crs, browser=True):
         from playwright.sync_api import sync_playwright
 
         with sync_playwright() as p:
-            b = p.chromium.launch(executable_path="/usr/bin/chromium", args=FLAGS)
+            b = p.chromium.launch(executable_path=CHROMIUM, args=FLAGS + [OFFLINE])
             page = b.new_page(viewport={"width": 1200, "height": 700})
             t = time.perf_counter()
             page.goto(path.as_uri())

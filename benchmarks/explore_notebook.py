@@ -17,58 +17,21 @@ Usage::
 
 import argparse
 import json
-import os
-import secrets
-import socket
-import subprocess
 import sys
 import tempfile
 import time
-import urllib.request
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from browser import CHROMIUM, FLAGS, LOOPBACK_ONLY, jupyter_lab  # noqa: E402
 from data import dataset  # noqa: E402
-from explore_browser import FLAGS, MOVE  # noqa: E402
+from explore_browser import MOVE  # noqa: E402
 
-REPO = Path(__file__).resolve().parents[1]
 CELL = """import numpy as np, geopandas as gpd, soid_geo
 xy = np.load({path!r})
 gdf = gpd.GeoDataFrame(geometry=gpd.points_from_xy(*xy.T), crs="EPSG:4326")
 ex = gdf.soid.explore(mu=1.0)
 ex"""
-
-
-def server(root):
-    """A JupyterLab server on a free port (private config, this Python's kernel)."""
-    cfg = root / ".cfg"
-    (cfg / "labconfig").mkdir(parents=True)
-    (cfg / "labconfig" / "page_config.json").write_text(json.dumps({"disabledExtensions": {
-        "@jupyterlab/apputils-extension:announcements": True}}))
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
-    token = secrets.token_hex(16)
-    env = dict(os.environ, JUPYTER_CONFIG_DIR=str(cfg), JUPYTER_RUNTIME_DIR=str(root / ".rt"),
-               PYTHONPATH=str(REPO))
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "jupyter", "lab", "--no-browser", "--allow-root",
-         "--ip=127.0.0.1", f"--port={port}", f"--IdentityProvider.token={token}",
-         f"--ServerApp.root_dir={root}",
-         "--LabApp.check_for_updates_class=jupyterlab.NeverCheckForUpdate", "--LabApp.news_url=",
-         "--KernelSpecManager.ensure_native_kernel=True"],
-        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env, cwd=root)
-    base = f"http://127.0.0.1:{port}"
-    for _ in range(400):
-        try:
-            urllib.request.urlopen(f"{base}/api/status?token={token}", timeout=2)
-            return proc, f"{base}/lab/tree/explore.ipynb?token={token}"
-        except OSError:
-            if proc.poll() is not None:
-                break
-            time.sleep(0.3)
-    proc.terminate()
-    raise RuntimeError("the JupyterLab server did not start")
 
 
 def main():
@@ -89,11 +52,10 @@ def main():
               "metadata": {"kernelspec": {"name": "python3", "display_name": "Python 3",
                                           "language": "python"}}}
         (root / "explore.ipynb").write_text(json.dumps(nb))
-        proc, url = server(root)
-        try:
+        with jupyter_lab(root) as (base, token):
+            url = f"{base}/lab/tree/explore.ipynb?token={token}"
             with sync_playwright() as p:
-                b = p.chromium.launch(executable_path="/usr/bin/chromium",
-                                      args=FLAGS[:-1] + [FLAGS[-1] + ", EXCLUDE 127.0.0.1"])
+                b = p.chromium.launch(executable_path=CHROMIUM, args=FLAGS + [LOOPBACK_ONLY])
                 page = b.new_page(viewport={"width": 1300, "height": 980})
                 page.goto(url)
                 page.wait_for_selector(".jp-Notebook .jp-Cell .jp-InputArea-editor",
@@ -127,9 +89,6 @@ def main():
                 if args.screenshot:
                     page.screenshot(path=args.screenshot)
                 b.close()
-        finally:
-            proc.terminate()
-            proc.wait(timeout=30)
     print(json.dumps(row))
 
 

@@ -18,13 +18,7 @@ Run with SOID_UPDATE_DOCS=1 to write the screenshots in docs/img/.
 import io
 import json
 import os
-import secrets
 import shutil
-import socket
-import subprocess
-import sys
-import time
-import urllib.request
 from pathlib import Path
 
 import geopandas as gpd
@@ -32,15 +26,11 @@ import numpy as np
 import pytest
 import shapely
 
+from benchmarks.browser import CHROMIUM, FLAGS, LOOPBACK_ONLY, OFFLINE, jupyter_lab
 from soid_geo.core.events import TopologyEvents
 from soid_geo.geo.explore import OSM_TILES, Explorer
 
 REPO = Path(__file__).resolve().parents[2]
-CHROMIUM = "/usr/bin/chromium"
-# headless, and no traffic of chromium's own (this machine has no network)
-FLAGS = ["--no-sandbox", "--headless", "--disable-gpu", "--disable-quic", "--no-first-run",
-         "--disable-background-networking", "--disable-component-update", "--disable-sync"]
-OFFLINE = "--host-resolver-rules=MAP * ~NOTFOUND"
 UPDATE_DOCS = os.environ.get("SOID_UPDATE_DOCS") == "1"
 
 sync_api = pytest.importorskip("playwright.sync_api")
@@ -280,51 +270,15 @@ def jupyter(tmp_path_factory):
                                       "language": "python"}}}
     (root / "explore.ipynb").write_text(json.dumps(nb))
     shutil.copy(REPO / "sample_data" / "quartic_samples.gpkg", root)
-    # a private config: no news pop-up, no update check, this Python's kernel
-    cfg = root / ".cfg"
-    (cfg / "labconfig").mkdir(parents=True)
-    (cfg / "labconfig" / "page_config.json").write_text(json.dumps({"disabledExtensions": {
-        "@jupyterlab/apputils-extension:announcements": True}}))
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
-    token = secrets.token_hex(16)
-    env = dict(os.environ, JUPYTER_CONFIG_DIR=str(cfg), JUPYTER_RUNTIME_DIR=str(root / ".rt"),
-               PYTHONPATH=str(REPO))
-    log = open(root / "server.log", "w")
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "jupyter", "lab", "--no-browser", "--allow-root",
-         "--ip=127.0.0.1", f"--port={port}", f"--IdentityProvider.token={token}",
-         f"--ServerApp.root_dir={root}", "--LabApp.check_for_updates_class="
-         "jupyterlab.NeverCheckForUpdate", "--LabApp.news_url=",
-         "--KernelSpecManager.ensure_native_kernel=True"],
-        stdout=log, stderr=subprocess.STDOUT, env=env, cwd=root)
-    base = f"http://127.0.0.1:{port}"
-    try:
-        deadline = time.monotonic() + 120
-        while True:
-            try:
-                urllib.request.urlopen(f"{base}/api/status?token={token}", timeout=2)
-                break
-            except OSError:
-                if proc.poll() is not None or time.monotonic() > deadline:
-                    raise RuntimeError((root / "server.log").read_text()[-2000:]) from None
-                time.sleep(0.3)
-        yield base, token
-    finally:
-        proc.terminate()
-        try:
-            proc.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-        log.close()
+    with open(root / "server.log", "w") as log, jupyter_lab(root, log=log) as server:
+        yield server
 
 
 @pytest.fixture(scope="module")
 def local_browser(playwright):
     # the notebook's page comes from 127.0.0.1: everything else stays unreachable
     b = playwright.chromium.launch(executable_path=CHROMIUM,
-                                   args=FLAGS + [OFFLINE + ", EXCLUDE 127.0.0.1"])
+                                   args=FLAGS + [LOOPBACK_ONLY])
     yield b
     b.close()
 
