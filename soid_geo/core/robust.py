@@ -38,7 +38,7 @@ import copy
 import numpy as np
 
 from .arrays import _workers, run_blocks
-from .complex import _BLOCK
+from .complex import _BLOCK, SoidComplex
 
 __all__ = [
     "AUTO_K",
@@ -133,11 +133,20 @@ _KNN_SAMPLED = 20_000
 
 
 def _undirected(cx):
-    """Both ends of every Delaunay edge once (hull edges included)."""
-    h = np.arange(3 * cx.m, dtype=np.int64)
+    """Both ends of every Delaunay edge once (hull edges included), in half-edge order.
+
+    The half-edges ``h`` with ``twin[h] < 0`` or ``h < twin[h]``, ascending
+    (the order fixes the sums of :func:`robust_scale` bit for bit), read as
+    rows of the faces: one mask, no (3m,) index or modulo arrays.
+    """
     tw = cx.twin
-    und = h[(tw < 0) | (h < tw)]
-    return cx.he_org[und], cx.dst_of(und)
+    one = np.arange(3 * cx.m, dtype=tw.dtype)
+    und = (tw < 0) | (one < tw)
+    del one
+    dst = np.empty_like(cx.tri)
+    dst[:, :2] = cx.tri[:, 1:]
+    dst[:, 2] = cx.tri[:, 0]
+    return cx.he_org[und], dst.ravel()[und]
 
 
 def robust_scale(cx, k=AUTO_K, cap=AUTO_CAP, gross=AUTO_GROSS):
@@ -163,28 +172,46 @@ def rescaled(cx, scale, excluded):
     """A shallow copy of complex ``cx`` whose thresholds use ``scale`` instead of r.
 
     Faces with an ``excluded`` corner never enter (threshold inf).  The
-    triangulation, adjacency and caches are shared.
+    triangulation, adjacency and caches are shared.  Its ``cover_mu`` is
+    computed on first use: ``mu="auto"`` needs only the faces' thresholds.
     """
     out = copy.copy(cx)
+    out.__class__ = _Rescaled
     out.__dict__.pop("_vertex_face", None)
     out.__dict__.pop("_free_table", None)  # the thresholds change: not the original's
+    out.__dict__.pop("cover_mu", None)
     out.__dict__["_vertex_face"] = cx.vertex_face
     out._r_scaled = scale * cx._scale
     out.r = np.asarray(scale, dtype=float).copy()
     z = out._scaled_points()
     face_mu = np.empty(cx.m)
 
-    def block(f, _, cover):  # on all cores, as the complex's own thresholds
+    def block(f, _, __):  # on all cores, as the complex's own thresholds
         fm = out._face_edge_mu(z, f).max(axis=1)
         if excluded is not None:
             fm[excluded[cx.tri[f]].any(axis=1)] = np.inf
         face_mu[f] = fm
-        np.minimum.at(cover, cx.tri[f].ravel(), np.repeat(fm, 3))
 
-    cover = out._min_over_blocks(block)
+    run_blocks(block, cx.m, _BLOCK)
     out.face_mu = face_mu
-    out.cover_mu = cover
     return out
+
+
+class _Rescaled(SoidComplex):
+    """A :class:`SoidComplex` on another scale (made by :func:`rescaled` only)."""
+
+    @property
+    def cover_mu(self):
+        """The mu at which each point first lies on a kept face (computed once)."""
+        cover = self.__dict__.get("_cover_mu")
+        if cover is None:
+            fmu, tri = self.face_mu, self.tri
+
+            def block(f, _, acc):  # a minimum: exact in any order of blocks
+                np.minimum.at(acc, tri[f].ravel(), np.repeat(fmu[f], 3))
+
+            cover = self.__dict__["_cover_mu"] = self._min_over_blocks(block)
+        return cover
 
 
 def face_areas(cx):

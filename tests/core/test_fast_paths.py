@@ -68,3 +68,32 @@ def test_free_edges_from_the_interval_table_are_the_thresholds_ones(seed, monkey
     assert sum(len(f) for f in got[2.0]) > 100
     for a, b in zip(got[-1.0], got[2.0]):
         assert a.dtype == b.dtype and np.array_equal(a, b)
+
+
+def _thomas(rng, n_parents=40, per=60):
+    parents = rng.random((n_parents, 2))
+    return (np.repeat(parents, per, axis=0) + rng.normal(0, 0.01, (n_parents * per, 2)))
+
+
+def test_robust_scale_edges_and_rescaled_cover_are_the_plain_ones():
+    # The edges of the robust scale's sums come from face-row masks (same
+    # order as the half-edges, so the sums are bit for bit), and a rescaled
+    # complex's cover_mu is computed on first use: the plain definitions.
+    from soid_geo import Diagram
+    from soid_geo.core.robust import _undirected, rescaled, robust_scale
+
+    rng = np.random.default_rng(5)
+    g = np.mgrid[0:40, 0:40].reshape(2, -1).T.astype(float)  # ties everywhere
+    for xy in (_thomas(rng), np.vstack([g, g[rng.integers(0, len(g), 500)]])):
+        cx = Diagram(xy)._full.cx
+        h = np.arange(3 * cx.m)
+        und = h[(cx.twin < 0) | (h < cx.twin)]
+        o, d = _undirected(cx)
+        assert np.array_equal(o, cx.he_org[und]) and np.array_equal(d, cx.dst_of(und))
+        scale, gross = robust_scale(cx)
+        gross[::97] = True  # some excluded vertices: their faces never enter
+        rc = rescaled(cx, scale, gross)
+        want = np.full(cx.n, np.inf)
+        np.minimum.at(want, cx.tri.ravel(), np.repeat(rc.face_mu, 3))
+        assert np.array_equal(rc.cover_mu, want) and np.isinf(rc.face_mu).any()
+        assert not np.array_equal(rc.cover_mu, cx.cover_mu)  # its own, not the original's
