@@ -57,7 +57,7 @@ from .lonlat import lonlat_multipolygon
 from .soid_geo_core import Diagram, conformal_proj_string, schema
 from .soid_geo_core.errors import CRSError, ExtentError, InvalidPointsError, SoidError
 from .soid_geo_core.lonlat import planar_measures
-from .soid_geo_core.messages import MESSAGES, render_template, speaking
+from .soid_geo_core.messages import MESSAGES, render_template, speaking, word
 from .soid_geo_core.projection import conformal_frame
 from .soid_geo_core.ranges import AOO_CRS, eoo_aoo
 from .soid_geo_core.tuning import DEFAULT_OUTLIER_FACTOR
@@ -864,14 +864,6 @@ class SoidAlgorithm(QgsProcessingAlgorithm):
             return None
         return self.parameterAsDouble(parameters, name, context)
 
-    #: How a refused value should be, per core option, in the dialog's words.
-    RULES = {
-        "mu": "above 0 (or tick 'Choose mu automatically')",
-        "snap": "0 or more",
-        "outlier_factor": "0 (keep every point) or above 1",
-        "min_hole": "0 or more, or empty",
-        "min_part": "0 or more, or empty",
-    }
     #: The parameter holding each core option.
     PARAMETER_OF = {"mu": "MU", "snap": SNAP, "outlier_factor": OUTLIER_FACTOR,
                     "min_hole": "MIN_HOLE", "min_part": "MIN_PART"}  # fmt: skip
@@ -881,7 +873,7 @@ class SoidAlgorithm(QgsProcessingAlgorithm):
         definition = self.parameterDefinition(self.PARAMETER_OF[option])
         label = definition.description() if definition is not None else option
         shown = value if isinstance(value, str) else f"{value:g}"
-        return self.tr(f"'{label}' is {shown}: it must be {self.RULES[option]}")
+        return self.tr(f"'{label}' is {shown}: it must be {word('r', option, 'qgis')}")
 
     def validate_options(self, diagram_options, **reconstruct_options):
         """Check the core options on a tiny triangle, before a long read.

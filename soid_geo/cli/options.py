@@ -28,6 +28,7 @@ import math
 
 import click
 
+from ..core.messages import word
 from ..core.tuning import DEFAULT_OUTLIER_FACTOR
 
 __all__ = [
@@ -100,7 +101,7 @@ def parse_mu(text):
     >>> parse_mu("0")
     Traceback (most recent call last):
     ...
-    ValueError: mu must be a positive finite number or 'auto', not '0'
+    ValueError: mu must be a number above 0, or auto, not '0'
     """
     raw = str(text).strip()
     values = []
@@ -113,7 +114,7 @@ def parse_mu(text):
         except ValueError:
             value = math.nan
         if not (math.isfinite(value) and value > 0):
-            raise ValueError(f"mu must be a positive finite number or 'auto', not '{item}'")
+            raise ValueError(f"mu must be {word('r', 'mu', 'cli')}, not '{item}'")
         values.append(value)
     if len(values) != len(set(values)):
         raise ValueError(f"mu list '{raw}' repeats a value")
@@ -281,7 +282,7 @@ def outlier_factor_callback(ctx, param, value):
     except ValueError:
         number = math.nan
     if not (math.isfinite(number) and number > 1):
-        raise click.BadParameter(f"must be a number above 1 or 'none', not '{value}'",
+        raise click.BadParameter(f"must be {word('r', 'outlier_factor', 'cli')}, not '{value}'",
                                  ctx=ctx, param=param)
     return number
 

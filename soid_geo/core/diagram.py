@@ -53,15 +53,16 @@ def validate_mu(mu):
         try:
             mu = float(text)
         except ValueError:
-            raise InvalidMuError(
-                f"mu must be a positive number or 'auto', got {mu!r}"
-            ) from None
+            raise InvalidMuError.words(MU_REFUSED, value=mu) from None
     if isinstance(mu, bool) or not isinstance(mu, (int, float, np.integer, np.floating)):
-        raise InvalidMuError(f"mu must be a positive number or 'auto', got {mu!r}")
+        raise InvalidMuError.words(MU_REFUSED, value=mu)
     mu = float(mu)
     if not np.isfinite(mu) or mu <= 0:
-        raise InvalidMuError(f"mu must be a positive finite number or 'auto', got {mu!r}")
+        raise InvalidMuError.words(MU_REFUSED, value=mu)
     return mu
+
+
+MU_REFUSED = "{p:mu} must be {r:mu}, got {value!r}"
 
 
 def check_number(name, value, *, minimum=0.0, strict=False, what="a number"):
@@ -80,7 +81,9 @@ def check_number(name, value, *, minimum=0.0, strict=False, what="a number"):
     ...
     soid_geo.core.errors.InvalidParameterError: min_hole must be a number >= 0, got '4' (a str)
     """
-    bound = f"{'>' if strict else '>='} {minimum:g}"
+    # each shell's own wording of the rule where it has one (messages.RULES), else the bound
+    bound = f"{what} {'>' if strict else '>='} {minimum:g}"
+    rule = f"{{r:{name}}}" if name in messages.RULES else bound
     ok = isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(
         value, (bool, np.bool_))
     if ok:
@@ -90,7 +93,7 @@ def check_number(name, value, *, minimum=0.0, strict=False, what="a number"):
         kind = "" if isinstance(value, (int, float)) and not isinstance(value, bool) else (
             f" (a {type(value).__name__})")
         raise InvalidParameterError.words(
-            "{p:%s} must be %s %s, got {value!r}{kind}" % (name, what, bound),  # noqa: UP031
+            "{p:%s} must be %s, got {value!r}{kind}" % (name, rule),  # noqa: UP031
             value=value, kind=kind)
     return number
 
@@ -621,10 +624,10 @@ class Diagram:
                 raw[leave] = raw[np.flatnonzero(~leave)[0]]
             points = raw
         pts = _validate_points(points)
-        snap = check_number("snap", snap, what="a distance")
+        snap = check_number("snap", snap)
         if outlier_factor is not None:
             outlier_factor = check_number("outlier_factor", outlier_factor, minimum=1.0,
-                                          strict=True, what="None or a number")
+                                          strict=True)
         self.points = pts
         self.snap = float(snap)
         self.outlier_factor = outlier_factor

@@ -147,6 +147,20 @@ ADVICE = {
     ),
 }
 
+#: Option -> the values it takes, in each shell's words (python, cli, qgis): what a
+#: refusal says the value must be.  The core checks the bounds (diagram.validate_mu,
+#: check_number); each shell maps its own spelling of "none" (the CLI's ``none``,
+#: QGIS's 0 or an empty field) onto the core's value, so only the wording differs.
+RULES = {
+    "mu": ("a positive finite number or 'auto'", "a number above 0, or auto",
+           "above 0 (or tick 'Choose mu automatically')"),
+    "snap": ("a distance >= 0", "a distance >= 0", "0 or more"),
+    "outlier_factor": ("None or a number > 1", "a number above 1, or none",
+                       "0 (keep every point) or above 1"),
+    "min_hole": ("a number >= 0", "a number >= 0", "0 or more, or empty"),
+    "min_part": ("a number >= 0", "a number >= 0", "0 or more, or empty"),
+}
+
 #: Messages with interface words, by name (templates of :func:`render_template`).
 MESSAGES = {
     "bad_group": "{count} of {total} outline row(s) have an empty geometry (the reason is "
@@ -161,14 +175,16 @@ MESSAGES = {
 
 
 def word(kind, name, shell=None):
-    """A parameter (``kind="p"``) or advice (``kind="a"``) in the words of ``shell``.
+    """A parameter (``kind="p"``), advice (``"a"``) or value rule (``"r"``) in ``shell``'s words.
 
     Examples
     --------
     >>> word("p", "snap", "cli"), word("p", "snap", "qgis")
     ('--snap', "'Snap distance (points closer are merged)'")
+    >>> word("r", "outlier_factor", "cli")
+    'a number above 1, or none'
     """
-    table = PARAMETERS if kind == "p" else ADVICE
+    table = {"p": PARAMETERS, "a": ADVICE, "r": RULES}[kind]
     shell = shell or current_shell()
     i = SHELLS.index(shell) if shell in SHELLS else 0
     entry = table.get(name)
@@ -186,7 +202,7 @@ class _Formatter(string.Formatter):
         self.shell = shell
 
     def get_field(self, field_name, args, kwargs):
-        if field_name in ("p", "a"):
+        if field_name in ("p", "a", "r"):
             return _Kind(field_name), field_name
         return super().get_field(field_name, args, kwargs)
 
