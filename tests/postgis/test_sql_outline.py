@@ -101,3 +101,26 @@ def test_errors_and_degenerate_groups(sql):
         "MULTIPOLYGON EMPTY"
     assert sql.scalar("SELECT ST_AsText(soid_outline(ARRAY[]::geometry[]))") == \
         "MULTIPOLYGON EMPTY"
+
+
+def test_lonlat_outline_across_the_antimeridian_is_split_as_the_accessor_splits_it(sql):
+    # a jittered grid from 178 E to 178 W around Fiji, with a hole on the antimeridian
+    rng = np.random.default_rng(7)
+    lon, lat = np.meshgrid(np.arange(178.0, 182.0, 0.1), np.arange(-18.0, -16.0, 0.1))
+    pts = np.column_stack([lon.ravel(), lat.ravel()]) + rng.uniform(-0.02, 0.02, (lon.size, 2))
+    pts = pts[np.hypot(pts[:, 0] - 180.0, pts[:, 1] + 17.0) > 0.45]
+    pts[:, 0] = (pts[:, 0] + 180.0) % 360.0 - 180.0
+    frame = gpd.GeoDataFrame(geometry=gpd.points_from_xy(*pts.T), crs=4326).rename_geometry(
+        "geom")
+    sql.load(frame, "fiji")
+    got = _geoms(sql, "SELECT soid_outline(geom, 1) AS g FROM fiji").geometry.iloc[0]
+    want = frame.soid.outline(mu=1).geometry.iloc[0]
+    assert got.is_valid and got.geom_type == "MultiPolygon"
+    xmin, _, xmax, _ = got.bounds
+    assert xmin >= -180.0 and xmax <= 180.0 and xmin < -179 and xmax > 179  # both sides
+    assert len(got.geoms) == 2  # one part, cut at the antimeridian; the hole is cut too
+    assert shapely.equals(got, want)
+    # vertices are input points or on the cut
+    inputs = {tuple(p) for p in pts}
+    verts = shapely.get_coordinates(got)
+    assert all(tuple(v) in inputs or abs(v[0]) == 180.0 for v in verts)

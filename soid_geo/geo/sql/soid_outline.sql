@@ -5,10 +5,11 @@
 --
 -- Returns one MultiPolygon per group (valid, holes allowed, vertices taken
 -- from the input points, the input SRID); mu is a number or 'auto' (the
--- first mu >= 1 without irregularities, small holes closed, outliers left
--- out), as `soid outline --mu`.  Lon/lat input (a geographic SRID) is
--- projected with the core's oblique stereographic projection centred on the
--- group (ST_Transform); the result keeps the input coordinates.  Fewer than
+-- core's automatic choice, outliers left out), as `soid outline --mu`.
+-- Lon/lat input (a geographic SRID) is projected with the core's oblique
+-- stereographic projection centred on the group (ST_Transform); the result
+-- keeps the input coordinates, and a part across the antimeridian is split
+-- there into pieces within [-180, 180] (as the accessor does).  Fewer than
 -- three distinct points, or all on one line: an empty MultiPolygon and a
 -- NOTICE.
 --
@@ -51,9 +52,14 @@ $$;
 
 -- The core on (x, y) arrays: WKB of the MultiPolygon, vertices taken from
 -- (vx, vy) by index (the input coordinates when (x, y) is a projection of them).
+-- Lon/lat (vx, vy) whose outline crosses the antimeridian: the rings are laid
+-- out in continuous longitudes (the core's lonlat rules), some beyond +-180, for
+-- soid_outline() to cut at the antimeridian.
+DROP FUNCTION IF EXISTS soid_outline_wkb(float8[], float8[], float8[], float8[], text);
 CREATE OR REPLACE FUNCTION soid_outline_wkb(x float8[], y float8[], vx float8[], vy float8[],
-                                            mu text)
+                                            mu text, geographic boolean DEFAULT false)
 RETURNS bytea LANGUAGE plpython3u IMMUTABLE PARALLEL SAFE AS $$
+import importlib
 import struct
 
 import numpy as np
@@ -74,13 +80,34 @@ except core.errors.DegenerateInputError as err:
     plpy.notice(f"soid_outline: {err}; returning an empty MultiPolygon")
     rings = []
 vxy = np.column_stack([np.asarray(vx, dtype=float), np.asarray(vy, dtype=float)])
-out = [struct.pack("<BII", 1, 6, len(rings))]
-for part in rings:
+parts = [[vxy[ring] for ring in part] for part in rings]
+if geographic and parts:
+    lonlat = importlib.import_module(core.__name__ + ".lonlat")
+    every = [ring for part in parts for ring in part]
+    if any(lonlat.ring_winding(ring) for ring in every):
+        plpy.error("soid_outline: a part contains a pole, which lon/lat cannot show in one "
+                   "piece; ST_Transform the points to a polar SRID (EPSG:3413 north, "
+                   "EPSG:3031 south) and outline them there")
+    if lonlat.needs_split(every):
+        laid = []
+        for part in parts:
+            shell = lonlat.unwrapped(part[0])[0]
+            middle = 0.5 * (shell[:, 0].min() + shell[:, 0].max())
+            holes = []
+            for hole in part[1:]:
+                hole = lonlat.unwrapped(hole)[0]
+                # the copy of the hole (360 degrees apart) that lies in this shell
+                turns = np.round((middle - hole[:, 0].mean()) / 360.0)
+                holes.append(hole + np.array([360.0 * turns, 0.0]))
+            laid.append([shell] + holes)
+        parts = laid
+out = [struct.pack("<BII", 1, 6, len(parts))]
+for part in parts:
     out.append(struct.pack("<BII", 1, 3, len(part)))
     for ring in part:
-        closed = np.append(ring, ring[:1])
+        closed = np.vstack([ring, ring[:1]])
         out.append(struct.pack("<I", len(closed)))
-        out.append(np.ascontiguousarray(vxy[closed], dtype="<f8").tobytes())
+        out.append(np.ascontiguousarray(closed, dtype="<f8").tobytes())
 return b"".join(out)
 $$;
 
@@ -103,7 +130,7 @@ CREATE OR REPLACE FUNCTION soid_outline(geoms geometry[], mu text DEFAULT '1')
 RETURNS geometry LANGUAGE plpgsql STABLE AS $$
 DECLARE
     vx float8[]; vy float8[]; px float8[]; py float8[];
-    srids int[]; the_srid int; geographic boolean; frame text;
+    srids int[]; the_srid int; geographic boolean; frame text; outline geometry;
 BEGIN
     SELECT array_agg(ST_X(d.geom)), array_agg(ST_Y(d.geom)), array_agg(DISTINCT ST_SRID(d.geom))
       INTO vx, vy, srids
@@ -131,7 +158,21 @@ BEGIN
           FROM (SELECT i, ST_Transform(ST_SetSRID(ST_MakePoint(vx[i], vy[i]), the_srid), frame) AS g
                   FROM generate_subscripts(vx, 1) AS i) AS p;
     END IF;
-    RETURN ST_SetSRID(ST_GeomFromWKB(soid_outline_wkb(px, py, vx, vy, mu)), the_srid);
+    outline := ST_GeomFromWKB(soid_outline_wkb(px, py, vx, vy, mu, coalesce(geographic, false)));
+    IF coalesce(geographic, false) AND (ST_XMin(outline) < -180 OR ST_XMax(outline) > 180) THEN
+        -- parts across the antimeridian: cut each into the world's windows, shift the
+        -- pieces back into [-180, 180], and give the shifted vertices their exact input
+        -- longitude again ((lon + 360) - 360 need not be lon)
+        SELECT ST_Multi(ST_Collect(ST_Translate(piece.geom, -360.0 * piece.k, 0)))
+          INTO outline
+          FROM (SELECT (ST_Dump(ST_CollectionExtract(ST_Intersection(p.geom,
+                          ST_MakeEnvelope(360.0 * k - 180, -90, 360.0 * k + 180, 90)), 3))).geom,
+                       k
+                  FROM ST_Dump(outline) AS p, generate_series(-1, 1) AS k) AS piece;
+        outline := ST_Snap(outline, (SELECT ST_Collect(ST_MakePoint(vx[i], vy[i]))
+                                       FROM generate_subscripts(vx, 1) AS i), 1e-9);
+    END IF;
+    RETURN ST_SetSRID(outline, the_srid);
 END
 $$;
 
