@@ -378,30 +378,33 @@ def extract_boundary(cx, keep):
     Boundary
     """
     twin = cx.twin
-    # The face across each half-edge (twin // 3; the hull's -1 stays -1) and
-    # whether it is kept (-1 picks the appended False), by blocks of faces:
-    # small temporaries, no whole-array intp copy.
-    nb = np.empty((cx.m, 3), dtype=twin.dtype)
+    m = cx.m
+    # By blocks of faces (small temporaries, no whole-array intp copy, on
+    # all cores): the face across each half-edge (twin // 3; the hull's -1
+    # stays -1), whether it is kept (-1 picks the appended False), the
+    # boundary half-edges (kept face, other side not kept), and the face
+    # graph of the parts: kept faces joined across shared kept edges, in CSR
+    # form, three slots per face (a self-loop where there is no kept
+    # neighbour), written in place of the neighbour array.
+    nb = np.empty((m, 3), dtype=twin.dtype)
     keep_x = np.append(keep, False)
-    tw_keep = np.empty(nb.shape, dtype=bool)
+    bnd = np.empty((m, 3), dtype=bool)
 
     def block(f, h, _, nb=nb):  # bound now: nb is deleted later
-        np.floor_divide(twin[h].reshape(-1, 3), 3, out=nb[f])
-        keep_x.take(nb[f], out=tw_keep[f])
+        g = nb[f]
+        np.floor_divide(twin[h].reshape(-1, 3), 3, out=g)
+        tw_keep = keep_x[g]
+        kf = keep[f][:, None]
+        np.greater(kf, tw_keep, out=bnd[f])  # kept here, not across
+        np.copyto(g, np.arange(f.start, f.stop, dtype=g.dtype)[:, None], where=~(kf & tw_keep))
 
-    run_blocks(block, cx.m, _BLOCK)
-    inner = keep[:, None] & tw_keep  # kept edges shared by two kept faces
-    bnd = (keep[:, None] & ~tw_keep).ravel()
+    run_blocks(block, m, _BLOCK)
+    bnd = bnd.ravel()
     B = np.flatnonzero(bnd)
     if len(B) == 0:
         empty = np.zeros(0, dtype=np.int64)
         return Boundary(empty, empty, np.zeros(0), empty, empty, np.full(cx.m, -1), empty)
 
-    # Parts: kept faces joined across shared kept edges.  The face graph is
-    # built directly in CSR form, three slots per face (a self-loop where
-    # there is no kept neighbour), in place of the neighbour array.
-    m = cx.m
-    np.copyto(nb, np.arange(m, dtype=nb.dtype)[:, None], where=~inner)  # in place
     slots = nb.ravel()
     indptr = np.arange(0, 3 * m + 1, 3, dtype=nb.dtype)
     n_comp, comp = _symmetric_components(slots, indptr, m)

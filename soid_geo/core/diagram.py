@@ -308,6 +308,10 @@ def _flat_holes(xy, flat, ring_first, lengths, area):
     return out
 
 
+#: Rounding allowance (share of the hull) between a region's area from the
+#: ring chaining and the exact one :meth:`Reconstruction._judge` computes.
+_AREA_MARGIN = 1e-6
+
 #: Share of faces not kept above which free edges come from the complex's
 #: interval table (built once) instead of the thresholds of those faces.
 _FREE_TABLE_SHARE = 0.05
@@ -539,10 +543,19 @@ class Reconstruction:
         from .geometry import flat_rings_area
 
         f = self._flat
-        # In the complex's frame, as hull_area (the points times 2**-exp: exact), so
-        # their ratio is the share of the hull whatever the layer's units.
-        area = flat_rings_area(np.arange(len(f.vertices)), f.length, np.ldexp(
-            self._diagram.points[f.vertices], -self._diagram._exp)) if self.n_parts else 0.0
+        # The rings' area from their chaining (the complex's centred frame)
+        # differs from the exact one below by rounding only, far under
+        # _AREA_MARGIN of the hull: where no rule can use the area (most
+        # queries, e.g. 150k parts at 1M points) it is not recomputed.
+        est = self._kept.get("area_estimate")
+        if est is None or self.mu_rule == "capped" or (self.mu_rule == "given" and (
+                wants_gap_share(est + _AREA_MARGIN * hull_area, hull_area))):
+            # In the complex's frame, as hull_area (the points times 2**-exp: exact), so
+            # their ratio is the share of the hull whatever the layer's units.
+            area = flat_rings_area(np.arange(len(f.vertices)), f.length, np.ldexp(
+                self._diagram.points[f.vertices], -self._diagram._exp)) if self.n_parts else 0.0
+        else:  # judge() reads the area only for a capped or a given mu near the hull
+            area = est
         gaps = None
         if self.mu_rule == "given" and wants_gap_share(area, hull_area):
             gaps = self._kept_value("gap_share")  # only where it can decide
@@ -1228,6 +1241,8 @@ class Diagram:
             # (Z-)order: the same coordinates as points[kept_triangles], but
             # nearly sequential gathers (the input order is often shuffled).
             "gap_share": lambda: gap_share_at(self._view_points(view), cx.tri[faces]),
+            # the surviving rings' signed areas as chained (shells +, holes -)
+            "area_estimate": float(area[sel].sum()),
         }
         return Reconstruction(self, mu, auto, rings, labels, irr, kept, params)
 

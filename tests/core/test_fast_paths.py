@@ -97,3 +97,29 @@ def test_robust_scale_edges_and_rescaled_cover_are_the_plain_ones():
         np.minimum.at(want, cx.tri.ravel(), np.repeat(rc.face_mu, 3))
         assert np.array_equal(rc.cover_mu, want) and np.isinf(rc.face_mu).any()
         assert not np.array_equal(rc.cover_mu, cx.cover_mu)  # its own, not the original's
+
+
+def test_status_from_the_chained_area_is_the_exact_areas():
+    # A query's status reads the region's area from the ring chaining unless a
+    # rule needs it (capped, or a given mu near the hull): the same status
+    # and warnings as with the exact area, which it matches to rounding.
+    from soid_geo import Diagram
+    from soid_geo.core.geometry import flat_rings_area
+
+    rng = np.random.default_rng(2)
+    xy = np.vstack([_thomas(rng), rng.random((300, 2)) * 3])  # clusters and a sparse spread
+    d = Diagram(xy)
+    seen = set()
+    for mu in ("auto", 0.9, 1.2, 2.0, 5.0, 50.0):
+        for min_hole in (None, 8.0):
+            r = d.reconstruct(mu, min_hole=min_hole)
+            f = r._flat
+            exact = flat_rings_area(np.arange(len(f.vertices)), f.length,
+                                    np.ldexp(d.points[f.vertices], -d._exp))
+            assert abs(r._kept["area_estimate"] - exact) <= 1e-12 * d._hull_area()
+            status = (r.status, r.warnings)
+            del r._kept["area_estimate"]  # the exact area, as before
+            r._judge(d._inlier_view().cx.n if r.scale == "nn" else d._full.cx.n, d._hull_area())
+            assert (r.status, r.warnings) == status
+            seen.add(r.status)
+    assert "near_hull" in seen and len(seen) >= 3  # a rule that reads the area, and others
