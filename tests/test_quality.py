@@ -143,3 +143,23 @@ def test_alphashape_fix_criterion_matches_the_union_of_triangles():
 
 def _tri_coords(xy, simplices):
     return xy[simplices] if len(simplices) else np.empty((0, 3, 2))
+
+
+def test_resolvable_runs_are_those_whose_narrowest_gap_is_a_spacing_or_more():
+    import pandas as pd
+
+    from benchmarks.quality.parts import RESOLVABLE, gap_over_spacing, resolvable
+
+    geom, _ = region("archipelago")
+    parts = list(shapely.get_parts(geom))
+    gap = min(p.distance(q) for i, p in enumerate(parts) for q in parts[i + 1:])
+    # the n at which the gap is exactly RESOLVABLE spacings; a quarter of it: half as many
+    n_edge = geom.area * (RESOLVABLE / gap) ** 2
+    assert gap_over_spacing("archipelago", 1000) == pytest.approx(gap / np.sqrt(geom.area / 1000))
+    assert gap_over_spacing("archipelago", 4000) == pytest.approx(
+        2 * gap_over_spacing("archipelago", 1000))
+    df = pd.DataFrame({"region": ["archipelago", "archipelago", "bench"],
+                       "n": [int(n_edge / 4), int(n_edge * 4) + 1, int(n_edge / 4)]})
+    got = resolvable(df)
+    assert not got[0] and got[1]
+    assert got[2] == (gap_over_spacing("bench", int(n_edge / 4)) >= RESOLVABLE)

@@ -15,7 +15,7 @@ from .processes import PROCESSES, sample
 from .regions import REGIONS, region
 from .scores import as_areal, score
 
-DEFAULT_SIZES = (1000, 4000)
+DEFAULT_SIZES = (1000, 4000, 16000)  # sizes users have; slow peers keep their caps
 DEFAULT_SEEDS = (0, 1, 2)
 DEFAULT_METHODS = ("soid_auto", "soid_fixed") + PEERS
 

@@ -10,6 +10,8 @@ diagram has it (the ceiling a perfect choice of mu could reach).
 
 from __future__ import annotations
 
+from functools import cache
+
 import numpy as np
 
 from .processes import sample
@@ -32,6 +34,48 @@ def narrowest_gaps(geom):
                      for i, p in enumerate(parts)])
 
 
+#: Resolvable: the truth's narrowest gap is at least this many point spacings.
+RESOLVABLE = 1.0
+
+_CEILING = {}  # (region, process, n, seed) -> whether some mu is right (filled by diagnose)
+
+
+def gap_over_spacing(name, n):
+    """The truth's narrowest gap over the mean spacing sqrt(area / n) (inf: one part)."""
+    geom, _ = region(name)
+    return float(_gaps(name).min() / np.sqrt(geom.area / n))
+
+
+@cache
+def _gaps(name):
+    return narrowest_gaps(region(name)[0])
+
+
+def resolvable(df):
+    """(rows,) bool: runs whose truth's narrowest gap is >= RESOLVABLE point spacings.
+
+    One-part regions are resolvable (no gap to bridge).
+    """
+    return np.array([gap_over_spacing(r, int(n)) >= RESOLVABLE
+                     for r, n in zip(df["region"], df["n"])], dtype=bool)
+
+
+def by_size(df):
+    """One row per size: soid auto's parts right, on all runs and on the resolvable ones."""
+    auto = df[df["method"] == "soid_auto"]
+    rows = []
+    for n in sorted(set(auto["n"])):
+        a = auto[auto["n"] == n]
+        res = resolvable(a)
+        ceil = [_CEILING.get((r.region, r.process, int(r.n), int(r.seed))) for r in a.itertuples()]
+        ceil = [c for c in ceil if c is not None]
+        rows.append({"n": int(n), "runs": len(a), "right": float(a["parts_right"].mean()),
+                     "res_runs": int(res.sum()),
+                     "res_right": float(a["parts_right"][res].mean()) if res.any() else np.nan,
+                     "ceiling": float(np.mean(ceil)) if ceil else np.nan})
+    return rows
+
+
 def _any_mu_right(xy, want):
     """Whether some mu of the diagram gives ``want`` parts."""
     import soid_geo
@@ -52,7 +96,7 @@ def diagnose(df):
         geom, _ = region(name)
         t_parts, _ = topology(geom)
         a = auto[auto["region"] == name]
-        gaps = narrowest_gaps(geom)
+        gaps = _gaps(name)
         spacing = {n: float(np.sqrt(geom.area / n)) for n in sorted(set(a["n"]))}
         ratio = ", ".join(f"{gaps.min() / s:.2f} (n={n})" for n, s in spacing.items()) \
             if np.isfinite(gaps.min()) else "one part"
@@ -60,6 +104,7 @@ def diagnose(df):
         for r in a.itertuples():
             xy, _ = sample(r.process, geom, int(r.n), int(r.seed), cache_key=name)
             ceiling.append(_any_mu_right(xy, t_parts))
+            _CEILING[(name, r.process, int(r.n), int(r.seed))] = ceiling[-1]
         diff = a["parts"] - t_parts
         rows.append({"region": name, "truth": t_parts, "gap": ratio, "runs": len(a),
                      "right": float(a["parts_right"].mean()),

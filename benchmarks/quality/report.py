@@ -111,6 +111,16 @@ def _targets(df, per, overall):
                     "met": r["soid_auto"] >= r["other"] + 0.03})
     out.append({"target": "true number of parts in >= 80 % of runs",
                 "measured": f"{auto['parts_right']:.1%}", "met": auto["parts_right"] >= 0.8})
+    from .parts import RESOLVABLE, resolvable
+
+    a = df[(df["method"] == "soid_auto") & (df["status"] == "ok")]
+    res = resolvable(a)
+    if res.any():
+        out.append({"target": f"*second row, not the target:* the same, counted only on runs "
+                              f"whose truth's narrowest gap is >= {RESOLVABLE:g} point spacing "
+                              f"(resolvable)",
+                    "measured": f"{a['parts_right'][res].mean():.1%} ({int(res.sum())} of "
+                                f"{len(a)} runs)", "met": "-"})
     out.append({"target": ">= 90 % of gross outliers left out",
                 "measured": f"{auto['outliers_out']:.1%}",
                 "met": bool(auto["outliers_out"] >= 0.9)})
@@ -453,6 +463,14 @@ def write(args, argv):
                  f"runs it is {ceil:.1%}. Where a gap is narrower than the spacing, the points "
                  "across it are as close as the points within a part, and the parts are bridged "
                  "at every mu that keeps each part whole (`benchmarks/quality/parts.py`).\n")
+        from .parts import RESOLVABLE, by_size
+
+        L.append("Per size (the gaps widen against the spacing as n grows; *resolvable*: runs "
+                 f"whose truth's narrowest gap is at least {RESOLVABLE:g} point spacing, "
+                 "regions of one part included):\n")
+        L.append(_md(by_size(df), ["n", "runs", "right", "ceiling", "res_runs", "res_right"],
+                     ["n", "runs", "soid auto right", "any mu right", "resolvable runs",
+                      "soid auto right on those"]) + "\n")
     L.append("## Same runs: soid auto against each method\n")
     pr = harness.paired(df)
     L.append(_md(pr.to_dict("records"), ["label", "runs", "soid_auto", "other", "wins"],
