@@ -124,3 +124,18 @@ def test_lonlat_outline_across_the_antimeridian_is_split_as_the_accessor_splits_
     inputs = {tuple(p) for p in pts}
     verts = shapely.get_coordinates(got)
     assert all(tuple(v) in inputs or abs(v[0]) == 180.0 for v in verts)
+
+
+def test_lonlat_strays_on_other_continents_are_left_out_as_the_accessor_leaves_them(sql):
+    from tests.geo.test_strays import _state
+
+    frame = _state(n=800, seed=4).rename_geometry("geom")
+    sql.load(frame, "occ")
+    for mu in ("'auto'", "8"):
+        got = _geoms(sql, f"SELECT soid_outline(geom, {mu}) AS g FROM occ").geometry.iloc[0]
+        want = frame.soid.outline(mu="auto" if mu == "'auto'" else 8.0).geometry.iloc[0]
+        assert got.is_valid and not got.is_empty
+        assert shapely.equals(got, want), mu
+        if mu == "'auto'":  # the state's region, not across the globe (mu=8 bridges strays)
+            x0, _, x1, _ = got.bounds
+            assert -86.5 <= x0 and x1 <= -83

@@ -9,7 +9,8 @@
 -- Lon/lat input (a geographic SRID) is projected with the core's oblique
 -- stereographic projection centred on the group (ST_Transform); the result
 -- keeps the input coordinates, and a part across the antimeridian is split
--- there into pieces within [-180, 180] (as the accessor does).  Fewer than
+-- there into pieces within [-180, 180] (as the accessor does); strays on other
+-- continents are left out, with a NOTICE (as the accessor does).  Fewer than
 -- three distinct points, or all on one line: an empty MultiPolygon and a
 -- NOTICE.
 --
@@ -56,8 +57,10 @@ $$;
 -- out in continuous longitudes (the core's lonlat rules), some beyond +-180, for
 -- soid_outline() to cut at the antimeridian.
 DROP FUNCTION IF EXISTS soid_outline_wkb(float8[], float8[], float8[], float8[], text);
+DROP FUNCTION IF EXISTS soid_outline_wkb(float8[], float8[], float8[], float8[], text, boolean);
 CREATE OR REPLACE FUNCTION soid_outline_wkb(x float8[], y float8[], vx float8[], vy float8[],
-                                            mu text, geographic boolean DEFAULT false)
+                                            mu text, geographic boolean DEFAULT false,
+                                            leave_out boolean[] DEFAULT NULL)
 RETURNS bytea LANGUAGE plpython3u IMMUTABLE PARALLEL SAFE AS $$
 import importlib
 import struct
@@ -75,7 +78,8 @@ except Exception:
     plpy.error(f"soid_outline: mu must be a positive number or 'auto', not '{text}'")
 xy = np.column_stack([np.asarray(x, dtype=float), np.asarray(y, dtype=float)])
 try:
-    rings = core.Diagram(xy).reconstruct(value).rings
+    leave = None if leave_out is None else np.asarray(leave_out, dtype=bool)
+    rings = core.Diagram(xy, leave_out=leave).reconstruct(value).rings
 except core.errors.DegenerateInputError as err:
     plpy.notice(f"soid_outline: {err}; returning an empty MultiPolygon")
     rings = []
@@ -111,18 +115,31 @@ for part in parts:
 return b"".join(out)
 $$;
 
--- The conformal frame of lon/lat points (PROJ string), from the core.
-CREATE OR REPLACE FUNCTION soid_outline_frame(lon float8[], lat float8[])
-RETURNS text LANGUAGE plpython3u IMMUTABLE PARALLEL SAFE AS $$
+-- The conformal frame of lon/lat points (PROJ string), from the core, centred on
+-- the points other than strays found on the sphere; ``beyond``: the strays more
+-- than a hemisphere away, to be left out of the diagram (as the accessor does).
+DROP FUNCTION IF EXISTS soid_outline_frame(float8[], float8[]);
+CREATE OR REPLACE FUNCTION soid_outline_frame(lon float8[], lat float8[],
+                                              OUT proj text, OUT beyond boolean[])
+LANGUAGE plpython3u IMMUTABLE PARALLEL SAFE AS $$
+import importlib
+
 import numpy as np
 
 if "soid_core" not in GD:
     plpy.execute("SELECT soid_outline_load()")
 core = GD["soid_core"]
+projection = importlib.import_module(core.__name__ + ".projection")
 try:
-    return core.conformal_proj_string(np.asarray(lon, dtype=float), np.asarray(lat, dtype=float))
+    proj, far = projection.conformal_frame(np.asarray(lon, dtype=float),
+                                           np.asarray(lat, dtype=float))
 except Exception as err:
     plpy.error(f"soid_outline: {err}")
+if far.any():
+    messages = importlib.import_module(core.__name__ + ".messages")
+    plpy.notice("soid_outline: " + messages.render_template(
+        messages.MESSAGES["beyond_points"], count=int(far.sum()), total=len(far)))
+return proj, far.tolist() if far.any() else None
 $$;
 
 -- On an array of points (Points or MultiPoints, one SRID; NULL and empty skipped).
@@ -131,6 +148,7 @@ RETURNS geometry LANGUAGE plpgsql STABLE AS $$
 DECLARE
     vx float8[]; vy float8[]; px float8[]; py float8[];
     srids int[]; the_srid int; geographic boolean; frame text; outline geometry;
+    beyond boolean[];
 BEGIN
     SELECT array_agg(ST_X(d.geom)), array_agg(ST_Y(d.geom)), array_agg(DISTINCT ST_SRID(d.geom))
       INTO vx, vy, srids
@@ -153,12 +171,13 @@ BEGIN
     px := vx; py := vy;
     IF coalesce(geographic, false) THEN
         -- lon/lat: the diagram in the core's conformal frame, output in lon/lat
-        frame := soid_outline_frame(vx, vy);
+        SELECT f.proj, f.beyond INTO frame, beyond FROM soid_outline_frame(vx, vy) AS f;
         SELECT array_agg(ST_X(p.g) ORDER BY p.i), array_agg(ST_Y(p.g) ORDER BY p.i) INTO px, py
           FROM (SELECT i, ST_Transform(ST_SetSRID(ST_MakePoint(vx[i], vy[i]), the_srid), frame) AS g
                   FROM generate_subscripts(vx, 1) AS i) AS p;
     END IF;
-    outline := ST_GeomFromWKB(soid_outline_wkb(px, py, vx, vy, mu, coalesce(geographic, false)));
+    outline := ST_GeomFromWKB(soid_outline_wkb(px, py, vx, vy, mu, coalesce(geographic, false),
+                                               beyond));
     IF coalesce(geographic, false) AND (ST_XMin(outline) < -180 OR ST_XMax(outline) > 180) THEN
         -- parts across the antimeridian: cut each into the world's windows, shift the
         -- pieces back into [-180, 180], and give the shifted vertices their exact input
