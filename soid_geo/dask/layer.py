@@ -740,12 +740,14 @@ class _Run:
         for k, i in asking.items():
             q = dict(i["queries"])
             q["x_gid"] = i["x_gid"] if i["x_gid"] is not None else np.zeros(0, np.int64)
-            box = _query_box(q, self.grid)
             for j in range(self.n):
                 if j == k or self.boxes[j] is None:
                     continue
-                if box is None or _meets(box, self.boxes[j]):
-                    routes[j][k] = q
+                sub = _route(q, self.boxes[j], self.grid)
+                if sub is not None:
+                    routes[j][k] = sub
+        self.log["answer_pairs"] = self.log.get("answer_pairs", 0) + sum(
+            len(qs) for qs in routes.values())
         answers = {}
         for j, qs in routes.items():
             if qs:
@@ -817,30 +819,52 @@ def _repair(st, got, region, occ, hull, grid, home_of):
     return repair(st, got, region, occ, hull, grid, home_of)
 
 
-def _query_box(q, grid):
-    """Bounding box, in cells, of what a partition asks (None: anywhere)."""
-    if "half" in q:
-        return None
-    xs0, ys0, xs1, ys1 = [], [], [], []
+def _route(q, box, grid):
+    """The part of a partition's queries that partition ``box`` can answer (None: none).
+
+    ``box``: the answering partition's cell box (every one of its points is in
+    it).  A disk or nearest-neighbour query whose cell range (one cell of margin
+    each side) misses the box has no answer there; a half-plane query (the
+    points strictly right of a hull edge) none where the box, grown by a cell,
+    lies on the edge's closed left side.  Dropping these is exact: the answers
+    of the other partitions are the ones the proofs read.  Sending every query
+    everywhere made every partition with one hull-edge query ask all the others
+    (40 partitions at 10M: most of the repairs' time).
+    """
+    s, (ox, oy) = grid.size, grid.origin
+    bx0, by0, bx1, by1 = box
+    out = {"x_gid": q["x_gid"]}
+
+    def meets(cx, cy, rad):
+        with np.errstate(invalid="ignore"):
+            ok = ((np.floor((cx + rad - ox) / s) + 1 >= bx0)
+                  & (np.floor((cx - rad - ox) / s) - 1 <= bx1)
+                  & (np.floor((cy + rad - oy) / s) + 1 >= by0)
+                  & (np.floor((cy - rad - oy) / s) - 1 <= by1))
+        return ok | ~np.isfinite(rad)
+
     if "disk" in q:
         d = q["disk"]
-        if not np.isfinite(d["rad"]).all():
-            return None
-        xs0.append(d["cx"] - d["rad"])
-        xs1.append(d["cx"] + d["rad"])
-        ys0.append(d["cy"] - d["rad"])
-        ys1.append(d["cy"] + d["rad"])
+        sel = np.flatnonzero(meets(d["cx"], d["cy"], d["rad"]))
+        if len(sel):
+            out["disk"] = {k: v[sel] for k, v in d.items()}
     if "nn" in q:
         n = q["nn"]
-        xs0.append(n["xy"][:, 0] - n["rad"])
-        xs1.append(n["xy"][:, 0] + n["rad"])
-        ys0.append(n["xy"][:, 1] - n["rad"])
-        ys1.append(n["xy"][:, 1] + n["rad"])
-    lo = np.array([np.concatenate(xs0).min(), np.concatenate(ys0).min()])
-    hi = np.array([np.concatenate(xs1).max(), np.concatenate(ys1).max()])
-    s, (ox, oy) = grid.size, grid.origin
-    return (int(np.floor((lo[0] - ox) / s)) - 1, int(np.floor((lo[1] - oy) / s)) - 1,
-            int(np.floor((hi[0] - ox) / s)) + 1, int(np.floor((hi[1] - oy) / s)) + 1)
+        sel = np.flatnonzero(meets(n["xy"][:, 0], n["xy"][:, 1], n["rad"]))
+        if len(sel):
+            out["nn"] = {k: v[sel] for k, v in n.items()}
+    if "half" in q:
+        hq = q["half"]
+        a, b = hq["a"], hq["b"]
+        ex, ey = b[:, 0] - a[:, 0], b[:, 1] - a[:, 1]
+        right = np.zeros(len(a), dtype=bool)
+        for cx in (ox + (bx0 - 1) * s, ox + (bx1 + 2) * s):
+            for cy in (oy + (by0 - 1) * s, oy + (by1 + 2) * s):
+                right |= ex * (cy - a[:, 1]) - ey * (cx - a[:, 0]) < 0
+        sel = np.flatnonzero(right)
+        if len(sel):
+            out["half"] = {k: v[sel] for k, v in hq.items()}
+    return out if len(out) > 1 else None
 
 
 def _snap_pairs(own, halos, k, grid, snap):
