@@ -143,6 +143,15 @@ def outline(ddf, mu=None, *, by=None, min_hole=None, min_part=None, snap=0.0, cr
             f"the accessor (ddf.compute().soid.outline({names.split(',')[0]}...))")
     options = {"min_hole": min_hole, "min_part": min_part, "snap": snap, "crs": crs,
                "explode": explode, "outlier_factor": outlier_factor}
+    from .common import core_threads
+
+    with core_threads():
+        return _outline(ddf, source, geometry, layer_crs, is_series, by, mu, options,
+                        npartitions, progress, carto, extra)
+
+
+def _outline(ddf, source, geometry, layer_crs, is_series, by, mu, options, npartitions,
+             progress, carto, extra):
     if by is not None:
         from .groups import group_keys, outline_groups
 

@@ -107,3 +107,65 @@ def outline_params(mu, by, min_hole, min_part, snap, crs, explode, outlier_facto
             "explode": explode,
             "outlier_factor": outlier_factor}
 
+
+
+def _set_core_threads(per_host, dask_worker=None):
+    """On a worker: ``SOID_GEO_THREADS`` for its host's share of cores; the previous value."""
+    import os
+
+    w = dask_worker  # client.run passes the worker itself
+    prev = os.environ.get("SOID_GEO_THREADS")
+    if prev is not None and prev.strip():
+        return prev  # the user's choice stands
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):  # pragma: no cover - not Linux
+        cores = os.cpu_count() or 1
+    busy = per_host.get(w.address, w.state.nthreads)
+    os.environ["SOID_GEO_THREADS"] = str(max(1, min(4, cores // max(1, busy))))
+    return None
+
+
+def _restore_core_threads(prev, dask_worker=None):
+    import os
+
+    if prev.get(dask_worker.address) is None:
+        os.environ.pop("SOID_GEO_THREADS", None)
+
+
+class core_threads:
+    """Context: the core's numpy threads on each worker fit the cores its host has left.
+
+    A worker runs ``nthreads`` tasks at once; the core's large passes
+    (:func:`soid_geo.core.arrays.run_blocks`, the triangulation's blocks, the
+    kd-tree queries) start up to 4 threads each unless ``SOID_GEO_THREADS``
+    says otherwise.  Two single-threaded workers on two cores each starting
+    two threads make four threads on two cores.  For the run, each worker
+    gets ``SOID_GEO_THREADS = cores // (task threads of all workers on its
+    host)`` (at least 1), unless it is already set there; restored on exit.
+    Does nothing without a ``distributed`` client.
+    """
+
+    def __enter__(self):
+        self.client = self.prev = None
+        try:
+            from distributed import default_client
+
+            self.client = default_client()
+        except (ImportError, ValueError):  # no distributed, or no client: local schedulers
+            return self
+        workers = self.client.scheduler_info()["workers"]
+        on_host = {}
+        for info in workers.values():
+            on_host[info["host"]] = on_host.get(info["host"], 0) + info["nthreads"]
+        per_host = {a: on_host[info["host"]] for a, info in workers.items()}
+        self.prev = self.client.run(_set_core_threads, per_host)
+        return self
+
+    def __exit__(self, *exc):
+        if self.client is not None and self.prev is not None:
+            try:
+                self.client.run(_restore_core_threads, self.prev)
+            except Exception:  # noqa: BLE001 - a worker gone by now has nothing to restore
+                pass
+        return False
