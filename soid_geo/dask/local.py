@@ -204,7 +204,8 @@ def select_halo(frame, region, grid, home):
 
 
 def _circumcircles(xy, tri):
-    a, b, c = xy[tri[:, 0]], xy[tri[:, 1]], xy[tri[:, 2]]
+    p = _rows(xy, tri)  # (m, 3, 2)
+    a, b, c = p[:, 0], p[:, 1], p[:, 2]
     bx, by = b[:, 0] - a[:, 0], b[:, 1] - a[:, 1]
     cx, cy = c[:, 0] - a[:, 0], c[:, 1] - a[:, 1]
     d = 2.0 * (bx * cy - by * cx)
@@ -220,6 +221,21 @@ def _circumcircles(xy, tri):
     bad = ~np.isfinite(rad)
     rad[bad] = np.inf
     return a[:, 0] + ux, a[:, 1] + uy, rad
+
+
+def _rows(a, idx):
+    """``a[idx]`` along the first axis, by ``take``.
+
+    Several times faster than fancy indexing on the (n, 2) and (m, 3) arrays
+    here (numpy's 2-D indexing path): 0.49 s against 0.05 s for the 1.3M
+    half-edges of a 220k-point triangulation.
+    """
+    return a.take(idx, axis=0)
+
+
+def _next_corner(tri):
+    """End vertex of each half-edge ``3 f + k`` (corner k + 1 of face f), flat."""
+    return tri.take(_NEXT, axis=1).ravel()
 
 
 def _first_of_each(gids):
@@ -337,7 +353,7 @@ def _vertices(own, halos, k, grid, exclude, merge):
     if exclude is not None and len(exclude):
         alive = ~_in_sorted(gid[keep], exclude)
         keep, mult = keep[alive], mult[alive]
-    return gid[keep], xy[keep], src[keep], home[keep], mult
+    return gid[keep], _rows(xy, keep), _rows(src, keep), home[keep], mult
 
 
 def _dup_key(xy, grid):
@@ -386,8 +402,8 @@ def local_phase(own, halos, k, h, region, occ, hull, grid, exclude=None, merge=N
     if not _triangulate(st, np.arange(len(gid)), backend):
         return st
     org = st.tri.ravel()
-    dst = st.tri[:, _NEXT].ravel()
-    d = xy[dst] - xy[org]
+    dst = _next_corner(st.tri)
+    d = _rows(xy, dst) - _rows(xy, org)
     length = distance(d[:, 0], d[:, 1])
     # the nearest neighbour is a Delaunay neighbour: r from the edges, as the core
     st.r_v = np.full(len(gid), np.inf)
@@ -404,7 +420,8 @@ def _triangulate(st, sub, backend):
         # the core's frame: offset coordinates over its unit, its rounding scale, so
         # the backends and the flat-face test see the very same numbers
         g = st.grid
-        tri, nb, _ = triangulate(st.xy[sub] / g.norm, backend, rounding_scale=g.rounding)
+        unit_xy = _rows(st.xy, sub) / g.norm
+        tri, nb, _ = triangulate(unit_xy, backend, rounding_scale=g.rounding)
     except Exception as err:  # QhullError (collinear, too few): grow the region
         if type(err).__name__ not in ("QhullError", "ValueError", "DegenerateInputError"):
             raise
@@ -412,7 +429,7 @@ def _triangulate(st, sub, backend):
         return False
     st.degenerate = False
     # exactly cocircular cells cut one way everywhere (the fan from the first point)
-    tri, nb, n_cells = canonical_ties(st.xy[sub] / g.norm, tri, nb, st.gid[sub])
+    tri, nb, n_cells = canonical_ties(unit_xy, tri, nb, st.gid[sub])
     st.tri, st.nb = sub[tri], nb
     st.stats["tie_cells"] = st.stats.get("tie_cells", 0) + n_cells
     return True
@@ -430,9 +447,10 @@ def _analyse(st, region, occ, hull, grid, backend, window=False):
     target = np.zeros(len(xy), dtype=bool)
     target[st.unresolved] = True
     fidx = np.flatnonzero(target[tri].any(axis=1))
-    ccx, ccy, rad = _circumcircles(xy, tri[fidx])
+    tf = _rows(tri, fidx)  # the faces at open vertices
+    ccx, ccy, rad = _circumcircles(xy, tf)
     org = tri.ravel()
-    dst = tri[:, _NEXT].ravel()
+    dst = _next_corner(tri)
     he = np.flatnonzero((nb.ravel() < 0) & (target[org] | target[dst]))
 
     if window:
@@ -452,7 +470,7 @@ def _analyse(st, region, occ, hull, grid, backend, window=False):
         hi_y = np.floor((ccy + rad - oy) / s)
     owned = st.home == st.k
     for j in range(3):
-        v = tri[fidx, j]
+        v = tf[:, j]
         ok = owned[v] & (lo_x >= cix[v] - hk) & (hi_x <= cix[v] + hk) & (
             lo_y >= ciy[v] - hk) & (hi_y <= ciy[v] + hk)
         inside |= ok
@@ -462,7 +480,7 @@ def _analyse(st, region, occ, hull, grid, backend, window=False):
         suspect[rest] = occ.disks_meet(ccx[rest], ccy[rest], rad[rest], region)
     if suspect.any() and len(st.verified_faces):
         sf = np.flatnonzero(suspect)
-        ok = _in_sorted(_face_keys(st.gid[tri[fidx[sf]]]), st.verified_faces)
+        ok = _in_sorted(_face_keys(st.gid[tf[sf]]), st.verified_faces)
         suspect[sf[ok]] = False
 
     # local hull half-edges at open vertices, against the global hull
@@ -472,7 +490,7 @@ def _analyse(st, region, occ, hull, grid, backend, window=False):
         far = ~_in_sorted(hull_gid, _sorted_gid(st))
         hx = hull_xy[far]
         if len(hx):
-            a, b = xy[org[he]], xy[dst[he]]
+            a, b = _rows(xy, org[he]), _rows(xy, dst[he])
             ex, ey = b[:, 0] - a[:, 0], b[:, 1] - a[:, 1]
             for c0 in range(0, len(hx), 4096):
                 hc = hx[c0:c0 + 4096]
@@ -487,20 +505,20 @@ def _analyse(st, region, occ, hull, grid, backend, window=False):
 
     # open vertices whose faces and hull edges are all proved are resolved
     still = np.zeros(len(xy), dtype=bool)
-    still[tri[fidx[suspect]].ravel()] = True
+    still[tf[suspect].ravel()] = True
     still[org[he[bad_hull]]] = True
     still[dst[he[bad_hull]]] = True
     still &= target
     done = target & ~still
-    fin = fidx[done[tri[fidx]].any(axis=1)]
+    fin = fidx[done[tf].any(axis=1)]
     if len(fin):
-        st.final.append(tri[fin])
+        st.final.append(_rows(tri, fin))
         st.final_twin.append(_block_twins(tri, nb, fin))
     st.unresolved = np.flatnonzero(still)
 
     # nearest-neighbour radii of every vertex of the faces at open vertices
     used = np.zeros(len(xy), dtype=bool)
-    used[tri[fidx].ravel()] = True
+    used[tf.ravel()] = True
     verts = np.flatnonzero(used)
     r_v = st.r_v
     nrad = r_v[verts] * (1.0 + _INFLATE) + 4e-16 * np.abs(xy[verts]).max(axis=1)
@@ -521,8 +539,8 @@ def _analyse(st, region, occ, hull, grid, backend, window=False):
     q = {}
     sf = np.flatnonzero(suspect)
     if len(sf):
-        q["disk"] = {"key": _face_keys(st.gid[tri[fidx[sf]]]), "cx": ccx[sf], "cy": ccy[sf],
-                     "rad": rad[sf], "abc": xy[tri[fidx[sf]]]}
+        q["disk"] = {"key": _face_keys(st.gid[tf[sf]]), "cx": ccx[sf], "cy": ccy[sf],
+                     "rad": rad[sf], "abc": _rows(xy, tf[sf])}
     bh = np.flatnonzero(bad_hull)
     if len(bh):
         q["half"] = {"a_gid": st.gid[org[he[bh]]], "b_gid": st.gid[dst[he[bh]]],
@@ -956,11 +974,14 @@ def _block_twins(tri, nb, fin):
     """
     pos = np.full(len(tri), -1, dtype=np.int64)
     pos[fin] = np.arange(len(fin))
-    g = np.maximum(nb[fin], 0).ravel()
-    gp = np.where(nb[fin].ravel() >= 0, pos[g], -1)
-    dst = tri[fin][:, _NEXT].ravel()
+    nf = _rows(nb, fin).ravel()
+    g = np.maximum(nf, 0)
+    gp = np.where(nf >= 0, pos[g], -1)
+    dst = _next_corner(_rows(tri, fin))
     # the twin starts where this half-edge ends: corner 0, 1 or 2 of the neighbour
-    col = (tri[:, 1][g] == dst).astype(np.int64) + 2 * (tri[:, 2][g] == dst)
+    # (gathers from contiguous columns: a strided column gathers several times slower)
+    col = ((np.ascontiguousarray(tri[:, 1])[g] == dst).astype(np.int64)
+           + 2 * (np.ascontiguousarray(tri[:, 2])[g] == dst))
     return np.where(gp >= 0, 3 * gp + col, -2)
 
 
@@ -1020,7 +1041,7 @@ def make_patch(st):
     remap = np.full(len(st.gid), -1, dtype=np.int64)
     remap[verts] = np.arange(len(verts))
     tri = remap[faces] if len(faces) else np.zeros((0, 3), np.int64)
-    xy = st.xy[verts]
+    xy = _rows(st.xy, verts)
     r = (st.r_v if st.r_v is not None else np.full(len(st.gid), np.inf))[verts].copy()
     if len(st.nn_gid):
         pos = np.minimum(np.searchsorted(st.nn_gid, st.gid[verts]), len(st.nn_gid) - 1)
@@ -1029,13 +1050,13 @@ def make_patch(st):
     twin = _settle_twins(tri, twin) if len(tri) else np.zeros(0, np.int64)
     nb = np.where(twin >= 0, twin // 3, -1).reshape(-1, 3)
     org = tri.ravel()
-    dst = tri[:, _NEXT].ravel()
-    d = xy[dst] - xy[org]
+    dst = _next_corner(tri)
+    d = _rows(xy, dst) - _rows(xy, org)
     length = distance(d[:, 0], d[:, 1])
     edge_mu = length / (r[org] + r[dst])
     face_mu = edge_mu.reshape(-1, 3).max(axis=1) if len(tri) else np.zeros(0)
     stats = dict(st.stats, rounds=st.rounds, n_halo=st.n_halo, n_added=int(len(st.x_gid)))
-    return Patch(k=st.k, gid=st.gid[verts], xy=xy, src=st.src[verts], mult=st.mult[verts],
+    return Patch(k=st.k, gid=st.gid[verts], xy=xy, src=_rows(st.src, verts), mult=st.mult[verts],
                  r=r, owned=owned_all[verts], tri=tri, twin=twin, nb=nb, edge_mu=edge_mu,
                  face_mu=face_mu, n_owned_points=int(st.mult[owned_all].sum()), stats=stats)
 
@@ -1085,7 +1106,7 @@ def patch_boundary(p, mu):
         t = p.twin[succ[active]]
         succ[active] = t - t % 3 + _NEXT[t % 3]
         active = active[~bnd[succ[active]]]
-    probe = p.xy[p.tri[B // 3]].mean(axis=1)
+    probe = _rows(p.xy, _rows(p.tri, B // 3)).mean(axis=1)
     out_bnd = bnd & p.owned[org]
     n_nonman = int(np.count_nonzero(np.bincount(org[out_bnd], minlength=len(p.gid)) >= 2))
     ce = _canonical_edges(p)
@@ -1161,7 +1182,7 @@ def patch_part_counts(p, polys):
 def patch_kept_areas(p, mu):
     """Areas of the kept faces this partition owns at ``mu`` (each face counted once)."""
     keep = np.flatnonzero((p.face_mu <= mu) & p.owned[_owner_vertex(p)])
-    t = p.xy[p.tri[keep]]
+    t = _rows(p.xy, _rows(p.tri, keep))
     e1, e2 = t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]
     return 0.5 * np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
 

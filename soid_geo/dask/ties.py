@@ -99,7 +99,7 @@ def _tie_edges(xy, tri, nb):
     for s in range(0, m, _BLOCK):
         t = tri[s:s + _BLOCK]
         n = nb[s:s + _BLOCK]
-        p = xy[t]  # (b, 3, 2)
+        p = xy.take(t, axis=0)  # (b, 3, 2); take: several times faster than xy[t]
         ax, ay = p[:, 0, 0], p[:, 0, 1]
         bx, by = p[:, 1, 0], p[:, 1, 1]
         cx, cy = p[:, 2, 0], p[:, 2, 1]
@@ -112,7 +112,7 @@ def _tie_edges(xy, tri, nb):
             gg = g[sel]
             e0 = t[sel, k].astype(np.int64)
             e1 = t[sel, (k + 1) % 3].astype(np.int64)
-            d = xy[tri[gg].astype(np.int64).sum(axis=1) - e0 - e1]
+            d = xy.take(tri.take(gg, axis=0).astype(np.int64).sum(axis=1) - e0 - e1, axis=0)
             dx, dy = d[:, 0], d[:, 1]
             adx, ady = ax[sel] - dx, ay[sel] - dy
             bdx, bdy = bx[sel] - dx, by[sel] - dy
@@ -214,7 +214,8 @@ def canonical_ties(xy, tri, nb, order, faces=None):
 
 
 def _circumcentres(xy, tri):
-    a, b, c = xy[tri[:, 0]], xy[tri[:, 1]], xy[tri[:, 2]]
+    p = xy.take(tri, axis=0)
+    a, b, c = p[:, 0], p[:, 1], p[:, 2]
     bx, by = b[:, 0] - a[:, 0], b[:, 1] - a[:, 1]
     cx, cy = c[:, 0] - a[:, 0], c[:, 1] - a[:, 1]
     d = 2.0 * (bx * cy - by * cx)
