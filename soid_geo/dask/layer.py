@@ -37,7 +37,7 @@ import numpy as np
 import pandas as pd
 import pyproj
 
-from ..core.errors import CRSError, ExtentError, InvalidPointsError
+from ..core.errors import CRSError, InvalidPointsError
 from ..core.projection import conformal_proj_string_at
 from ..core.tuning import AUTO_MIN_HOLE, AUTO_MIN_PART, AUTO_MU_MIN, first_regular_mu
 from ..geo.frames import check_mus, provenance_attrs
@@ -243,9 +243,7 @@ def _working_frame(stats, source_crs, crs, exts):
     m = total / n
     norm = np.linalg.norm(m)
     if norm < 1e-9:
-        raise ExtentError.words(
-            "the points are spread evenly over the whole globe: no centre exists; "
-            "{a:split_groups}. For a polar region, {a:to_polar}")
+        return None, []  # no centre of all points: the accessor's rule on the client
     m = m / norm
     clon = float(np.degrees(np.arctan2(m[1], m[0])))
     clat = float(np.degrees(np.arcsin(np.clip(m[2], -1.0, 1.0))))
@@ -253,11 +251,12 @@ def _working_frame(stats, source_crs, crs, exts):
     c = _unit(np.array([[clon, clat]]))[0]
     spread = max(dask.compute(*[dask.delayed(_max_angle)(f, source_crs, c) for f in exts]))
     if spread > 90.0:
-        # the accessor's words (core.projection, geo.crs), in the caller's shell
-        raise ExtentError.words(
-            "the points spread {spread:.1f} degrees from their centre, more than a "
-            "hemisphere ({max_angle:g}): no single conformal projection fits; {a:split_groups} "
-            "or {a:metric_crs}. For a polar region, {a:to_polar}", spread=spread, max_angle=90.0)
+        # Over a hemisphere from the centre of all points: the accessor finds the
+        # strays on the sphere (core.projection.sphere_strays, a k-th neighbour
+        # rule over the whole layer), centres on the others and leaves out those
+        # beyond (Diagram(leave_out=)), or raises its extent error.  Its rule runs
+        # on the client, on the gathered points (None: the caller does that).
+        return None, []
     proj = conformal_proj_string_at(clon, clat)  # the accessor's string for this centre
     return WorkingFrame("conformal", source_crs, pyproj.CRS.from_proj4(proj), proj), []
 
@@ -329,6 +328,13 @@ def outline_layer(ddf, geometry, crs, mu, options, npartitions=None, progress=Fa
 
     working, caught = _working_frame(stats, source_crs, options["crs"], frames)
     rewarn(caught, stacklevel=4)
+    if working is None:  # lon/lat over a hemisphere: strays, or the accessor's error
+        if n_points > AUTO_ON_CLIENT_WARN:
+            log.warning("soid_geo.dask: a lon/lat layer of %d points spreading over a "
+                        "hemisphere is outlined on the client (one process): its strays "
+                        "are found over the whole layer", n_points)
+        LAST_REPORT = {"on_client": True, "n_points": n_points}
+        return _on_client(ddf, mu, client_options)
     keep_source = working.kind in ("conformal", "override")
     full = [s for s in stats if s["n"]]
     sample = np.vstack([s["sample"] for s in full])
@@ -718,6 +724,12 @@ class _Run:
                 states[k] = self._local(k, exclude, merge)
             if asking:
                 self.log["repaired_partitions"] += len(asking)
+                # per round: partitions asking, and their disk / hull-edge / radius queries
+                self.log.setdefault("round_queries", []).append(
+                    [len(asking)] + [sum(len(i["queries"].get(t, {}).get(f, ()))
+                                         for i in asking.values())
+                                     for t, f in (("disk", "rad"), ("half", "a_gid"),
+                                                  ("nn", "gid"))])
                 states = self._round(states, asking, exclude)
             states = list(dask.persist(*states))
         else:  # pragma: no cover - each round adds points, so this is a guard

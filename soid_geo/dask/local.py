@@ -29,6 +29,7 @@ is *owned* by the home of its vertex of smallest global id; an undirected
 edge by the home of its end of smallest id; both are counted there only.
 """
 
+import itertools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -846,12 +847,24 @@ def _add_points(st, new, grid):
     tree_new = cKDTree(xy_new)
     fin = r_old[np.isfinite(r_old)]
     bound = float(fin.max()) * (1 + 1e-9) if len(fin) and len(fin) == len(r_old) else np.inf
-    d, j = tree_new.query(st.xy[:n0], k=1, distance_upper_bound=bound)
-    near = np.isfinite(d) & (d <= r_old * (1 + 1e-9))
+    # Only a local point with a newcomer within its radius changes.  Those of an
+    # ordinary radius (up to 4 median radii) lie within that of a newcomer: a ball
+    # query on the local tree; the few with a larger radius are all looked at.
+    # (Asking the newcomers' tree about every local point cost 40 % of a repair.)
+    finite = np.isfinite(r_old[:n0])
+    cap = 4.0 * float(np.median(r_old[:n0][finite])) if finite.any() else np.inf
+    cand = [np.flatnonzero(~(r_old[:n0] <= cap)), np.arange(min(st._n_base, n0), n0)]
+    if np.isfinite(cap):
+        balls = st._tree_base.query_ball_point(xy_new, cap * (1 + 1e-6), return_sorted=False)
+        cand.append(np.fromiter(itertools.chain.from_iterable(balls), dtype=np.int64))
+    cand = np.unique(np.concatenate(cand))
     r = np.concatenate([r_old, np.full(len(idx_new), np.inf)])
-    if near.any():
-        dd = st.xy[idx_new[j[near]]] - st.xy[np.flatnonzero(near)]
-        r[np.flatnonzero(near)] = np.minimum(r[np.flatnonzero(near)], distance(dd[:, 0], dd[:, 1]))
+    if len(cand):
+        d, j = tree_new.query(_rows(st.xy, cand), k=1, distance_upper_bound=bound)
+        near = np.isfinite(d) & (d <= r_old[cand] * (1 + 1e-9))
+        q = cand[near]
+        dd = _rows(st.xy, idx_new[j[near]]) - _rows(st.xy, q)
+        r[q] = np.minimum(r[q], distance(dd[:, 0], dd[:, 1]))
     # each newcomer's nearest local point (itself excluded)
     dn, jn = _nearest(st, xy_new, 2)
     for c in range(2):

@@ -111,6 +111,22 @@ def test_lonlat_layer_across_the_antimeridian(client):
     assert out.attrs["soid_geo"]["working_crs"]["all"].startswith("+proj=sterea")
 
 
+def test_lonlat_strays_on_other_continents_are_left_out_as_by_the_accessor(client, caplog):
+    # blobs near Ohio plus records in Paris, Sydney and Cape Town: all points
+    # spread over a hemisphere, the others do not; the accessor finds the strays
+    # on the sphere and leaves out those beyond the hemisphere (not an error)
+    gdf = blob_layer(seed=6, offset=(0.0, 0.0))
+    x, y = gdf.geometry.x.to_numpy(), gdf.geometry.y.to_numpy()
+    lon = np.append(-84.0 + 0.01 * x, [2.35, 151.2, 18.4])
+    lat = np.append(40.0 + 0.01 * y, [48.9, -33.9, -33.9])
+    ll = gpd.GeoDataFrame(geometry=gpd.points_from_xy(lon, lat), crs="EPSG:4326")
+    ddf = dask_geopandas.from_geopandas(_shuffled(ll), npartitions=3)
+    with caplog.at_level("WARNING", logger="soid_geo"):
+        out, ref = _compare(ddf, mu=1.0, npartitions=4)
+    assert out.n_points.iloc[0] == len(ll) and out.status.iloc[0] == ref.status.iloc[0]
+    assert "hemisphere" in caplog.text  # the accessor's note on the points left out
+
+
 def test_auto_with_outliers_and_duplicates(client):
     gdf = blob_layer(seed=6)
     xy = np.column_stack([gdf.geometry.x, gdf.geometry.y])
