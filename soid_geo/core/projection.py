@@ -76,7 +76,11 @@ def spherical_centre(lon, lat):
     >>> round(lon, 6), round(lat, 2)
     (-180.0, 10.0)
     """
-    v = _unit_vectors(lon, lat)
+    return _centre_of_vectors(_unit_vectors(lon, lat))
+
+
+def _centre_of_vectors(v):
+    """:func:`spherical_centre` of the points' unit vectors ``v``."""
     if len(v) == 0:
         raise InvalidPointsError("no points given: cannot find a centre of an empty layer")
     m = v.mean(axis=0)
@@ -95,7 +99,10 @@ def spherical_centre(lon, lat):
 
 def max_angular_distance(lon, lat, centre):
     """Largest great-circle angle (degrees) from ``centre`` to any point."""
-    v = _unit_vectors(lon, lat)
+    return _max_angle_of_vectors(_unit_vectors(lon, lat), centre)
+
+
+def _max_angle_of_vectors(v, centre):
     c = _unit_vectors([centre[0]], [centre[1]])[0]
     return float(np.degrees(np.arccos(np.clip(v @ c, -1.0, 1.0)).max()))
 
@@ -177,8 +184,13 @@ def conformal_proj_string(lon, lat, *, max_angle=90.0):
             "latitudes beyond +-90 degrees: are the coordinates lon/lat? "
             "If they are projected, give the layer its real CRS"
         )
-    centre = spherical_centre(lon, lat)
-    spread = max_angular_distance(lon, lat, centre)
+    return _proj_string_of_vectors(_unit_vectors(lon, lat), max_angle)
+
+
+def _proj_string_of_vectors(v, max_angle):
+    """:func:`conformal_proj_string` of checked points' unit vectors ``v``."""
+    centre = _centre_of_vectors(v)
+    spread = _max_angle_of_vectors(v, centre)
     if spread > max_angle:
         raise ExtentError.words(
             "the points spread {spread:.1f} degrees from their centre, more than a "
@@ -206,35 +218,209 @@ def sphere_strays(lon, lat):
     >>> np.flatnonzero(sphere_strays(lon, lat)).tolist()
     [100, 101]
     """
+    return _strays_of_vectors(_unit_vectors(lon, lat), lon, lat)
+
+
+def _strays_of_vectors(v, lon, lat):
+    """:func:`sphere_strays` of the points' unit vectors ``v`` (and their lon/lat)."""
     from .robust import AUTO_GROSS, AUTO_K, knn_radius
     from .triangulation import spatial_order
 
-    v = _unit_vectors(lon, lat)
     out = np.zeros(len(v), dtype=bool)
     if len(v) <= AUTO_K:
         return out
-    # Distinct vectors by one lexsort of the rows (np.unique(axis=0) sorts a
-    # structured view, several times slower; equal by value either way).
-    order = np.lexsort((v[:, 2], v[:, 1], v[:, 0]))
-    s = v[order]
-    new = np.empty(len(s), dtype=bool)
-    new[0] = True
-    np.any(s[1:] != s[:-1], axis=1, out=new[1:])
-    inverse = np.empty(len(v), dtype=np.int64)
-    inverse[order] = np.cumsum(new) - 1
-    uniq = s[new]
+    # Distinct vectors: rows in lexicographic order (the order of
+    # np.lexsort((z, y, x)), stable), equal rows then side by side.  One
+    # argsort of x, and a lexsort of only the rows whose x another shares
+    # (duplicates, mostly): a full lexsort takes three sorting passes.
+    order, new = _distinct_rows(v)
+    rep = None if new.all() else order[new]  # None: every row distinct
+    uniq = v if rep is None else v[rep]
     if len(uniq) <= AUTO_K:
+        return out
+    if _no_strays(uniq):  # nothing to find: no neighbour query
         return out
     # The tree built and queried in a Z-order of lon/lat: each query then
     # walks the nodes the last one did (the distances do not depend on it).
-    z = spatial_order(np.column_stack([np.asarray(lon, float), np.asarray(lat, float)])[
-        order[new]])
+    lonlat = np.column_stack([np.asarray(lon, float), np.asarray(lat, float)])
+    z = spatial_order(lonlat if rep is None else lonlat[rep])
     d = np.empty(len(uniq))
     d[z] = knn_radius(uniq[z], AUTO_K)
     stray = d > AUTO_GROSS * np.median(d)
     if 2 * stray.sum() >= len(uniq):  # no majority to measure against
         return out
+    if rep is None:
+        return stray
+    inverse = np.empty(len(v), dtype=np.int64)
+    inverse[order] = np.cumsum(new) - 1
     return stray[inverse]
+
+
+def _distinct_rows(v):
+    """Rows in lexicographic order and which of them differ from the one before.
+
+    ``order`` is the permutation ``np.lexsort((v[:, 2], v[:, 1], v[:, 0]))``
+    (stable), ``new[i]`` whether row ``order[i]`` differs from row
+    ``order[i - 1]`` (NaN differs from everything).  One sort of x, and a
+    lexsort and comparison of only the rows whose x another row shares
+    (duplicates, mostly): a full lexsort takes three sorting passes, and the
+    rows need not be gathered.
+
+    Examples
+    --------
+    >>> v = np.array([[1.0, 0, 2], [0, 5, 5], [1, 0, 1], [0, 5, 5], [-1, 9, 9]])
+    >>> order, new = _distinct_rows(v)
+    >>> order.tolist() == np.lexsort((v[:, 2], v[:, 1], v[:, 0])).tolist(), new.tolist()
+    (True, [True, True, False, True, True])
+    """
+    order = np.argsort(v[:, 0])
+    x = v[order, 0]
+    tie = x[1:] == x[:-1]
+    new = np.ones(len(v), dtype=bool)
+    if tie.any():
+        # Runs of equal x: ordered by (y, z, index) within the run.
+        in_run = np.zeros(len(v), dtype=bool)
+        in_run[1:] = tie
+        in_run[:-1] |= tie
+        pos = np.flatnonzero(in_run)
+        run = np.cumsum(np.concatenate([[True], ~tie]))[pos]
+        sub = order[pos]
+        sub = sub[np.lexsort((sub, v[sub, 2], v[sub, 1], run))]
+        order[pos] = sub
+        # Rows of different runs differ in x: only neighbours in a run can be equal.
+        rows = v[sub]
+        new[pos[1:]] = np.any(rows[1:] != rows[:-1], axis=1)
+    return order, new
+
+
+#: From this many distinct points on, :func:`sphere_strays` first tries to show
+#: by a grid count that there is no stray (below, the query is cheap anyway).
+_STRAY_GRID_MIN = 20_000
+#: The grid count is tried only when every point is within this angle of the
+#: points' mean direction (there the tangent plane is a near-isometric map).
+_STRAY_GRID_CAP = 25.0
+#: At most this many points whose grid count is not enough are counted one by one.
+_STRAY_GRID_WEAK = 5000
+#: Relative allowance for rounding in the grid count's bounds (far above it).
+_STRAY_ROUNDING = 1e-9
+
+
+def _no_strays(u):
+    """True when grid counts prove that no row of ``u`` (distinct unit vectors) is a stray.
+
+    The rule is ``d > AUTO_GROSS * median(d)``, ``d`` the chord to the
+    ``AUTO_K``-th nearest other row.  The rows are projected on the tangent
+    plane at their mean direction (every chord is at least its projection,
+    and at most its projection over cos(theta), theta the cap's radius) and
+    counted in a square grid:
+
+    1. with cells of side ``t``, a row with at most ``AUTO_K`` rows in its
+       3x3 block has ``d >= t`` (any row nearer than ``t`` is in the block);
+       if that holds for more than half of the rows, ``median(d) >= t``;
+    2. with cells of side ``AUTO_GROSS * t * cos(theta) / (3 sqrt 2)``, a row
+       with ``AUTO_K`` others in its 5x5 block has ``d <= AUTO_GROSS * t``;
+       the few rows that have not are counted against every row.
+
+    Then every ``d <= AUTO_GROSS * t <= AUTO_GROSS * median(d)``: no stray,
+    the answer of the neighbour query, which is not made.  False when any
+    step cannot show it (then the query decides).  All bounds keep a margin
+    of :data:`_STRAY_ROUNDING` for rounding.
+
+    Examples
+    --------
+    >>> rng = np.random.default_rng(0)
+    >>> lon, lat = rng.uniform(24, 25, 30000), rng.uniform(60, 60.5, 30000)
+    >>> _no_strays(_unit_vectors(lon, lat))
+    True
+    >>> _no_strays(_unit_vectors(np.append(lon, 151.2), np.append(lat, -33.9)))
+    False
+    """
+    from .robust import AUTO_GROSS, AUTO_K
+
+    n = len(u)
+    if n < _STRAY_GRID_MIN:
+        return False
+    c = u.sum(axis=0)
+    norm = float(np.sqrt(c @ c))
+    if not norm > 0:
+        return False
+    c = c / norm
+    cos_t = float((u @ c).min()) - _STRAY_ROUNDING
+    if not cos_t >= np.cos(np.radians(_STRAY_GRID_CAP)):
+        return False
+    e1 = np.cross(c, [1.0, 0.0, 0.0] if abs(c[0]) < 0.9 else [0.0, 1.0, 0.0])
+    e1 /= np.sqrt(e1 @ e1)
+    e2 = np.cross(c, e1)
+    px, py = u @ e1, u @ e2
+    lo = (float(px.min()), float(py.min()))
+    span = (float(px.max()) - lo[0]) * (float(py.max()) - lo[1])
+    if not span > 0:
+        return False
+    # The density where the points are (cells of a coarse grid that hold
+    # any), for the first t tried: about 0.6 of the median d.
+    coarse = 2.0 * np.sqrt(span / n)
+    occupied = np.count_nonzero(_block_counts(px, py, lo, coarse, 0)[1])
+    spacing = np.sqrt(occupied * coarse * coarse / n)
+    for f in (0.75, 0.65, 0.55, 0.45, 0.35):  # step 1, the largest t that shows it
+        t = f * spacing
+        cnt = _block_counts(px, py, lo, t * (1 + _STRAY_ROUNDING), 1)
+        if cnt is None:
+            return False
+        if np.count_nonzero(cnt[0] <= AUTO_K) >= n // 2 + 1:
+            break
+    else:
+        return False
+    reach = AUTO_GROSS * t * (1 - _STRAY_ROUNDING)  # every d must be within this
+    side = reach * cos_t / (3 * np.sqrt(2.0))
+    cnt = _block_counts(px, py, lo, side, 2)
+    if cnt is None:
+        return False
+    weak = np.flatnonzero(cnt[0] < AUTO_K + 1)
+    if len(weak) > _STRAY_GRID_WEAK:
+        return False
+    if len(weak):
+        # Rows within reach of a weak row lie within `band` cells of it: the
+        # rows sorted by cell, each weak row reads its bands of cells.
+        cell, gx = cnt[2], cnt[3]
+        by = np.argsort(cell, kind="stable")
+        sc = cell[by]
+        band = int(np.ceil(reach / side)) + 1
+        for i in weak:
+            ix, iy = cell[i] % gx, cell[i] // gx
+            lo_x, hi_x = max(ix - band, 0), min(ix + band, gx - 1)
+            near = np.concatenate([
+                by[np.searchsorted(sc, y * gx + lo_x):np.searchsorted(sc, y * gx + hi_x, "right")]
+                for y in range(max(iy - band, 0), iy + band + 1)])
+            w = u[near] - u[i]  # chords as the query computes them, self (0) included
+            chord = np.sqrt((w[:, 0] * w[:, 0] + w[:, 1] * w[:, 1]) + w[:, 2] * w[:, 2])
+            if np.count_nonzero(chord <= reach) < AUTO_K + 1:
+                return False
+    return True
+
+
+def _block_counts(px, py, lo, side, r):
+    """Rows in the (2r+1)x(2r+1) block of grid cells of ``side`` around each row's cell.
+
+    Returns ``(counts, cell_counts, cell, gx)``: per row, per cell (row-major,
+    ``gx`` cells a row), and each row's cell; None when the grid would be too
+    large (points too unevenly spread).
+    """
+    ix = ((px - lo[0]) / side).astype(np.int64)
+    iy = ((py - lo[1]) / side).astype(np.int64)
+    gx, gy = int(ix.max()) + 1, int(iy.max()) + 1
+    if (gx + 2 * r) * (gy + 2 * r) > 16 * len(px) + 1_000_000:
+        return None
+    cell = iy * gx + ix
+    per_cell = np.bincount(cell, minlength=gx * gy)
+    if r == 0:
+        return per_cell[cell], per_cell, cell, gx
+    grid = np.zeros((gy + 2 * r + 1, gx + 2 * r + 1), dtype=np.int32)  # a summed-area table
+    grid[r + 1: r + 1 + gy, r + 1: r + 1 + gx] = per_cell.reshape(gy, gx)
+    grid.cumsum(axis=0, out=grid)
+    grid.cumsum(axis=1, out=grid)
+    w = 2 * r + 1
+    box = grid[w:, w:] - grid[:-w, w:] - grid[w:, :-w] + grid[:-w, :-w]  # (gy, gx)
+    return box.ravel()[cell], per_cell, cell, gx
 
 
 def conformal_frame(lon, lat, *, max_angle=90.0):
@@ -272,13 +458,17 @@ def conformal_frame(lon, lat, *, max_angle=90.0):
     beyond = np.zeros(len(lon), dtype=bool)
     if not (np.all(np.isfinite(lon)) and np.all(np.isfinite(lat))) or np.any(np.abs(lat) > 90):
         return conformal_proj_string(lon, lat, max_angle=max_angle), beyond  # its own error
-    stray = sphere_strays(lon, lat)
+    # The unit vectors once, for the strays, the centre and the spread (the
+    # same values as each public function's own: an elementwise function).
+    v = _unit_vectors(lon, lat)
+    stray = _strays_of_vectors(v, lon, lat)
     keep = ~stray
     if not stray.any():
-        return conformal_proj_string(lon, lat, max_angle=max_angle), beyond
-    proj = conformal_proj_string(lon[keep], lat[keep], max_angle=max_angle)
-    centre = spherical_centre(lon[keep], lat[keep])
+        return _proj_string_of_vectors(v, max_angle), beyond
+    vk = v[keep]
+    proj = _proj_string_of_vectors(vk, max_angle)
+    centre = _centre_of_vectors(vk)
     c = _unit_vectors([centre[0]], [centre[1]])[0]
-    ang = np.degrees(np.arccos(np.clip(_unit_vectors(lon, lat) @ c, -1.0, 1.0)))
+    ang = np.degrees(np.arccos(np.clip(v @ c, -1.0, 1.0)))
     beyond = stray & (ang > max_angle)
     return proj, beyond

@@ -123,3 +123,54 @@ def test_status_from_the_chained_area_is_the_exact_areas():
             assert (r.status, r.warnings) == status
             seen.add(r.status)
     assert "near_hull" in seen and len(seen) >= 3  # a rule that reads the area, and others
+
+
+def test_distinct_rows_is_the_full_lexsort():
+    # One sort of x and a lexsort of the rows that share an x: the order of
+    # np.lexsort and the same rows found equal (NaN equal to nothing).
+    from soid_geo.core.projection import _distinct_rows
+
+    rng = np.random.default_rng(4)
+    v = rng.integers(0, 6, (5000, 3)).astype(float)  # many shared x, y and z
+    v[::7, 1] = np.nan
+    v[3::11] = v[5::11][: len(v[3::11])]  # whole rows repeated
+    order, new = _distinct_rows(v)
+    assert np.array_equal(order, np.lexsort((v[:, 2], v[:, 1], v[:, 0])))
+    s = v[order]
+    assert np.array_equal(new[1:], np.any(s[1:] != s[:-1], axis=1)) and new[0]
+
+
+def _plain_strays(lon, lat):
+    from scipy.spatial import cKDTree
+
+    from soid_geo.core.projection import _unit_vectors
+    from soid_geo.core.robust import AUTO_GROSS
+
+    uniq, inv = np.unique(_unit_vectors(lon, lat), axis=0, return_inverse=True)
+    d = cKDTree(uniq).query(uniq, [6])[0][:, 0]
+    stray = d > AUTO_GROSS * np.median(d)
+    return np.zeros(len(lon), bool) if 2 * stray.sum() >= len(uniq) else stray[np.ravel(inv)]
+
+
+def test_sphere_strays_shown_absent_by_the_grid_count_is_the_plain_rule():
+    # Past _STRAY_GRID_MIN distinct points a grid count may show there is no
+    # stray (then no neighbour query is made): the same answer as the plain
+    # rule on every layer, shown or not, strays or not.
+    from soid_geo.core.projection import _STRAY_GRID_MIN, _no_strays, _unit_vectors, sphere_strays
+
+    rng = np.random.default_rng(8)
+    n = _STRAY_GRID_MIN + 5000
+    uni = (rng.uniform(24, 25, n), rng.uniform(60, 60.5, n))
+    parents = rng.uniform([24, 60], [25, 60.5], (60, 2))
+    th = np.repeat(parents, n // 60 + 1, axis=0)[:n] + rng.normal(0, 0.01, (n, 2))
+    g = np.mgrid[0:160, 0:160].reshape(2, -1).T * 0.002 + [-70.0, -33.0]
+    grid = np.vstack([g, g[rng.integers(0, len(g), 8000)]])  # ties and 8000 duplicates
+    lone = (np.append(uni[0], 25.04), np.append(uni[1], 60.25))  # far, but under 8x the median
+    far = (np.append(uni[0], [2.35, 151.2]), np.append(uni[1], [48.9, -33.9]))
+    shown = []
+    for lon, lat in (uni, (th[:, 0], th[:, 1]), (grid[:, 0], grid[:, 1]), lone, far):
+        got = sphere_strays(lon, lat)
+        assert np.array_equal(got, _plain_strays(lon, lat))
+        uv = np.unique(_unit_vectors(lon, lat), axis=0)
+        shown.append(_no_strays(uv))
+    assert shown[0] and not shown[-1]  # the count shows it on even layers, never with strays
