@@ -1,0 +1,68 @@
+"""How a part earns its place at mu="auto": gaps, bridges, specks (issue #12).
+
+Two strips of uniform random points side by side, a gap between them a given
+number of point spacings wide; two disks joined by a line of a few points.
+The parts, the share of points covered and the status are asserted.  The
+narrowest gap mu="auto" keeps open is a known limit (docs/method.md, "How a
+part earns its place"): the strict xfail below turns into a failure the day
+it is lifted, so the docs get updated with it.
+"""
+
+import numpy as np
+import pytest
+import shapely
+
+from soid_geo import Diagram
+
+from .helpers import check_reconstruction
+
+
+def _strips(gap, seed, n=1600, length=40.0, width=10.0):
+    """Two length x width strips of n/2 uniform points each, ``gap`` spacings apart."""
+    rng = np.random.default_rng(seed)
+    spacing = np.sqrt(2 * length * width / n)
+    off = width + gap * spacing
+    a = rng.uniform([0, 0], [length, width], (n // 2, 2))
+    b = rng.uniform([0, off], [length, off + width], (n // 2, 2))
+    return np.concatenate([a, b])
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_strips_a_wide_gap_apart_are_two_parts(seed):
+    pts = _strips(6.0, seed)
+    d = Diagram(pts)
+    r = d.reconstruct()
+    check_reconstruction(d, r, pts)
+    assert r.n_parts == 2 and r.status == "ok"
+    assert r.covered >= 0.95
+    # each strip is one part of its own: its points share one label
+    lab = r.labels
+    assert len(set(lab[:800][lab[:800] >= 0])) == 1 and len(set(lab[800:][lab[800:] >= 0])) == 1
+    assert lab[0] != lab[-1]
+
+
+@pytest.mark.xfail(strict=True, reason="known limit: mu='auto' bridges a long gap up to about "
+                   "4 point spacings wide on uniform random points (docs/method.md)")
+def test_strips_a_long_narrow_gap_apart_are_two_parts():
+    r = Diagram(_strips(3.0, 0)).reconstruct()
+    assert r.n_parts == 2
+
+
+@pytest.mark.parametrize("k", [3, 8])
+def test_two_clusters_bridged_by_a_few_points_stay_two(k):
+    rng = np.random.default_rng(k)
+
+    def disk(cx, n):
+        t = rng.uniform(0, 2 * np.pi, n)
+        rad = 10 * np.sqrt(rng.uniform(0, 1, n))
+        return np.column_stack([cx + rad * np.cos(t), rad * np.sin(t)])
+
+    bridge = np.column_stack([np.linspace(10, 20, k + 2)[1:-1], np.zeros(k)])
+    pts = np.concatenate([disk(0.0, 800), disk(30.0, 800), bridge])
+    d = Diagram(pts)
+    r = d.reconstruct()
+    check_reconstruction(d, r, pts)
+    assert r.n_parts == 2 and r.status == "ok"
+    # the disks' points are covered; the bridge's few points are not a part
+    assert shapely.covers(r.geometry, shapely.points(pts[:1600])).mean() >= 0.95
+    assert r.labels[0] != r.labels[800]
