@@ -539,12 +539,15 @@ class Explorer:
         if self._spectrum_thread is not None and self._spectrum_thread.is_alive():
             return
 
-        def run():
-            table = self._spectrum_table()
+        def publish(table):
             if self._widget is not None:
                 self._widget.spectrum = table
                 if table["range"] != list(self._range):
                     self._start_spectrum()
+
+        def run():
+            table = self._spectrum_table()
+            _on_kernel_thread(publish, table)
 
         self._spectrum_thread = threading.Thread(target=run, daemon=True,
                                                  name="soid-explore-spectrum")
@@ -673,6 +676,27 @@ def _make_widget(explorer):
     explorer._widget = w
     explorer._start_spectrum()
     return w
+
+
+def _on_kernel_thread(fn, *args):
+    """Call ``fn(*args)`` on the kernel's main thread, or here when there is no kernel.
+
+    A widget is not thread-safe: a trait set from another thread while the
+    kernel is inside ``hold_sync`` (a slider move being answered) can change
+    the set of states to send as it is sent, and the counts are then never
+    sent.  The kernel's IOLoop runs the call between two messages instead.
+    """
+    loop = None
+    try:
+        from IPython import get_ipython
+
+        loop = getattr(getattr(get_ipython(), "kernel", None), "io_loop", None)
+    except ImportError:  # pragma: no cover - IPython comes with the widgets
+        pass
+    if loop is None:
+        fn(*args)
+    else:
+        loop.add_callback(fn, *args)
 
 
 # The standalone page: the explorer's ES module, loaded from the page itself,

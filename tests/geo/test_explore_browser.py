@@ -336,6 +336,9 @@ def test_notebook_in_jupyterlab_and_notebook7(quartic, jupyter, local_browser):
         assert want.sum() > 5000 and iou(got, want) > 0.93, app
         if UPDATE_DOCS and app == "lab":
             page.screenshot(path=str(REPO / "docs" / "img" / "explore_jupyterlab.png"))
+        # the spectrum, computed in a kernel thread, reaches the page (it is handed to
+        # the kernel's main thread: a widget is not thread-safe)
+        page.wait_for_function("window.soidExplorers[0].hasSpectrum()", timeout=60_000)
         if app == "lab":
             check_region_follows(page, quartic)
             # the slider drove the kernel: its counts at the new mu appear under it
