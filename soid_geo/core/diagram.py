@@ -8,7 +8,7 @@ is then a threshold query: a new mu never recomputes the triangulation.
 import numpy as np
 
 from . import messages
-from .arrays import abs_max
+from .arrays import abs_max, column_bounds
 from .boundary import extract_boundary, gap_components, points_in_ring
 from .complex import SoidComplex
 from .errors import DegenerateInputError, InvalidMuError, InvalidParameterError, InvalidPointsError
@@ -140,7 +140,7 @@ def _far_points(z):
     none = np.zeros(n, dtype=bool)
     if n < 4:
         return none
-    lo, hi = z.min(axis=0), z.max(axis=0)
+    lo, hi = column_bounds(z)
     # The spread from an evenly strided sample (a few thousand points), so
     # the usual layer costs two reductions and a small median.
     sample = z[:: max(1, n // 8192)]
@@ -670,7 +670,8 @@ class Diagram:
         # Centre on the bounding box so UTM-sized coordinates keep precision,
         # then bring the centred points to unit size too (areas and squared
         # lengths of a small layer far from the origin must not underflow).
-        offset = (z.min(axis=0) + z.max(axis=0)) / 2.0
+        lo, hi = column_bounds(z)
+        offset = (lo + hi) / 2.0
         self.offset = np.ldexp(offset, self._exp)
         self._rounding = abs_max(z)
         xy = z  # in place: no second copy of the points

@@ -187,10 +187,12 @@ def rescaled(cx, scale, excluded):
     face_mu = np.empty(cx.m)
 
     def block(f, _, __):  # on all cores, as the complex's own thresholds
-        fm = out._face_edge_mu(z, f).max(axis=1)
+        em = out._face_edge_mu(z, f)
+        # column by column: a reduction along a row of three is several times slower
+        fm = np.maximum(np.maximum(em[:, 0], em[:, 1]), em[:, 2], out=face_mu[f])
         if excluded is not None:
-            fm[excluded[cx.tri[f]].any(axis=1)] = np.inf
-        face_mu[f] = fm
+            ex = excluded[cx.tri[f]]
+            fm[ex[:, 0] | ex[:, 1] | ex[:, 2]] = np.inf
 
     run_blocks(block, cx.m, _BLOCK)
     out.face_mu = face_mu

@@ -13,7 +13,7 @@ backends plug in through :func:`register_backend`.
 
 import numpy as np
 
-from .arrays import abs_max, run_blocks
+from .arrays import abs_max, column_bounds, run_blocks
 from .errors import DegenerateInputError, InvalidParameterError
 
 __all__ = [
@@ -290,8 +290,8 @@ def spatial_order(points):
     array([1, 2, 3, 0])
     """
     n = len(points)
-    lo = points.min(axis=0)
-    span = float((points.max(axis=0) - lo).max()) or 1.0
+    lo, hi = column_bounds(points)
+    span = float((hi - lo).max()) or 1.0
 
     def spread(v):  # 16 bits to the even bits of 32
         v = (v | (v << np.uint64(8))) & np.uint64(0x00FF00FF)
