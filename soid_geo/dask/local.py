@@ -620,6 +620,31 @@ class PointIndex:
         self.tree = cKDTree(self.xy) if len(frame) else None
 
 
+class _Outside:
+    """Which points of an answering partition lie outside an asker's local set.
+
+    Indexed like a bool mask (``mine[idx]``), but computed only for the points
+    asked about: the region and added-point tests over all of a partition's
+    points, once per asker, were most of the answering time.
+    """
+
+    def __init__(self, alive, region, ix, iy, gid, x_gid):
+        self.alive, self.region, self.ix, self.iy, self.gid = alive, region, ix, iy, gid
+        self.x_gid = np.sort(np.asarray(x_gid, dtype=np.int64))
+
+    def __getitem__(self, idx):
+        idx = np.asarray(idx, dtype=np.int64)
+        flat = idx.ravel()
+        ok = self.alive[flat] & ~self.region.contains(self.ix[flat], self.iy[flat])
+        if len(self.x_gid):
+            ok &= ~_in_sorted(self.gid[flat], self.x_gid)
+        return ok.reshape(idx.shape)
+
+    def everywhere(self):
+        """The whole mask."""
+        return self[np.arange(len(self.gid))]
+
+
 def answer_queries(index, grid, queries, regions, exclude=None):
     """Answer other partitions' queries from this partition's points.
 
@@ -649,9 +674,7 @@ def answer_queries(index, grid, queries, regions, exclude=None):
     xy, gid, ix, iy, tree = index.xy, index.gid, index.ix, index.iy, index.tree
     alive = np.ones(len(gid), dtype=bool) if exclude is None else ~_in_sorted(gid, exclude)
     for asker, q in queries.items():
-        mine = alive & ~regions[asker].contains(ix, iy)
-        if len(q.get("x_gid", ())):
-            mine &= ~_in_sorted(gid, np.sort(q["x_gid"]))
+        mine = _Outside(alive, regions[asker], ix, iy, gid, q.get("x_gid", ()))
         found = []
         ans = {"nn_gid": np.zeros(0, np.int64), "nn_dist": np.zeros(0)}
         if "disk" in q:
@@ -688,7 +711,7 @@ def answer_queries(index, grid, queries, regions, exclude=None):
                 fin = fin[full]
                 kk = min(kk * 4, len(gid))
             if not np.isfinite(dq["rad"]).all():  # a flat face's disk: any points beyond
-                found.append(np.flatnonzero(mine)[:_ANSWERS])
+                found.append(np.flatnonzero(mine.everywhere())[:_ANSWERS])
             if conflict.any():
                 # context: the points around each broken disk too (any points of the
                 # layer may join a local set), so that the faces the asker makes
@@ -705,13 +728,12 @@ def answer_queries(index, grid, queries, regions, exclude=None):
                 found.append(cand[mine[cand]])
         if "half" in q:
             hq = q["half"]
-            cand = np.flatnonzero(mine)
+            px, py = xy[:, 0], xy[:, 1]
             for i in range(len(hq["a_gid"])):
                 a, b = hq["a"][i], hq["b"][i]
                 e = b - a
-                p = xy[cand]
-                cross = e[0] * (p[:, 1] - a[1]) - e[1] * (p[:, 0] - a[0])
-                right = cand[cross < 0]
+                right = np.flatnonzero(e[0] * (py - a[1]) - e[1] * (px - a[0]) < 0)
+                right = right[mine[right]]
                 if len(right) == 0:
                     continue
                 mid = 0.5 * (a + b)
