@@ -734,8 +734,13 @@ class _Run:
             states = list(dask.persist(*states))
         else:  # pragma: no cover - each round adds points, so this is a guard
             raise RuntimeError("soid_geo.dask: the halo repairs did not settle; please report")
+        # the answering indexes (a kd-tree and cells per partition) are done with:
+        # let the cluster free them before the patches are made, not after the last mu
+        self.index = [None] * self.n
         patches = persist(*[dask.delayed(make_patch)(s) for s in states],
                           label="owned stars and thresholds")
+        _wait(patches)
+        del states  # the rounds' states go as soon as the patches are made
         stats = dask.compute(*[dask.delayed(_attr)(p, "stats") for p in patches])
         for key, name in (("n_halo", "halo_points"), ("n_added", "added_points"),
                           ("suspect_faces", "suspect_faces"), ("bad_hull", "bad_hull"),
@@ -803,6 +808,17 @@ class _Run:
     def report(self):
         """What the run did: rounds, repairs, halo sizes (for benchmarks and docs)."""
         return dict(self.log)
+
+
+def _wait(objs):
+    """Block until persisted objects are computed (on a distributed client)."""
+    try:
+        import distributed
+    except ImportError:  # local schedulers only: persist has computed them
+        return
+    futures = distributed.futures_of(list(objs))
+    if futures:
+        distributed.wait(futures)
 
 
 def _owned_points(p, gids):

@@ -234,6 +234,19 @@ def _rows(a, idx):
     return a.take(idx, axis=0)
 
 
+def _compact(idx):
+    """Index arrays as int32 where they fit: half the memory of int64.
+
+    Kept states and patches hold several index arrays per face; at 700 bytes a
+    point, memory, not time, bounded how many points a worker could take.
+    """
+    idx = np.asarray(idx)
+    if idx.dtype != np.int32 and (len(idx) == 0 or
+                                  max(-int(idx.min()), int(idx.max())) < 2**31 - 1):
+        return idx.astype(np.int32)
+    return idx
+
+
 def _next_corner(tri):
     """End vertex of each half-edge ``3 f + k`` (corner k + 1 of face f), flat."""
     return tri.take(_NEXT, axis=1).ravel()
@@ -431,7 +444,7 @@ def _triangulate(st, sub, backend):
     st.degenerate = False
     # exactly cocircular cells cut one way everywhere (the fan from the first point)
     tri, nb, n_cells = canonical_ties(unit_xy, tri, nb, st.gid[sub])
-    st.tri, st.nb = sub[tri], nb
+    st.tri, st.nb = _compact(sub[tri]), _compact(nb)
     st.stats["tie_cells"] = st.stats.get("tie_cells", 0) + n_cells
     return True
 
@@ -1017,7 +1030,7 @@ def _block_twins(tri, nb, fin):
     # (gathers from contiguous columns: a strided column gathers several times slower)
     col = ((np.ascontiguousarray(tri[:, 1])[g] == dst).astype(np.int64)
            + 2 * (np.ascontiguousarray(tri[:, 2])[g] == dst))
-    return np.where(gp >= 0, 3 * gp + col, -2)
+    return _compact(np.where(gp >= 0, 3 * gp + col, -2))
 
 
 def _settle_twins(tri, twin):
@@ -1092,7 +1105,8 @@ def make_patch(st):
     face_mu = edge_mu.reshape(-1, 3).max(axis=1) if len(tri) else np.zeros(0)
     stats = dict(st.stats, rounds=st.rounds, n_halo=st.n_halo, n_added=int(len(st.x_gid)))
     return Patch(k=st.k, gid=st.gid[verts], xy=xy, src=_rows(st.src, verts), mult=st.mult[verts],
-                 r=r, owned=owned_all[verts], tri=tri, twin=twin, nb=nb, edge_mu=edge_mu,
+                 r=r, owned=owned_all[verts], tri=_compact(tri), twin=_compact(twin),
+                 nb=_compact(nb), edge_mu=edge_mu,
                  face_mu=face_mu, n_owned_points=int(st.mult[owned_all].sum()), stats=stats)
 
 
