@@ -143,9 +143,9 @@ def outline(ddf, mu=None, *, by=None, min_hole=None, min_part=None, snap=0.0, cr
             f"the accessor (ddf.compute().soid.outline({names.split(',')[0]}...))")
     options = {"min_hole": min_hole, "min_part": min_part, "snap": snap, "crs": crs,
                "explode": explode, "outlier_factor": outlier_factor}
-    from .common import core_threads
+    from .common import tuned_workers
 
-    with core_threads():
+    with tuned_workers():
         return _outline(ddf, source, geometry, layer_crs, is_series, by, mu, options,
                         npartitions, progress, carto, extra)
 

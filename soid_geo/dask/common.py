@@ -109,45 +109,85 @@ def outline_params(mu, by, min_hole, min_part, snap, crs, explode, outlier_facto
 
 
 
-def _set_core_threads(per_host, dask_worker=None):
-    """On a worker: ``SOID_GEO_THREADS`` for its host's share of cores; the previous value."""
+#: glibc's mallopt parameter number of M_MMAP_THRESHOLD.
+_M_MMAP_THRESHOLD = -3
+#: Allocations below this come from the heap during a run (see :class:`tuned_workers`).
+_RUN_MMAP_THRESHOLD = 1 << 26
+
+
+def _glibc():
+    import ctypes
+    import ctypes.util
+    import platform
+
+    if platform.system() != "Linux" or platform.libc_ver()[0] != "glibc":
+        return None
+    try:
+        return ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
+    except OSError:  # pragma: no cover - no libc to load
+        return None
+
+
+def _tune_worker(per_host, dask_worker=None):
+    """On a worker: its share of the cores, and heap allocations; what to restore."""
     import os
 
     w = dask_worker  # client.run passes the worker itself
+    undo = {"threads": False, "mmap": False}
     prev = os.environ.get("SOID_GEO_THREADS")
-    if prev is not None and prev.strip():
-        return prev  # the user's choice stands
-    try:
-        cores = len(os.sched_getaffinity(0))
-    except (AttributeError, OSError):  # pragma: no cover - not Linux
-        cores = os.cpu_count() or 1
-    busy = per_host.get(w.address, w.state.nthreads)
-    os.environ["SOID_GEO_THREADS"] = str(max(1, min(4, cores // max(1, busy))))
-    return None
+    if prev is None or not prev.strip():  # else the user's choice stands
+        try:
+            cores = len(os.sched_getaffinity(0))
+        except (AttributeError, OSError):  # pragma: no cover - not Linux
+            cores = os.cpu_count() or 1
+        busy = per_host.get(w.address, w.state.nthreads)
+        os.environ["SOID_GEO_THREADS"] = str(max(1, min(4, cores // max(1, busy))))
+        undo["threads"] = True
+    # dask's nannies set MALLOC_TRIM_THRESHOLD_, which turns glibc's dynamic mmap
+    # threshold off: every array over 128 KiB is then a fresh mmap, page-faulted in
+    # on first touch and unmapped when freed.  The partition tasks make many such
+    # temporaries: measured 2x the CPU (9 of 25 s in the kernel at 1M points) and
+    # 3x the wall time.  For the run, arrays below 64 MiB come from the heap.
+    libc = _glibc()
+    if (libc is not None and "MALLOC_TRIM_THRESHOLD_" in os.environ
+            and "MALLOC_MMAP_THRESHOLD_" not in os.environ):
+        undo["mmap"] = bool(libc.mallopt(_M_MMAP_THRESHOLD, _RUN_MMAP_THRESHOLD))
+    return undo
 
 
-def _restore_core_threads(prev, dask_worker=None):
+def _untune_worker(undo, dask_worker=None):
     import os
 
-    if prev.get(dask_worker.address) is None:
+    mine = undo.get(dask_worker.address, {})
+    if mine.get("threads"):
         os.environ.pop("SOID_GEO_THREADS", None)
+    if mine.get("mmap"):
+        libc = _glibc()
+        libc.mallopt(_M_MMAP_THRESHOLD, 128 * 1024)  # glibc's fixed default, as before
+        libc.malloc_trim(0)  # and the run's free heap memory back to the system
 
 
-class core_threads:
-    """Context: the core's numpy threads on each worker fit the cores its host has left.
+class tuned_workers:
+    """Context: the workers of the active client set up for the run, then restored.
 
-    A worker runs ``nthreads`` tasks at once; the core's large passes
-    (:func:`soid_geo.core.arrays.run_blocks`, the triangulation's blocks, the
-    kd-tree queries) start up to 4 threads each unless ``SOID_GEO_THREADS``
-    says otherwise.  Two single-threaded workers on two cores each starting
-    two threads make four threads on two cores.  For the run, each worker
-    gets ``SOID_GEO_THREADS = cores // (task threads of all workers on its
-    host)`` (at least 1), unless it is already set there; restored on exit.
+    * **Threads.**  A worker runs ``nthreads`` tasks at once; the core's large
+      passes (:func:`soid_geo.core.arrays.run_blocks`, the triangulation's
+      blocks, the kd-tree queries) start up to 4 threads each unless
+      ``SOID_GEO_THREADS`` says otherwise: two single-threaded workers on two
+      cores would run four threads.  Each worker gets ``SOID_GEO_THREADS =
+      cores // (task threads of all workers on its host)`` (at least 1),
+      unless it is set there already.
+    * **Allocations.**  Where dask's nanny set ``MALLOC_TRIM_THRESHOLD_``
+      (its default, on glibc), arrays under 64 MiB come from the heap during
+      the run instead of a fresh ``mmap`` each (see ``docs/scale.md``); on exit
+      the threshold is put back and the free heap memory returned
+      (``malloc_trim``).
+
     Does nothing without a ``distributed`` client.
     """
 
     def __enter__(self):
-        self.client = self.prev = None
+        self.client = self.undo = None
         try:
             from distributed import default_client
 
@@ -159,13 +199,13 @@ class core_threads:
         for info in workers.values():
             on_host[info["host"]] = on_host.get(info["host"], 0) + info["nthreads"]
         per_host = {a: on_host[info["host"]] for a, info in workers.items()}
-        self.prev = self.client.run(_set_core_threads, per_host)
+        self.undo = self.client.run(_tune_worker, per_host)
         return self
 
     def __exit__(self, *exc):
-        if self.client is not None and self.prev is not None:
+        if self.client is not None and self.undo is not None:
             try:
-                self.client.run(_restore_core_threads, self.prev)
+                self.client.run(_untune_worker, self.undo)
             except Exception:  # noqa: BLE001 - a worker gone by now has nothing to restore
                 pass
         return False
