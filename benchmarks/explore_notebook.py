@@ -17,6 +17,7 @@ Usage::
 
 import argparse
 import json
+import subprocess
 import sys
 import tempfile
 import time
@@ -38,6 +39,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--size", type=int, default=1_000_000)
     ap.add_argument("--screenshot", help="write the notebook's screenshot here (PNG)")
+    ap.add_argument("--server-log", help="write the server's and kernel's output here")
     args = ap.parse_args()
     from playwright.sync_api import TimeoutError as PlaywrightTimeout
     from playwright.sync_api import sync_playwright
@@ -52,7 +54,8 @@ def main():
               "metadata": {"kernelspec": {"name": "python3", "display_name": "Python 3",
                                           "language": "python"}}}
         (root / "explore.ipynb").write_text(json.dumps(nb))
-        with jupyter_lab(root) as (base, token):
+        log = open(args.server_log, "w") if args.server_log else subprocess.DEVNULL
+        with jupyter_lab(root, log=log) as (base, token):
             url = f"{base}/lab/tree/explore.ipynb?token={token}"
             with sync_playwright() as p:
                 b = p.chromium.launch(executable_path=CHROMIUM, args=FLAGS + [LOOPBACK_ONLY])

@@ -224,6 +224,50 @@ def test_saved_page_works_offline(quartic, tmp_path, browser):
     page.close()
 
 
+def test_a_pan_over_slow_layers_moves_the_picture_then_draws_the_new_view(quartic, tmp_path,
+                                                                          browser):
+    # layers that are slow to draw (a million faces in software WebGL) are shifted
+    # while the pointer is down and drawn for the new view on the drop; forced here
+    ex = Explorer(quartic, mu=0.9, widgets=False)
+    page = browser.new_page(viewport={"width": 1150, "height": 640})
+    errors = watch(page)
+    page.goto(ex.save(tmp_path / "pan.html").as_uri())
+    wait_drawn(page)
+    page.wait_for_timeout(200)
+    page.evaluate("window.soidExplorers[0].shiftPansAbove(-1)")
+    zoom(page, 2.5)  # the region fills the map, to its edges
+    before = map_mask(page)
+    box = page.locator(".soid-map").bounding_box()
+    x, y = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+    dx, dy = 60, 40
+    page.mouse.move(x, y)
+    page.mouse.down()
+    drawn = page.evaluate("window.soidExplorers[0].drawn()")
+    page.mouse.move(x + dx, y + dy, steps=4)
+    wait_drawn(page, after=drawn)
+    page.wait_for_timeout(100)
+    # a CSS pixel is a device pixel here; WebGL's y axis points up
+    assert page.evaluate("window.soidExplorers[0].layers().offset") == [dx, -dy]
+    during = map_mask(page)
+    shifted = np.zeros_like(before)
+    shifted[dy:, dx:] = before[:-dy, :-dx]
+    assert before.sum() > 5000 and iou(during, shifted) > 0.97
+    strip = np.zeros_like(before)
+    strip[:dy - 2] = strip[:, :dx - 2] = True
+    drawn = page.evaluate("window.soidExplorers[0].drawn()")
+    page.mouse.up()
+    wait_drawn(page, after=drawn)
+    page.wait_for_timeout(100)
+    assert page.evaluate("window.soidExplorers[0].layers().offset") == [0, 0]
+    after = map_mask(page)
+    want = kernel_mask(page, ex.outline.geometry.iloc[0], after.shape)
+    assert iou(after, want) > 0.93
+    # the strip the old layers did not cover: only the boundary lines till the drop
+    assert (after & strip).sum() > 500 and (during & strip).sum() < 0.25 * (after & strip).sum()
+    assert errors == []
+    page.close()
+
+
 def test_lonlat_page_offline_draws_on_a_plain_background(tmp_path, browser):
     gdf = gpd.read_file(REPO / "sample_data" / "helsinki_buildings.gpkg")
     ex = Explorer(gdf, mu=2.0, widgets=False)

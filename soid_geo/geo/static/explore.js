@@ -117,25 +117,37 @@ void main() {
 const FS_FULL = `#version 300 es
 precision highp float; precision highp int; precision highp usampler2D;
 uniform highp usampler2D u_rank; uniform sampler2D u_points; uniform uint u_r;
-uniform int u_step; uniform vec4 u_colour; uniform vec4 u_stroke; out vec4 colour;
+uniform int u_step; uniform vec4 u_colour; uniform vec4 u_stroke; uniform ivec2 u_offset;
+out vec4 colour;
 ivec2 top;
-bool kept(ivec2 p) { return texelFetch(u_rank, clamp(p, ivec2(0), top), 0).r < u_r; }
+// u_offset: where the layers' pixel (0, 0) is on the canvas (not 0 while a drag
+// shows the layers drawn before it; what they do not cover is blank till the drop)
+bool covered(ivec2 p) { return all(greaterThanEqual(p, ivec2(0))) && all(lessThanEqual(p, top)); }
+int state(ivec2 p) {  // 1 kept, 0 not, -1 no layer there (a pan's blank strip)
+  ivec2 q = clamp(p, ivec2(0), top) - u_offset;
+  if (!covered(q)) return -1;
+  return texelFetch(u_rank, q, 0).r < u_r ? 1 : 0;
+}
+bool differs(int a, ivec2 p) { int b = state(p); return b >= 0 && b != a; }
 void main() {
   top = textureSize(u_rank, 0) - 1;
   ivec2 px = ivec2(gl_FragCoord.xy);
-  bool in0 = kept(px);
-  if (in0 != kept(px + ivec2(u_step, 0)) || in0 != kept(px - ivec2(u_step, 0)) ||
-      in0 != kept(px + ivec2(0, u_step)) || in0 != kept(px - ivec2(0, u_step))) {
+  int s0 = state(px);
+  bool in0 = s0 == 1;
+  if (s0 >= 0 && (differs(s0, px + ivec2(u_step, 0)) || differs(s0, px - ivec2(u_step, 0)) ||
+                  differs(s0, px + ivec2(0, u_step)) || differs(s0, px - ivec2(0, u_step)))) {
     colour = vec4(u_stroke.rgb * u_stroke.a, u_stroke.a);
     return;
   }
-  vec4 under = texelFetch(u_points, px, 0);
+  vec4 under = covered(px - u_offset) ? texelFetch(u_points, px - u_offset, 0) : vec4(0.0);
   float k = in0 ? u_colour.a : 0.0;
   colour = vec4(u_colour.rgb * k, k) + under * (1.0 - k);
 }`;
 // Below this many boundary edges each is also drawn as a line, so that a
 // hole or a sliver thinner than a pixel still shows.
 const LINE_LIMIT = 20000;
+// Layers that take longer than this to draw are shifted during a pan (see drawNow).
+const SLOW_LAYERS_MS = 60;
 
 function program(gl, vs, fs) {
   const p = gl.createProgram();
@@ -184,6 +196,11 @@ class MapView {
     this.rankProg = program(gl, VS_RANK, FS_RANK);
     this.fullProg = program(gl, VS_FULL, FS_FULL);
     this.layersAt = null;  // the view the two layers were drawn for
+    this.layersView = null;  // ... as {cx, cy, scale, W, H}
+    this.layerMs = 0;  // how long drawing them took (GPU waited for)
+    this.dragging = false;  // a pan in progress: see drawNow
+    this.slowLayersMs = SLOW_LAYERS_MS;
+    this.offset = [0, 0];
     this.r = 0;
     this.view = { cx: 0, cy: 0, scale: 1 };  // world centre and pixels per world unit
     this.tileCache = new Map();
@@ -380,10 +397,25 @@ class MapView {
     const W = this.canvas.width, H = this.canvas.height;
     const key = [...view, W, H].join(",");
     const t = this.layerTargets(W, H);
-    if (this.layersAt !== key) {
+    // A pan moves the picture, not the data: while the pointer is down, layers
+    // that were slow to draw (a million faces in software WebGL: seconds) are
+    // shown shifted by the drag, and drawn again for the new view on the drop.
+    let offset = [0, 0];
+    const lv = this.layersView;
+    if (this.layersAt !== key && this.dragging && lv && lv.scale === v.scale &&
+        lv.W === W && lv.H === H && this.layerMs > this.slowLayersMs) {
+      offset = [Math.round((lv.cx - v.cx) * v.scale * this.dpr),
+                Math.round((lv.cy - v.cy) * v.scale * this.dpr)];
+    } else if (this.layersAt !== key) {
+      const t0 = performance.now();
       this.drawLayers(view, t);
+      gl.bindFramebuffer(gl.READ_FRAMEBUFFER, null);  // wait for the GPU: the real cost
+      gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, new Uint8Array(4));
+      this.layerMs = performance.now() - t0;
       this.layersAt = key;
+      this.layersView = { cx: v.cx, cy: v.cy, scale: v.scale, W, H };
     }
+    this.offset = offset;
     // the region over the points, then its boundary
     gl.bindFramebuffer(gl.FRAMEBUFFER, null);
     gl.disable(gl.BLEND);
@@ -398,6 +430,7 @@ class MapView {
     gl.uniform4fv(this.fullProg.loc("u_colour"), FILL);
     gl.uniform4fv(this.fullProg.loc("u_stroke"), STROKE);
     gl.uniform1i(this.fullProg.loc("u_step"), Math.max(1, Math.round(this.dpr)));
+    gl.uniform2i(this.fullProg.loc("u_offset"), offset[0], offset[1]);
     gl.drawArrays(gl.TRIANGLES, 0, 3);
     this.stage("fill");
     gl.enable(gl.BLEND);
@@ -710,6 +743,7 @@ function render({ model, el: root }) {
   let drag = null;
   mapBox.addEventListener("pointerdown", (e) => {
     drag = { x: e.clientX, y: e.clientY, cx: map.view.cx, cy: map.view.cy };
+    map.dragging = true;
     mapBox.setPointerCapture(e.pointerId);
     mapBox.style.cursor = "grabbing";
   });
@@ -719,7 +753,10 @@ function render({ model, el: root }) {
     map.view.cy = drag.cy + (e.clientY - drag.y) / map.view.scale;
     map.draw();
   });
-  const end = () => { drag = null; mapBox.style.cursor = ""; };
+  const end = () => {
+    drag = null; mapBox.style.cursor = "";
+    if (map.dragging) { map.dragging = false; map.draw(); }  // the layers for the new view
+  };
   mapBox.addEventListener("pointerup", end);
   mapBox.addEventListener("pointercancel", end);
   mapBox.addEventListener("wheel", (e) => {
@@ -755,6 +792,9 @@ function render({ model, el: root }) {
     get mu() { return mu; }, get rank() { return map.r; }, get range() { return range.slice(); },
     setMu: (v) => setMu(v, true), fitWorld: (b) => map.fit(b),
     view: () => ({ ...map.view, w: map.w, h: map.h, origin: spec.origin }),
+    // the layers' cost and the pan shift of the last frame (device pixels)
+    layers: () => ({ ms: map.layerMs, offset: map.offset.slice() }),
+    shiftPansAbove: (ms) => { map.slowLayersMs = ms; },
     drawn: () => map.drawn, basemap: () => map.basemapState,
     // per-stage ms of the last frame (GPU waited for at each): on for timings only
     profile: (on) => { map.stages = on ? (map.stages || {}) : null; return map.stages; },
