@@ -863,7 +863,7 @@ def _add_points(st, new, grid):
     if near.any():  # same point on the core's duplicate grid as a local one
         same = (_dup_key(xy_new[near], g) == _dup_key(st.xy[j0[near]], g)).all(axis=1)
         keep[np.flatnonzero(near)[same]] = False
-    pts, xy_new = pts[keep], xy_new[keep]
+    pts, xy_new, j_old = pts[keep], xy_new[keep], j0[keep]
     if len(pts) == 0:
         return np.zeros(0, np.int64)
     n0 = len(st.gid)
@@ -900,13 +900,15 @@ def _add_points(st, new, grid):
         q = cand[near]
         dd = _rows(st.xy, idx_new[j[near]]) - _rows(st.xy, q)
         r[q] = np.minimum(r[q], distance(dd[:, 0], dd[:, 1]))
-    # each newcomer's nearest local point (itself excluded)
-    dn, jn = _nearest(st, xy_new, 2)
-    for c in range(2):
-        other = jn[:, c]
-        ok = (other != idx_new) & np.isfinite(dn[:, c])
-        dd = st.xy[other[ok]] - st.xy[idx_new[ok]]
-        r[idx_new[ok]] = np.minimum(r[idx_new[ok]], distance(dd[:, 0], dd[:, 1]))
+    # each newcomer's nearest local point, itself excluded: the nearest old one
+    # (found above) or the nearest other newcomer (no second look at all points)
+    others = [j_old]
+    if len(idx_new) > 1:
+        _, jj = tree_new.query(xy_new, k=2)  # no two newcomers coincide: [:, 0] is itself
+        others.append(idx_new[jj[:, 1]])
+    for other in others:
+        dd = _rows(st.xy, other) - _rows(st.xy, idx_new)
+        r[idx_new] = np.minimum(r[idx_new], distance(dd[:, 0], dd[:, 1]))
     st.r_v = r
     return idx_new
 
