@@ -112,7 +112,7 @@ def tiles(n, data, base=1_000_000):
     t = time.perf_counter()
     for i in range(k):
         shift = np.array([(i % side) * 100_000.0, (i // side) * 100_000.0])
-        tile = xy + shift
+        tile = np.ascontiguousarray(xy + shift)  # rows of (x, y) bytes for the WKB
         wkb = np.empty((len(tile), 21), dtype=np.uint8)  # little-endian 2-D WKB points
         wkb[:, 0] = 1
         wkb[:, 1:5] = np.frombuffer(np.uint32(1).tobytes(), np.uint8)
