@@ -74,3 +74,49 @@ def jupyter_lab(root, log=subprocess.DEVNULL, timeout=120.0):
             proc.wait(timeout=20)
         except subprocess.TimeoutExpired:
             proc.kill()
+
+
+#: The explorer of the notebook's first cell has drawn its map.
+DRAWN = "window.soidExplorers && window.soidExplorers.length && window.soidExplorers[0].drawn()"
+
+
+def run_first_cell(page, timeout=90_000):
+    """Run the open notebook's first cell as a user does; return the time it started.
+
+    Waits for the kernel to be idle (a Shift+Enter before that can be lost),
+    presses Shift+Enter on the first cell, and presses again when the front end
+    dropped the key (nothing started) or asked which kernel to use (the
+    notebook's own is taken).  Returns ``time.perf_counter()`` of the press that
+    started the run, once the explorer's map is drawn or after ``timeout`` ms
+    spent waiting for it (the caller checks :data:`DRAWN` and says why).
+    """
+    page.wait_for_selector(".jp-Notebook .jp-Cell .jp-InputArea-editor", timeout=180_000)
+    try:
+        page.wait_for_selector(".jp-Notebook-ExecutionIndicator[data-status='idle']",
+                               timeout=60_000)
+    except Exception:  # noqa: BLE001 - an older front end without the indicator
+        pass
+    started = ("(window.soidExplorers && window.soidExplorers.length) ||"
+               " document.querySelector('.jp-Dialog .jp-mod-accept') ||"
+               " /\\[(\\*|\\d+)\\]/.test(document.querySelector('.jp-Cell .jp-InputPrompt')"
+               "?.textContent || '')")
+    at = time.perf_counter()
+    for _ in range(4):
+        page.locator(".jp-Cell .jp-InputArea-editor").first.click()
+        at = time.perf_counter()
+        page.keyboard.press("Shift+Enter")
+        try:
+            page.wait_for_function(started, timeout=20_000)
+        except Exception:  # noqa: BLE001 - playwright's timeout: the run did not start
+            continue
+        try:
+            page.wait_for_function(f"({DRAWN}) || document.querySelector('.jp-Dialog "
+                                   ".jp-mod-accept')", timeout=timeout)
+        except Exception:  # noqa: BLE001 - not drawn in time: the caller says so
+            return at
+        if not page.locator(".jp-Dialog .jp-mod-accept").count():
+            return at
+        page.locator(".jp-Dialog .jp-mod-accept").click()
+        page.wait_for_timeout(2000)
+    return at
+

@@ -24,7 +24,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from browser import CHROMIUM, FLAGS, LOOPBACK_ONLY, jupyter_lab  # noqa: E402
+from browser import CHROMIUM, DRAWN, FLAGS, LOOPBACK_ONLY, jupyter_lab, run_first_cell  # noqa: E402
 from data import dataset  # noqa: E402
 from explore_browser import MOVE  # noqa: E402
 
@@ -61,14 +61,8 @@ def main():
                 b = p.chromium.launch(executable_path=CHROMIUM, args=FLAGS + [LOOPBACK_ONLY])
                 page = b.new_page(viewport={"width": 1300, "height": 980})
                 page.goto(url)
-                page.wait_for_selector(".jp-Notebook .jp-Cell .jp-InputArea-editor",
-                                       timeout=180_000)
-                page.wait_for_timeout(3000)  # the kernel connects
-                t = time.perf_counter()
-                page.locator(".jp-Cell .jp-InputArea-editor").first.click()
-                page.keyboard.press("Shift+Enter")
-                page.wait_for_function("window.soidExplorers && window.soidExplorers.length &&"
-                                       " window.soidExplorers[0].drawn()", timeout=900_000)
+                t = run_first_cell(page, timeout=900_000)
+                page.wait_for_function(DRAWN, timeout=1000)  # drawn, or say it was not
                 drawn = time.perf_counter()
                 row["cell_to_map_s"] = drawn - t
                 mus = [0.9, 1.0, 1.2, 0.95]

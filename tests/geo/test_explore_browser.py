@@ -26,7 +26,7 @@ import numpy as np
 import pytest
 import shapely
 
-from benchmarks.browser import CHROMIUM, FLAGS, LOOPBACK_ONLY, OFFLINE, jupyter_lab
+from benchmarks.browser import CHROMIUM, FLAGS, LOOPBACK_ONLY, OFFLINE, jupyter_lab, run_first_cell
 from soid_geo.core.events import TopologyEvents
 from soid_geo.geo.explore import OSM_TILES, Explorer
 
@@ -331,34 +331,7 @@ def run_notebook(browser, url):
     page = browser.new_page(viewport={"width": 1300, "height": 980})
     errors = watch(page, foreign=("/static/notebook/", "/static/lab/"))
     page.goto(url)
-    page.wait_for_selector(".jp-Notebook .jp-Cell .jp-InputArea-editor", timeout=90_000)
-    try:  # the kernel connected and idle: a Shift+Enter before that can be lost
-        page.wait_for_selector(".jp-Notebook-ExecutionIndicator[data-status='idle']",
-                               timeout=60_000)
-    except Exception:  # noqa: BLE001 - an older front end without the indicator
-        pass
-    started = ("(window.soidExplorers && window.soidExplorers.length) ||"
-               " document.querySelector('.jp-Dialog .jp-mod-accept') ||"
-               " /\\[(\\*|\\d+)\\]/.test(document.querySelector('.jp-Cell .jp-InputPrompt')"
-               "?.textContent || '')")
-    # Run the cell; a kernel still connecting may make the front end ask which
-    # kernel to use: take the notebook's own (the default button) and run again.
-    # A key press the front end dropped (nothing started) is pressed again.
-    for _ in range(4):
-        page.locator(".jp-Cell .jp-InputArea-editor").first.click()
-        page.keyboard.press("Shift+Enter")
-        try:
-            page.wait_for_function(started, timeout=20_000)
-        except Exception:  # noqa: BLE001 - playwright's timeout: the run did not start
-            continue
-        page.wait_for_function("(window.soidExplorers && window.soidExplorers.length &&"
-                               " window.soidExplorers[0].drawn()) ||"
-                               " document.querySelector('.jp-Dialog .jp-mod-accept')",
-                               timeout=90_000)
-        if not page.locator(".jp-Dialog .jp-mod-accept").count():
-            break
-        page.locator(".jp-Dialog .jp-mod-accept").click()
-        page.wait_for_timeout(2000)
+    run_first_cell(page)
     try:
         wait_drawn(page)
     except Exception:
