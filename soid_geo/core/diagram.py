@@ -19,6 +19,7 @@ from .robust import (
     AUTO_PAPER_MAX,
     AUTO_PAPER_UNCOVERED,
     area_stable_mu,
+    edge_correction,
     face_areas,
     gap_share_at,
     judge,
@@ -709,6 +710,7 @@ class Diagram:
         self._inliers = None
         self._robust = None
         self._scale = None
+        self._edge = None
         self._auto_mu = {}
         self._auto_choice = {}
 
@@ -845,7 +847,9 @@ class Diagram:
             scale, gross = self._scale
             if not exclude or not gross.any():
                 gross = None
-            cx = rescaled(full.cx, scale, gross)
+            if self._edge is None:
+                self._edge = edge_correction(full.cx)
+            cx = rescaled(full.cx, scale, gross, self._edge)
             iv = full.input_vertex
             if gross is not None:
                 iv = iv.copy()

@@ -12,7 +12,11 @@ waits for the last isolated point, so it ends near the convex hull.
    distinct neighbour (:data:`AUTO_K`), which a tight cluster or a pair of
    near-duplicates cannot shrink to zero, capped at :data:`AUTO_CAP` times
    the geometric mean scale of its Delaunay neighbours (an isolated point
-   cannot inflate its own sphere of influence to reach the rest);
+   cannot inflate its own sphere of influence to reach the rest); towards
+   the empty side of a part's edge, where half its neighbourhood is empty and
+   that distance about 1.4 times the inside one, an edge's threshold uses it
+   divided by up to sqrt(2) (:func:`edge_correction`), so a gap between two
+   parts is measured against their inside scale;
 2. leaves out *gross outliers*: points whose scale exceeds
    :data:`AUTO_GROSS` times the median scale of the layer.  Scattered
    outliers are each other's Delaunay neighbours, so a test against the
@@ -38,7 +42,7 @@ import copy
 import numpy as np
 
 from .arrays import _workers, run_blocks
-from .complex import _BLOCK, SoidComplex
+from .complex import _BLOCK, _NEXT, SoidComplex, distance
 
 __all__ = [
     "AUTO_K",
@@ -53,6 +57,13 @@ __all__ = [
     "AUTO_PAPER_UNCOVERED",
     "knn_radius",
     "robust_scale",
+    "AUTO_EDGE_K",
+    "AUTO_EDGE_INSIDE",
+    "AUTO_EDGE_AT",
+    "AUTO_EDGE_FADE",
+    "AUTO_EDGE_ALONE",
+    "AUTO_EDGE_MAX",
+    "edge_correction",
     "rescaled",
     "face_areas",
     "area_stable_mu",
@@ -88,6 +99,22 @@ AUTO_NU_MAX = 4.0
 AUTO_GROWTH = 0.03
 #: Parts with fewer points are not significant: left out, their points outliers.
 AUTO_MIN_POINTS = 10
+#: Neighbours whose centroid tells whether a point lies at a part's edge.
+AUTO_EDGE_K = 12
+#: Median offset of that centroid, over the AUTO_EDGE_K-th neighbour distance,
+#: inside uniform random points (no correction up to it) ...
+AUTO_EDGE_INSIDE = 0.18
+#: ... and at a straight edge of them (full correction from it on).  A half-disk's
+#: centroid is 4 / (3 pi) = 0.42 of its radius from the centre.
+AUTO_EDGE_AT = 0.44
+#: From this offset the correction fades out, and it is none from AUTO_EDGE_ALONE
+#: on: there the neighbours lie in a narrow cone far off, an isolated point whose
+#: scale must not shrink (a sector's centroid is at most 2/3 of its radius off).
+AUTO_EDGE_FADE = 0.60
+AUTO_EDGE_ALONE = 0.75
+#: The k-th-neighbour distance is divided by up to this towards a point's empty
+#: side: half a disk holds the k neighbours at sqrt(2) times a whole disk's radius.
+AUTO_EDGE_MAX = 2.0 ** 0.5
 #: The paper's first regular mu is kept when it is at most this.
 AUTO_PAPER_MAX = 1.5
 #: Share of points uncovered at AUTO_PAPER_MAX beyond which the paper's rule
@@ -168,12 +195,77 @@ def robust_scale(cx, k=AUTO_K, cap=AUTO_CAP, gross=AUTO_GROSS):
     return scale, outlier
 
 
-def rescaled(cx, scale, excluded):
+def edge_correction(cx, k=AUTO_EDGE_K):
+    """How much each point's scale is inflated towards the empty side of a part's edge.
+
+    At a part's edge half of a point's neighbourhood is empty, so its
+    k-th-neighbour distance is about sqrt(2) times the inside value (1.38 on
+    uniform random points), and an edge across a gap between two parts
+    enters at a mu that is too small.  The centroid of a point's ``k``
+    nearest neighbours tells it: about 0.18 of the k-th distance off inside,
+    0.44 at a straight edge (a half-disk's 4 / (3 pi)), 0.75 or more for an
+    isolated point whose neighbours lie in a narrow cone far off.  The
+    correction ramps from 1 to :data:`AUTO_EDGE_MAX` between the first two
+    and fades back to 1 beyond :data:`AUTO_EDGE_FADE` (an isolated point's
+    scale must not shrink); its geometric mean over the point and its
+    Delaunay neighbours is taken (the offset of 12 points is noisy), times
+    the point's own fade (an isolated point next to a part's edge does not
+    take its neighbours' correction).
+
+    Returns ``(g, u)``: ``g`` (n,) float, the correction minus 1 (0 inside),
+    and ``u`` (n,) complex, the unit vector from the point towards its empty
+    side (0 where the neighbours' centroid is the point).  Both are ratios
+    and directions: invariant under translation, rotation and scale.
+
+    Examples
+    --------
+    >>> g = np.mgrid[0:20, 0:20].reshape(2, -1).T.astype(float)
+    >>> from soid_geo.core.complex import SoidComplex
+    >>> gain, u = edge_correction(SoidComplex(g))
+    >>> bool(gain[210] == 0), bool(gain[10] > 0.2), complex(np.round(u[10], 6))
+    (True, True, (-1+0j))
+    """
+    from scipy.spatial import cKDTree
+
+    n = cx.n
+    k = int(min(k, n - 1))
+    xy = cx.xy
+    tree = cKDTree(xy, balanced_tree=False, compact_nodes=False)
+    off = np.empty(n)
+    u = np.empty(n, dtype=np.complex128)
+
+    def block(f, _, __):  # points in blocks: the (b, k) neighbours stay small
+        d, i = tree.query(xy[f], k + 1, workers=1)
+        c = xy[i[:, 1:]].mean(axis=1) - xy[f]
+        nc = distance(c[:, 0], c[:, 1])
+        with np.errstate(invalid="ignore", divide="ignore"):
+            off[f] = nc / d[:, k]
+            u[f] = np.where(nc > 0, -(c[:, 0] + 1j * c[:, 1]) / nc, 0)
+
+    run_blocks(block, n, _BLOCK)
+    off[~np.isfinite(off)] = 0.0
+    ramp = np.clip((off - AUTO_EDGE_INSIDE) / (AUTO_EDGE_AT - AUTO_EDGE_INSIDE), 0.0, 1.0)
+    fade = np.clip((AUTO_EDGE_ALONE - off) / (AUTO_EDGE_ALONE - AUTO_EDGE_FADE), 0.0, 1.0)
+    lf = np.log1p((AUTO_EDGE_MAX - 1.0) * ramp * fade)
+    o, d = _undirected(cx)
+    cnt = np.bincount(o, minlength=n) + np.bincount(d, minlength=n) + 1
+    gain = np.expm1((np.bincount(o, lf[d], n) + np.bincount(d, lf[o], n) + lf) / cnt)
+    gain *= fade  # not from its neighbours either: an isolated point's scale stays whole
+    return gain, u
+
+
+def rescaled(cx, scale, excluded, edge=None):
     """A shallow copy of complex ``cx`` whose thresholds use ``scale`` instead of r.
 
-    Faces with an ``excluded`` corner never enter (threshold inf).  The
-    triangulation, adjacency and caches are shared.  Its ``cover_mu`` is
-    computed on first use: ``mu="auto"`` needs only the faces' thresholds.
+    Faces with an ``excluded`` corner never enter (threshold inf).  With
+    ``edge`` (:func:`edge_correction`'s ``(g, u)``), an edge's end uses its
+    scale divided by ``1 + g * sqrt(cos a)``, ``a`` the angle between the
+    edge and the end's empty side (no correction along a part's edge or
+    into it): an edge across a gap enters at the mu it would with both
+    parts' inside scale.  ``r`` stays ``scale`` (holes close below 8 s^2, as
+    before).  The triangulation, adjacency and caches are shared.  Its
+    ``cover_mu`` is computed on first use: ``mu="auto"`` needs only the
+    faces' thresholds.
     """
     out = copy.copy(cx)
     out.__class__ = _Rescaled
@@ -182,6 +274,7 @@ def rescaled(cx, scale, excluded):
     out.__dict__.pop("cover_mu", None)
     out.__dict__["_vertex_face"] = cx.vertex_face
     out._r_scaled = scale * cx._scale
+    out._edge = edge
     out.r = np.asarray(scale, dtype=float).copy()
     z = out._scaled_points()
     face_mu = np.empty(cx.m)
@@ -201,6 +294,41 @@ def rescaled(cx, scale, excluded):
 
 class _Rescaled(SoidComplex):
     """A :class:`SoidComplex` on another scale (made by :func:`rescaled` only)."""
+
+    def _directed_mu(self, z, o, d):
+        """Thresholds of the edges ``o -> d`` (flat index arrays), edge-corrected.
+
+        The faces' and :meth:`edge_mu`'s thresholds both come from here: the
+        same operations on the same values, so the same bits.
+        """
+        dz = z[d] - z[o]
+        length = distance(dz.real, dz.imag)
+        ro, rd = self._r_scaled[o], self._r_scaled[d]
+        if self._edge is None:
+            return length / (ro + rd)
+        g, u = self._edge
+        with np.errstate(invalid="ignore", divide="ignore"):
+            unit = dz / length
+        # cos of the angle between the edge and each end's empty side, >= 0
+        co = np.maximum((unit * u[o].conj()).real, 0.0)
+        cd = np.maximum(-(unit * u[d].conj()).real, 0.0)
+        em = length / (ro / (1.0 + g[o] * np.sqrt(co)) + rd / (1.0 + g[d] * np.sqrt(cd)))
+        em[length == 0] = 0.0
+        return em
+
+    def _face_edge_mu(self, z, f):
+        """edge_mu of the half-edges of faces ``f`` (a slice), as a (b, 3) array."""
+        if getattr(self, "_edge", None) is None:
+            return super()._face_edge_mu(z, f)
+        t = self.tri[f]
+        return self._directed_mu(z, t.ravel(), t[:, _NEXT].ravel()).reshape(-1, 3)
+
+    def edge_mu(self, h):
+        """Threshold of half-edges ``h``, as the faces' were computed."""
+        if getattr(self, "_edge", None) is None:
+            return super().edge_mu(h)
+        h = np.asarray(h)
+        return self._directed_mu(self._scaled_points(), self.he_org[h], self.dst_of(h))
 
     @property
     def cover_mu(self):

@@ -41,11 +41,44 @@ def test_strips_a_wide_gap_apart_are_two_parts(seed):
     assert lab[0] != lab[-1]
 
 
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_strips_four_spacings_apart_are_two_parts(seed):
+    # Bridged on the plain 5th-neighbour scale (inflated 1.4x at the strips'
+    # edges): the edge correction keeps a gap of 4 spacings open.
+    pts = _strips(4.0, seed)
+    d = Diagram(pts)
+    r = d.reconstruct()
+    check_reconstruction(d, r, pts)
+    assert r.n_parts == 2 and r.status == "ok" and r.covered >= 0.95
+    assert r.labels[0] != r.labels[-1]
+
+
 @pytest.mark.xfail(strict=True, reason="known limit: mu='auto' bridges a long gap up to about "
-                   "4 point spacings wide on uniform random points (docs/method.md)")
+                   "3 point spacings wide on uniform random points (docs/method.md)")
 def test_strips_a_long_narrow_gap_apart_are_two_parts():
     r = Diagram(_strips(3.0, 0)).reconstruct()
     assert r.n_parts == 2
+
+
+def test_edge_correction_at_a_parts_edge_not_inside_nor_for_an_isolated_point():
+    from soid_geo.core.robust import AUTO_EDGE_MAX, edge_correction
+
+    rng = np.random.default_rng(0)
+    pts = np.vstack([rng.uniform(0, 40, (1600, 2)), [[60.0, 20.0]], [[43.0, 20.0]]])
+    d = Diagram(pts)
+    gain, u = edge_correction(d._full.cx)
+    xy = pts[d._full.vertex_input]
+    dist = np.abs(xy - 20).max(axis=1)
+    inside, edge = dist < 15, (dist > 19.5) & (dist <= 20)
+    assert np.median(gain[inside]) < 0.1 < 0.2 < np.median(gain[edge])
+    assert gain.max() <= AUTO_EDGE_MAX - 1
+    # the isolated points' scales do not shrink, next to the edge or far off
+    assert np.all(gain[xy[:, 0] > 42] == 0)
+    # the empty side of the left edge's points is -x
+    left = (xy[:, 0] < 0.5) & (np.abs(xy[:, 1] - 20) < 15)
+    assert np.median(u[left].real) < -0.9
+    r = d.reconstruct()
+    assert r.n_outliers >= 1 and r.labels[-2] == -1  # the far one is left out
 
 
 @pytest.mark.parametrize("k", [3, 8])
