@@ -8,6 +8,7 @@ runs of ``make quality`` it gains little and loses elsewhere (docs/method.md,
     python -m benchmarks.quality.merge_tree --sizes 16000 --regions philippines
     python -m benchmarks.quality.merge_tree --whole 1.26 --shed 10 --min-points 20
     python -m benchmarks.quality.merge_tree --knn 4     # no tree: the 4th neighbour's scale
+    python -m benchmarks.quality.merge_tree --no-edge   # no tree: the scale not edge-corrected
 
 The rule:
 
@@ -304,6 +305,17 @@ def auto_knn(xy, k):
     return r.geometry, {"mu": float(r.mu), "mu_rule": r.mu_rule}
 
 
+def auto_no_edge(xy):
+    """soid auto on the plain k-th-neighbour scale (no edge correction), no tree."""
+    import soid_geo
+
+    d = soid_geo.Diagram(xy)
+    n = d._full.cx.n
+    d._edge = (np.zeros(n), np.zeros(n, dtype=np.complex128))  # no gain anywhere
+    r = d.reconstruct("auto")
+    return r.geometry, {"mu": float(r.mu), "mu_rule": r.mu_rule}
+
+
 def main(argv=None):
     import argparse
 
@@ -322,9 +334,13 @@ def main(argv=None):
     ap.add_argument("--shed", type=int, default=None)
     ap.add_argument("--knn", type=int, default=None,
                     help="instead of the tree: soid auto on the KNN-th neighbour's scale")
+    ap.add_argument("--no-edge", action="store_true",
+                    help="instead of the tree: soid auto without the scale's edge correction")
     a = ap.parse_args(argv)
     params = {"whole": a.whole, "min_points": a.min_points, "shed": a.shed}
-    if a.knn is None:
+    if a.no_edge:
+        other = {"no_edge": auto_no_edge}
+    elif a.knn is None:
         other = {"merge_tree": lambda xy: outline(xy, **params)}
     else:
         other = {f"knn_{a.knn}": lambda xy: auto_knn(xy, a.knn)}
