@@ -475,6 +475,25 @@ class Reconstruction:
         return self._flat.as_lists()
 
     @property
+    def ring_arrays(self):
+        """The rings flat, no per-ring objects: ``(vertices, length, part)``.
+
+        ``vertices``: input indices ring after ring (open rings, as
+        :attr:`rings`); ``length``: vertices per ring; ``part``: part of each
+        ring, non-decreasing, each part's shell first.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> g = np.mgrid[0:4, 0:4].reshape(2, -1).T.astype(float)
+        >>> v, length, part = Diagram(g).reconstruct(1.0).ring_arrays
+        >>> length.tolist(), part.tolist()
+        ([12], [0])
+        """
+        f = self._flat
+        return f.vertices, f.length, f.part
+
+    @property
     def n_parts(self):
         """Number of parts (polygons)."""
         return self._flat.n_parts

@@ -13,11 +13,22 @@ __all__ = [
     "rings_to_multipolygon",
     "rings_to_polygons",
     "flat_rings_to_multipolygon",
+    "flat_rings_to_polygons",
+    "flatten_rings",
     "triangles_to_polygons",
 ]
 
 
-def _flatten(rings):
+def flatten_rings(rings):
+    """Per-part ring lists as flat arrays ``(vertices, length, part)`` (``None`` each if empty).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> v, length, part = flatten_rings([[np.arange(4), np.arange(4, 7)], [np.arange(7, 10)]])
+    >>> length.tolist(), part.tolist()
+    ([4, 3, 3], [0, 0, 1])
+    """
     parts = [ring for part in rings for ring in part]
     if not parts:
         return None, None, None
@@ -73,12 +84,27 @@ def rings_to_polygons(rings, coords):
     >>> rings_to_polygons([[np.array([0, 1, 2, 3])]], xy)[0].area
     1.0
     """
-    import shapely
-
-    verts, length, part_of_ring = _flatten(rings)
+    verts, length, part_of_ring = flatten_rings(rings)
     if verts is None:
         return np.empty(0, dtype=object)
-    xy, ring_off, part_off = _ragged(verts, length, part_of_ring, coords)
+    return flat_rings_to_polygons(verts, length, part_of_ring, coords)
+
+
+def flat_rings_to_polygons(vertices, length, part, coords):
+    """One shapely Polygon per part from flat rings (as :func:`flat_rings_to_multipolygon`).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> xy = np.array([[0., 0], [1, 0], [1, 1], [0, 1]])
+    >>> flat_rings_to_polygons(np.arange(4), np.array([4]), np.array([0]), xy)[0].area
+    1.0
+    """
+    import shapely
+
+    if len(length) == 0:
+        return np.empty(0, dtype=object)
+    xy, ring_off, part_off = _ragged(vertices, length, part, coords)
     return shapely.from_ragged_array(shapely.GeometryType.POLYGON, xy, (ring_off, part_off))
 
 

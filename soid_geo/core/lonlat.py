@@ -18,8 +18,8 @@ array([-170.,  170.,   30.])
 
 import numpy as np
 
-__all__ = ["wrap", "unwrapped", "ring_winding", "needs_split", "snap_lon", "midpoints",
-           "planar_measures"]  # fmt: skip
+__all__ = ["wrap", "unwrapped", "ring_winding", "needs_split", "needs_split_flat", "snap_lon",
+           "midpoints", "planar_measures"]  # fmt: skip
 
 
 def wrap(d):
@@ -74,8 +74,22 @@ def needs_split(rings):
     if not rings:
         return False
     lon = np.concatenate([r[:, 0] for r in rings])
+    return needs_split_flat(lon, np.array([len(r) for r in rings]))
+
+
+def needs_split_flat(lon, size):
+    """:func:`needs_split` of rings given flat: vertex longitudes ring after ring, ring sizes.
+
+    Examples
+    --------
+    >>> needs_split_flat(np.array([179.0, -179.0, -179.0, 0.0, 1.0, 1.0]), np.array([3, 3]))
+    True
+    """
+    lon = np.asarray(lon, dtype=float)
+    size = np.asarray(size, dtype=np.int64)
+    if not len(size):
+        return False
     # index of each vertex's successor on its own (closed) ring, all rings at once
-    size = np.array([len(r) for r in rings])
     start = np.repeat(np.cumsum(size) - size, size)
     nxt = np.arange(len(lon)) + 1
     last = nxt == start + np.repeat(size, size)

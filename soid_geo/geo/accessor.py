@@ -113,6 +113,7 @@ from . import antimeridian
 from .crs import as_crs, working_frame
 from .frames import (
     MULTIPOINT,
+    FlatRings,
     carto_params,
     check_carto,
     check_group_columns,
@@ -121,7 +122,7 @@ from .frames import (
     check_point_types,
     check_sizes,
     measures,
-    multipolygon,
+    outline_multipolygon,
     part_polygons,
     provenance_attrs,
     repair,
@@ -585,11 +586,11 @@ def _same_plane(grp):
 
 
 def _cartographic(grp, r, carto):
-    """``(rings, source coordinates)`` of the grown / smoothed outline, or the exact one."""
+    """``(FlatRings, source xy, moved)`` of the grown / smoothed outline, or the exact one."""
     if not carto or not (carto.get("grow") or carto.get("smooth")):
-        return r.rings, grp.xy, False
+        return FlatRings.of(r), grp.xy, False
     c = r.cartographic(grow=carto.get("grow"), smooth=carto.get("smooth"))
-    return c.rings, grp.frame.inverse(c.coords), True
+    return FlatRings.of(c.rings), grp.frame.inverse(c.coords), True
 
 
 def _ranges(inp, grp, idx, carto):
@@ -889,7 +890,6 @@ def _outline_rows(inp, grp, mu_in, r, planar, explode, carto=None):
             rec[schema.PART_ID] = -1
         return [rec], [MultiPolygon() if not explode else shapely.Polygon()]
     rings, xy, moved = _cartographic(grp, r, carto)
-    parts = part_polygons(xy, rings, _is_lonlat(inp))
     a_m2, p_m, a_pl, p_pl = measures(xy, rings, inp.crs)
     # Moved vertices valid in the working plane: check them in the source CRS
     # too unless that is the working plane.
@@ -902,12 +902,14 @@ def _outline_rows(inp, grp, mu_in, r, planar, explode, carto=None):
             rec.update(area=float(a_pl.sum()), perim=float(p_pl.sum()))
         if ranges:
             rec.update(_ranges(inp, grp, range_records(len(grp.xy), r), carto))
-        return [rec], [multipolygon(parts, check=check or moved)]
+        return [rec], [outline_multipolygon(xy, rings, _is_lonlat(inp), check or moved)]
+    parts = part_polygons(xy, rings, _is_lonlat(inp))
+    n_holes = rings.n_holes()
     records, geoms = [], []
     counts = np.bincount(r.labels[r.labels >= 0], minlength=r.n_parts)
     for pid, geom in enumerate(parts):
         rec = dict(base, n_points=int(counts[pid]), n_parts=1,
-                   n_holes=len(r.rings[pid]) - 1, area_m2=a_m2[pid],
+                   n_holes=int(n_holes[pid]), area_m2=a_m2[pid],
                    perim_m=p_m[pid], status=status_ok, **tail)
         rec[schema.PART_ID] = pid
         if planar:

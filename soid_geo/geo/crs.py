@@ -52,6 +52,8 @@ __all__ = [
     "shape_distortion",
     "looks_like_lonlat",
     "LONLAT_NULL_BOX",
+    "flat_geodesic_area_perimeter",
+    "flat_planar_area_perimeter",
     "geodesic_area_perimeter",
     "planar_area_perimeter",
     "ring_measures",
@@ -416,19 +418,27 @@ def ring_measures(rings, lonlat, geod):
         around a pole gets the area of the cap on its left, so summing the
         signed areas of a part's rings is right in every case.
     """
-    area = np.empty(len(rings))
-    perim = np.empty(len(rings))
     if not len(rings):
-        return area, perim
-    # All vertices gathered at once, longitudes and latitudes contiguous; then
-    # one C call per ring on its slices.  pyproj's public method copies its
-    # inputs through Python-level buffer checks first (80 % of the time at
-    # 40k rings); its C kernel is called directly where present, with
-    # arrays of the kind it is given after those checks (same numbers).
+        return np.empty(0), np.empty(0)
     length = np.fromiter((len(r) for r in rings), dtype=np.int64, count=len(rings))
-    flat = np.concatenate(rings)
-    lon = np.ascontiguousarray(lonlat[flat, 0], dtype=np.float64)
-    lat = np.ascontiguousarray(lonlat[flat, 1], dtype=np.float64)
+    return _flat_ring_measures(np.asarray(lonlat, dtype=float)[np.concatenate(rings)], length,
+                               geod)
+
+
+def _flat_ring_measures(ll, length, geod):
+    """:func:`ring_measures` of rings given flat: their vertices' lon/lat, ring after ring."""
+    area = np.empty(len(length))
+    perim = np.empty(len(length))
+    if not len(length):
+        return area, perim
+    # Longitudes and latitudes contiguous; then one C call per ring on its
+    # slices.  pyproj's public method copies its inputs through Python-level
+    # buffer checks first (80 % of the time at 40k rings); its C kernel is
+    # called directly where present, with arrays of the kind it is given after
+    # those checks (same numbers).  The kernel's geodesic arithmetic is now
+    # the cost (one call on all vertices at once takes as long).
+    lon = np.ascontiguousarray(ll[:, 0], dtype=np.float64)
+    lat = np.ascontiguousarray(ll[:, 1], dtype=np.float64)
     ends = np.cumsum(length).tolist()
     kernel = getattr(geod, "_polygon_area_perimeter", None)
     if kernel is None:  # pragma: no cover - older or newer pyproj
@@ -438,6 +448,32 @@ def ring_measures(rings, lonlat, geod):
         area[i], perim[i] = kernel(lon[start:end], lat[start:end], radians=False)
         start = end
     return area, perim
+
+
+def flat_geodesic_area_perimeter(vertices, length, part, n_parts, xy, crs):
+    """:func:`geodesic_area_perimeter` of rings given flat (as ``Reconstruction.ring_arrays``).
+
+    Only the rings' vertices are taken to lon/lat (the transform is per point:
+    the same numbers as transforming the whole layer).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> sq = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+    >>> a, p = flat_geodesic_area_perimeter(np.arange(4), np.array([4]), np.array([0]), 1,
+    ...                                     sq, "EPSG:4326")
+    >>> print(round(a[0] / 1e9, 2), round(p[0] / 1e3))
+    12.31 444
+    """
+    if not len(length):
+        return np.zeros(n_parts), np.zeros(n_parts)
+    crs = as_crs(crs)
+    xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+    ll = to_lonlat(xy[np.asarray(vertices)], crs)
+    geod = (crs.geodetic_crs or _WGS84).get_geod()
+    a, p = _flat_ring_measures(ll, np.asarray(length, dtype=np.int64), geod)
+    return (np.bincount(part, weights=a, minlength=n_parts),
+            np.bincount(part, weights=p, minlength=n_parts))
 
 
 def geodesic_area_perimeter(parts, xy, crs):
@@ -467,18 +503,12 @@ def geodesic_area_perimeter(parts, xy, crs):
     >>> print(round(a[0] / 1e9, 2), round(p[0] / 1e3))
     12.31 444
     """
-    crs = as_crs(crs)
-    lonlat = to_lonlat(xy, crs)
-    geod = (crs.geodetic_crs or _WGS84).get_geod()
     flat = [ring for part in parts for ring in part]
     if not flat:
         return np.zeros(0), np.zeros(0)
-    a, p = ring_measures(flat, lonlat, geod)
     owner = np.repeat(np.arange(len(parts)), [len(part) for part in parts])
-    return (
-        np.bincount(owner, weights=a, minlength=len(parts)),
-        np.bincount(owner, weights=p, minlength=len(parts)),
-    )
+    length = np.fromiter((len(r) for r in flat), dtype=np.int64, count=len(flat))
+    return flat_geodesic_area_perimeter(np.concatenate(flat), length, owner, len(parts), xy, crs)
 
 
 def planar_area_perimeter(parts, xy):
@@ -491,13 +521,38 @@ def planar_area_perimeter(parts, xy):
     >>> planar_area_perimeter([[np.arange(4)]], sq)
     (array([4.]), array([8.]))
     """
-    xy = np.asarray(xy, dtype=float).reshape(-1, 2)
     flat = [ring for part in parts for ring in part]
     if not flat:
         return np.zeros(0), np.zeros(0)
-    owner_ring = np.repeat(np.arange(len(flat)), [len(r) for r in flat])
-    idx = np.concatenate(flat)
-    nxt = np.concatenate([np.roll(r, -1) for r in flat])
+    owner = np.repeat(np.arange(len(parts)), [len(part) for part in parts])
+    length = np.fromiter((len(r) for r in flat), dtype=np.int64, count=len(flat))
+    return flat_planar_area_perimeter(np.concatenate(flat), length, owner, len(parts), xy)
+
+
+def flat_planar_area_perimeter(vertices, length, part, n_parts, xy):
+    """:func:`planar_area_perimeter` of rings given flat (as ``Reconstruction.ring_arrays``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> sq = np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 2.0], [0.0, 2.0]])
+    >>> flat_planar_area_perimeter(np.arange(4), np.array([4]), np.array([0]), 1, sq)
+    (array([4.]), array([8.]))
+    """
+    xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+    length = np.asarray(length, dtype=np.int64)
+    if not len(length):
+        return np.zeros(n_parts), np.zeros(n_parts)
+    owner_ring = np.repeat(np.arange(len(length)), length)
+    idx = np.asarray(vertices)
+    # each vertex's successor on its own ring (np.roll of each ring, all at once)
+    pos = np.arange(len(idx))
+    start = np.repeat(np.cumsum(length) - length, length)
+    nxt_pos = pos + 1
+    last = nxt_pos == start + np.repeat(length, length)
+    nxt_pos[last] = start[last]
+    nxt = idx[nxt_pos]
+    n_rings = len(length)
     # Scaled to unit size by a power of two (exact), so products neither
     # overflow nor underflow at any magnitude (1e-310 or 1e300); the area is
     # scaled back exactly, inf only where it exceeds the float range.
@@ -507,14 +562,12 @@ def planar_area_perimeter(parts, xy):
     c = z[idx].mean(axis=0)
     p, q = z[idx] - c, z[nxt] - c
     cross = p[:, 0] * q[:, 1] - p[:, 1] * q[:, 0]
-    length = np.hypot(*(q - p).T)
+    edge = np.hypot(*(q - p).T)
     with np.errstate(over="ignore"):
-        ring_area = np.ldexp(0.5 * np.bincount(owner_ring, weights=cross, minlength=len(flat)),
+        ring_area = np.ldexp(0.5 * np.bincount(owner_ring, weights=cross, minlength=n_rings),
                              2 * exp)
-        ring_perim = np.ldexp(np.bincount(owner_ring, weights=length, minlength=len(flat)),
-                              exp)
-    owner = np.repeat(np.arange(len(parts)), [len(part) for part in parts])
+        ring_perim = np.ldexp(np.bincount(owner_ring, weights=edge, minlength=n_rings), exp)
     return (
-        np.bincount(owner, weights=ring_area, minlength=len(parts)),
-        np.bincount(owner, weights=ring_perim, minlength=len(parts)),
+        np.bincount(part, weights=ring_area, minlength=n_parts),
+        np.bincount(part, weights=ring_perim, minlength=n_parts),
     )
