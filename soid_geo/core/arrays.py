@@ -2,7 +2,7 @@
 
 import numpy as np
 
-__all__ = ["abs_max", "column_bounds"]
+__all__ = ["abs_max", "column_bounds", "thread_count"]
 
 
 def abs_max(a):
@@ -62,6 +62,17 @@ def _workers():
     except (AttributeError, OSError):  # pragma: no cover - not Linux
         cores = os.cpu_count() or 1
     return max(1, min(4, cores))
+
+
+def thread_count():
+    """Threads for a large pass, as the core's own passes use (``SOID_GEO_THREADS``, cores, 4).
+
+    Examples
+    --------
+    >>> thread_count() >= 1
+    True
+    """
+    return _workers()
 
 
 def run_blocks(fn, m, block, *, local=None):

@@ -39,6 +39,7 @@ from typing import Optional
 import numpy as np
 import pyproj
 
+from ..core.arrays import thread_count
 from ..core.errors import CRSError, ExtentError
 from ..core.messages import render_template
 from ..core.projection import conformal_frame
@@ -425,6 +426,10 @@ def ring_measures(rings, lonlat, geod):
                                geod)
 
 
+#: Below this many vertices the geodesic measures run in the calling thread.
+_PARALLEL_MIN_VERTICES = 1 << 17
+
+
 def _flat_ring_measures(ll, length, geod):
     """:func:`ring_measures` of rings given flat: their vertices' lon/lat, ring after ring."""
     area = np.empty(len(length))
@@ -439,14 +444,30 @@ def _flat_ring_measures(ll, length, geod):
     # the cost (one call on all vertices at once takes as long).
     lon = np.ascontiguousarray(ll[:, 0], dtype=np.float64)
     lat = np.ascontiguousarray(ll[:, 1], dtype=np.float64)
-    ends = np.cumsum(length).tolist()
+    ends = np.cumsum(length)
     kernel = getattr(geod, "_polygon_area_perimeter", None)
     if kernel is None:  # pragma: no cover - older or newer pyproj
         kernel = geod.polygon_area_perimeter
-    start = 0
-    for i, end in enumerate(ends):  # one C call per ring, not per vertex
-        area[i], perim[i] = kernel(lon[start:end], lat[start:end], radians=False)
-        start = end
+
+    def rings(first, last):  # one C call per ring, not per vertex
+        start = int(ends[first - 1]) if first else 0
+        for i, end in enumerate(ends[first:last].tolist(), first):
+            area[i], perim[i] = kernel(lon[start:end], lat[start:end], radians=False)
+            start = end
+
+    # The kernel releases the GIL: on many vertices, blocks of rings (equal
+    # in vertices) run in threads; each ring is measured alone, so the
+    # numbers do not depend on the threads.
+    workers = thread_count() if len(lon) >= _PARALLEL_MIN_VERTICES else 1
+    if workers == 1:
+        rings(0, len(length))
+        return area, perim
+    from concurrent.futures import ThreadPoolExecutor
+
+    cut = np.searchsorted(ends, np.linspace(0, len(lon), 2 * workers + 1)[1:-1]).tolist()
+    bounds = list(zip([0] + cut, cut + [len(length)]))
+    with ThreadPoolExecutor(workers) as pool:
+        list(pool.map(lambda b: rings(*b), bounds))
     return area, perim
 
 

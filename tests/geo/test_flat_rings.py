@@ -114,3 +114,21 @@ def test_flat_rings_round_trip():
     assert np.array_equal(g.length, f.length) and g.n_parts == f.n_parts
     assert frames.FlatRings.of([]).n_parts == 0
     assert frames.part_polygons(grp_xy(LAYERS["projected"]), [], False) == []
+
+
+def test_geodesic_measures_in_threads_are_the_same(monkeypatch):
+    from soid_geo.geo import crs as crs_mod
+
+    gdf = LAYERS["lonlat"]
+    layer = gdf.soid.prepare()
+    layer.outline(mu=1.3)
+    grp = layer._inp.groups[0]
+    f = frames.FlatRings.of(grp.reconstruct(1.3, 0.0, 0.0))
+    one = crs_mod.flat_geodesic_area_perimeter(f.vertices, f.length, f.part, f.n_parts,
+                                               grp.xy, gdf.crs)
+    monkeypatch.setattr(crs_mod, "_PARALLEL_MIN_VERTICES", 0)
+    monkeypatch.setenv("SOID_GEO_THREADS", "3")  # blocks of rings in 3 threads
+    threaded = crs_mod.flat_geodesic_area_perimeter(f.vertices, f.length, f.part, f.n_parts,
+                                                    grp.xy, gdf.crs)
+    assert one[0].tolist() == threaded[0].tolist() and one[1].tolist() == threaded[1].tolist()
+    assert np.all(one[0] > 0)
