@@ -311,7 +311,7 @@ def auto_no_edge(xy):
 
     d = soid_geo.Diagram(xy)
     n = d._full.cx.n
-    d._edge = (np.zeros(n), np.zeros(n, dtype=np.complex128))  # no gain anywhere
+    d._edge = [np.zeros(n), np.zeros(n, dtype=np.complex128)]  # no gain anywhere
     r = d.reconstruct("auto")
     return r.geometry, {"mu": float(r.mu), "mu_rule": r.mu_rule}
 

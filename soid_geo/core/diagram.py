@@ -861,13 +861,14 @@ class Diagram:
             self._robust = {}
         if exclude not in self._robust:
             full = self._full
+            knn = None
+            if self._edge is None:  # one neighbour query for the edges and the scale
+                *self._edge, knn = edge_correction(full.cx)
             if self._scale is None:
-                self._scale = robust_scale(full.cx)
+                self._scale = robust_scale(full.cx, knn=knn)
             scale, gross = self._scale
             if not exclude or not gross.any():
                 gross = None
-            if self._edge is None:
-                self._edge = edge_correction(full.cx)
             cx = rescaled(full.cx, scale, gross, self._edge)
             iv = full.input_vertex
             if gross is not None:

@@ -176,12 +176,14 @@ def _undirected(cx):
     return cx.he_org[und], dst.ravel()[und]
 
 
-def robust_scale(cx, k=AUTO_K, cap=AUTO_CAP, gross=AUTO_GROSS):
+def robust_scale(cx, k=AUTO_K, cap=AUTO_CAP, gross=AUTO_GROSS, knn=None):
     """The k-th-neighbour scale of the complex's points, capped, and the gross outliers.
 
-    Returns ``(scale, outlier)``: (n,) float and (n,) bool.
+    ``knn``: the points' k-th-neighbour distances if already known
+    (:func:`edge_correction` gives them from its own query).  Returns
+    ``(scale, outlier)``: (n,) float and (n,) bool.
     """
-    s = knn_radius(cx.xy, k)
+    s = knn_radius(cx.xy, k) if knn is None else knn
     o, d = _undirected(cx)
     ls = np.log(s)
     tot = np.bincount(o, ls[d], cx.n) + np.bincount(d, ls[o], cx.n)
@@ -195,7 +197,7 @@ def robust_scale(cx, k=AUTO_K, cap=AUTO_CAP, gross=AUTO_GROSS):
     return scale, outlier
 
 
-def edge_correction(cx, k=AUTO_EDGE_K):
+def edge_correction(cx, k=AUTO_EDGE_K, knn=AUTO_K):
     """How much each point's scale is inflated towards the empty side of a part's edge.
 
     At a part's edge half of a point's neighbourhood is empty, so its
@@ -212,16 +214,17 @@ def edge_correction(cx, k=AUTO_EDGE_K):
     the point's own fade (an isolated point next to a part's edge does not
     take its neighbours' correction).
 
-    Returns ``(g, u)``: ``g`` (n,) float, the correction minus 1 (0 inside),
-    and ``u`` (n,) complex, the unit vector from the point towards its empty
-    side (0 where the neighbours' centroid is the point).  Both are ratios
-    and directions: invariant under translation, rotation and scale.
+    Returns ``(g, u, s)``: ``g`` (n,) float, the correction minus 1 (0
+    inside), ``u`` (n,) complex, the unit vector from the point towards its
+    empty side (0 where the neighbours' centroid is the point), both ratios
+    and directions (invariant under translation, rotation and scale), and
+    ``s``, :func:`knn_radius` ``(cx.xy, knn)`` from the same query.
 
     Examples
     --------
     >>> g = np.mgrid[0:20, 0:20].reshape(2, -1).T.astype(float)
     >>> from soid_geo.core.complex import SoidComplex
-    >>> gain, u = edge_correction(SoidComplex(g))
+    >>> gain, u, s = edge_correction(SoidComplex(g))
     >>> bool(gain[210] == 0), bool(gain[10] > 0.2), complex(np.round(u[10], 6))
     (True, True, (-1+0j))
     """
@@ -229,18 +232,22 @@ def edge_correction(cx, k=AUTO_EDGE_K):
 
     n = cx.n
     k = int(min(k, n - 1))
+    kr = int(min(knn, k))
     xy = cx.xy
+    z = np.ascontiguousarray(xy, dtype=np.float64).view(np.complex128).ravel()
     tree = cKDTree(xy, balanced_tree=False, compact_nodes=False)
-    off = np.empty(n)
+    off, kth = np.empty(n), np.empty(n)
     u = np.empty(n, dtype=np.complex128)
 
-    def block(f, _, __):  # points in blocks: the (b, k) neighbours stay small
+    def block(f, _, __):  # points in blocks, on all cores: the (b, k) neighbours stay small
         d, i = tree.query(xy[f], k + 1, workers=1)
-        c = xy[i[:, 1:]].mean(axis=1) - xy[f]
-        nc = distance(c[:, 0], c[:, 1])
+        # x and y in one gather (complex), several times faster than a (b, k, 2) mean
+        c = np.add.reduce(z[i[:, 1:]], axis=1) / k - z[f]
+        nc = np.abs(c)
         with np.errstate(invalid="ignore", divide="ignore"):
             off[f] = nc / d[:, k]
-            u[f] = np.where(nc > 0, -(c[:, 0] + 1j * c[:, 1]) / nc, 0)
+            u[f] = np.where(nc > 0, -c / nc, 0)
+        kth[f] = d[:, kr]
 
     run_blocks(block, n, _BLOCK)
     off[~np.isfinite(off)] = 0.0
@@ -251,7 +258,7 @@ def edge_correction(cx, k=AUTO_EDGE_K):
     cnt = np.bincount(o, minlength=n) + np.bincount(d, minlength=n) + 1
     gain = np.expm1((np.bincount(o, lf[d], n) + np.bincount(d, lf[o], n) + lf) / cnt)
     gain *= fade  # not from its neighbours either: an isolated point's scale stays whole
-    return gain, u
+    return gain, u, kth
 
 
 def rescaled(cx, scale, excluded, edge=None):

@@ -61,12 +61,13 @@ def test_strips_a_long_narrow_gap_apart_are_two_parts():
 
 
 def test_edge_correction_at_a_parts_edge_not_inside_nor_for_an_isolated_point():
-    from soid_geo.core.robust import AUTO_EDGE_MAX, edge_correction
+    from soid_geo.core.robust import AUTO_EDGE_MAX, edge_correction, knn_radius
 
     rng = np.random.default_rng(0)
     pts = np.vstack([rng.uniform(0, 40, (1600, 2)), [[60.0, 20.0]], [[43.0, 20.0]]])
     d = Diagram(pts)
-    gain, u = edge_correction(d._full.cx)
+    gain, u, kth = edge_correction(d._full.cx)
+    assert np.array_equal(kth, knn_radius(d._full.cx.xy))  # the scale from the same query
     xy = pts[d._full.vertex_input]
     dist = np.abs(xy - 20).max(axis=1)
     inside, edge = dist < 15, (dist > 19.5) & (dist <= 20)
