@@ -855,9 +855,8 @@ def _route(q, box, grid):
     each side) misses the box has no answer there; a half-plane query (the
     points strictly right of a hull edge) none where the box, grown by a cell,
     lies on the edge's closed left side.  Dropping these is exact: the answers
-    of the other partitions are the ones the proofs read.  Sending every query
-    everywhere made every partition with one hull-edge query ask all the others
-    (40 partitions at 10M: most of the repairs' time).
+    of the other partitions are the ones the proofs read.  (Before, one
+    hull-edge query sent all of a partition's queries to every partition.)
     """
     s, (ox, oy) = grid.size, grid.origin
     bx0, by0, bx1, by1 = box
