@@ -60,6 +60,10 @@ def main():
             with sync_playwright() as p:
                 b = p.chromium.launch(executable_path=CHROMIUM, args=FLAGS + [LOOPBACK_ONLY])
                 page = b.new_page(viewport={"width": 1300, "height": 980})
+                console = []  # the page's errors, said when the counts never come
+                page.on("console", lambda m: console.append(m.text) if m.type in (
+                    "error", "warning") else None)
+                page.on("pageerror", lambda e: console.append(f"pageerror: {e}"))
                 page.goto(url)
                 t = run_first_cell(page, timeout=900_000)
                 page.wait_for_function(DRAWN, timeout=1000)  # drawn, or say it was not
@@ -77,9 +81,11 @@ def main():
                 except PlaywrightTimeout:  # said, not hidden: the counts never came
                     row["counts_caught_up_s"] = None
                     row["counts_shown"] = page.locator(".soid-counts").inner_text()
+                    row["cell_output"] = page.locator(".jp-OutputArea").first.inner_text()[-2000:]
+                    row["console"] = console[-20:]
                 try:
                     page.wait_for_function("window.soidExplorers[0].hasSpectrum()",
-                                           timeout=300_000)
+                                           timeout=300_000 if row["counts_caught_up_s"] else 30_000)
                     row["spectrum_after_map_s"] = time.perf_counter() - drawn
                 except PlaywrightTimeout:
                     row["spectrum_after_map_s"] = None

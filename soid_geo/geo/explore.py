@@ -558,7 +558,14 @@ class Explorer:
         if value is not None and value > 0 and value != self._mu:
             self.mu = float(value)
 
-    def _on_widget_msg(self, _widget, content, _buffers):
+    def _on_widget_msg(self, widget, content, _buffers):
+        if isinstance(content, dict) and content.get("want") == "arrays":
+            # a view of the widget asks for the diagram's arrays (explore.js, ARRAYS)
+            _, buffers = self.payload()
+            names = list(buffers)
+            widget.send({"arrays": names},
+                        buffers=[np.ascontiguousarray(buffers[k]).tobytes() for k in names])
+            return
         what = content.get("jump") if isinstance(content, dict) else None
         if what == "next":
             self.next_change()
@@ -653,21 +660,17 @@ def _make_widget(explorer):
 
         _esm = JS_PATH
         spec = t.Dict().tag(sync=True)
-        xy = t.Bytes().tag(sync=True)
-        tri = t.Bytes().tag(sync=True)
-        face_rank = t.Bytes().tag(sync=True)
-        across = t.Bytes().tag(sync=True)
-        thresholds = t.Bytes().tag(sync=True)
+        # the diagram's arrays are sent to each view that asks (explore.js,
+        # ARRAYS), never in the synced state: see _on_widget_msg
         mu = t.Float(1.0).tag(sync=True)
         mu_range = t.List([0.5, 2.0]).tag(sync=True)
         counts = t.Dict().tag(sync=True)
         spectrum = t.Dict(allow_none=True, default_value=None).tag(sync=True)
 
-    spec, buffers = explorer.payload()
+    spec, _ = explorer.payload()
     w = ExploreWidget(
         spec=spec, mu=float(explorer.mu), mu_range=list(explorer.mu_range()),
         counts=explorer._counts_state(),
-        **{k: np.ascontiguousarray(v).tobytes() for k, v in buffers.items()},
     )
     if explorer._spectrum is not None:
         w.spectrum = explorer._spectrum
@@ -683,8 +686,8 @@ def _on_kernel_thread(fn, *args):
 
     A widget is not thread-safe: a trait set from another thread while the
     kernel is inside ``hold_sync`` (a slider move being answered) can change
-    the set of states to send as it is sent, and the counts are then never
-    sent.  The kernel's IOLoop runs the call between two messages instead.
+    the set of states to send while it is being sent.  The kernel's IOLoop
+    runs the call between two messages instead.
     """
     loop = None
     try:

@@ -145,6 +145,9 @@ def test_widget_state_drives_the_core(quartic):
     pytest.importorskip("anywidget")
     ex = quartic.soid.explore(mu=1.0)
     w = ex.widget
+    # the diagram's arrays are not in the synced state (a view asks for them:
+    # test_explore_browser's notebooks), so the model initialises at once
+    assert not {"xy", "tri", "face_rank", "across", "thresholds"} & set(w.get_state())
     d = diagram_of(quartic)
     diagram = ex.groups[0].diagram
     w.mu = 0.9  # what a slider move in the browser does to the synced state

@@ -590,12 +590,39 @@ function el(tag, attrs = {}, ...kids) {
   return e;
 }
 
+// The diagram's arrays (tens of MB at a million points) are not in the notebook
+// widget's state: anywidget gives a model 2 s to initialise, and a state that
+// big, arriving on a busy machine, can take longer; the model then drops every
+// later message (slider counts, spectrum) without a word.  The view asks the
+// kernel for them once it exists.  The saved page has them in its model.
+const ARRAYS = ["xy", "tri", "face_rank", "across", "thresholds"];
+
 function render({ model, el: root }) {
+  const size = (v) => (v == null ? 0 : (v.byteLength !== undefined ? v.byteLength : 0));
+  if (model.local || ARRAYS.every((k) => size(model.get(k)) > 0)) {
+    return build(model, root, (k) => model.get(k));
+  }
+  const wait = el("div", { class: "soid-wait", text: "soid: receiving the diagram from the kernel…" });
+  root.append(wait);
+  let cleanup = null;
+  const onMsg = (msg, buffers) => {
+    if (!msg || !Array.isArray(msg.arrays)) return;
+    model.off("msg:custom", onMsg);
+    wait.remove();
+    const got = Object.fromEntries(msg.arrays.map((k, i) => [k, buffers[i]]));
+    cleanup = build(model, root, (k) => got[k]);
+  };
+  model.on("msg:custom", onMsg);
+  model.send({ want: "arrays" });
+  return () => { model.off("msg:custom", onMsg); if (cleanup) cleanup(); };
+}
+
+function build(model, root, array) {
   const spec = model.get("spec");
   if (!document.getElementById("soid-x-css")) {
     document.head.append(el("style", { id: "soid-x-css", text: CSS }));
   }
-  const thresholds = typed(model.get("thresholds"), Float64Array);
+  const thresholds = typed(array("thresholds"), Float64Array);
   const STEPS = 1000;
   let range = model.get("mu_range");
   const lmu = (p) => Math.exp(Math.log(range[0]) + (p / STEPS) * (Math.log(range[1]) - Math.log(range[0])));
@@ -635,10 +662,10 @@ function render({ model, el: root }) {
 
   // geometry: each edge once with the ranks of its two faces, sorted by the
   // lower one (the boundary at rank r lies in a prefix)
-  const xy = typed(model.get("xy"), Float32Array);
-  const tri = typed(model.get("tri"), Uint32Array);
-  const rank = typed(model.get("face_rank"), Uint32Array);
-  const across = typed(model.get("across"), Int32Array);
+  const xy = typed(array("xy"), Float32Array);
+  const tri = typed(array("tri"), Uint32Array);
+  const rank = typed(array("face_rank"), Uint32Array);
+  const across = typed(array("across"), Int32Array);
   const m = rank.length;
   let ne = 0;
   for (let f = 0; f < m; f++) {
