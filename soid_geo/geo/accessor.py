@@ -184,6 +184,19 @@ class _Group:
     built: bool = False             # diagram (or error) decided
     recon: OrderedDict = field(default_factory=OrderedDict, repr=False)
     lock: object = field(default_factory=threading.Lock, repr=False)
+    lonlat: Optional[np.ndarray] = field(default=None, repr=False)  # of xy, on first measure
+
+    def source_lonlat(self, crs):
+        """``xy`` in lon/lat on the datum of ``crs``, transformed once per group.
+
+        Each new mu measures its rings' vertices: gathered from here, not
+        transformed again (the transform is per point: the same numbers).
+        """
+        if self.lonlat is None:
+            from .crs import to_lonlat
+
+            self.lonlat = to_lonlat(self.xy, crs)
+        return self.lonlat
 
     def build(self, snap, outlier_factor):
         """The group's Diagram, built on first use; None (and ``error``) if there is none."""
@@ -890,7 +903,8 @@ def _outline_rows(inp, grp, mu_in, r, planar, explode, carto=None):
             rec[schema.PART_ID] = -1
         return [rec], [MultiPolygon() if not explode else shapely.Polygon()]
     rings, xy, moved = _cartographic(grp, r, carto)
-    a_m2, p_m, a_pl, p_pl = measures(xy, rings, inp.crs)
+    ll = grp.source_lonlat(inp.crs) if inp.crs is not None and not moved else None
+    a_m2, p_m, a_pl, p_pl = measures(xy, rings, inp.crs, lonlat=ll)
     # Moved vertices valid in the working plane: check them in the source CRS
     # too unless that is the working plane.
     check = not _same_plane(grp)

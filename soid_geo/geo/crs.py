@@ -471,11 +471,12 @@ def _flat_ring_measures(ll, length, geod):
     return area, perim
 
 
-def flat_geodesic_area_perimeter(vertices, length, part, n_parts, xy, crs):
+def flat_geodesic_area_perimeter(vertices, length, part, n_parts, xy, crs, lonlat=None):
     """:func:`geodesic_area_perimeter` of rings given flat (as ``Reconstruction.ring_arrays``).
 
     Only the rings' vertices are taken to lon/lat (the transform is per point:
-    the same numbers as transforming the whole layer).
+    the same numbers as transforming the whole layer), or gathered from
+    ``lonlat`` (``to_lonlat(xy, crs)``) when the caller keeps it.
 
     Examples
     --------
@@ -489,8 +490,10 @@ def flat_geodesic_area_perimeter(vertices, length, part, n_parts, xy, crs):
     if not len(length):
         return np.zeros(n_parts), np.zeros(n_parts)
     crs = as_crs(crs)
-    xy = np.asarray(xy, dtype=float).reshape(-1, 2)
-    ll = to_lonlat(xy[np.asarray(vertices)], crs)
+    if lonlat is not None:
+        ll = np.asarray(lonlat, dtype=float)[np.asarray(vertices)]
+    else:
+        ll = to_lonlat(np.asarray(xy, dtype=float).reshape(-1, 2)[np.asarray(vertices)], crs)
     geod = (crs.geodetic_crs or _WGS84).get_geod()
     a, p = _flat_ring_measures(ll, np.asarray(length, dtype=np.int64), geod)
     return (np.bincount(part, weights=a, minlength=n_parts),

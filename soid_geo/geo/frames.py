@@ -281,16 +281,18 @@ def multipolygon(parts: list, check: bool = True):
     return repair(geom) if check else geom
 
 
-def measures(xy: np.ndarray, rings, crs) -> tuple:
+def measures(xy: np.ndarray, rings, crs, lonlat: Optional[np.ndarray] = None) -> tuple:
     """Per part ``(area_m2, perim_m, area, perim)``: geodesic, or planar without a CRS.
 
-    ``rings``: per part ``[shell, hole, ...]``, or :class:`FlatRings`.
+    ``rings``: per part ``[shell, hole, ...]``, or :class:`FlatRings`;
+    ``lonlat``: ``xy`` already in lon/lat (``to_lonlat(xy, crs)``), if known.
     """
     f = rings if isinstance(rings, FlatRings) else FlatRings.of(rings)
     if crs is None:
         a, p = flat_planar_area_perimeter(f.vertices, f.length, f.part, f.n_parts, xy)
         return np.full(f.n_parts, np.nan), np.full(f.n_parts, np.nan), a, p
-    a, p = flat_geodesic_area_perimeter(f.vertices, f.length, f.part, f.n_parts, xy, crs)
+    a, p = flat_geodesic_area_perimeter(f.vertices, f.length, f.part, f.n_parts, xy, crs,
+                                        lonlat=lonlat)
     return a, p, None, None
 
 
