@@ -83,9 +83,10 @@ def main():
                     row["counts_shown"] = page.locator(".soid-counts").inner_text()
                     row["cell_output"] = page.locator(".jp-OutputArea").first.inner_text()[-2000:]
                     row["console"] = console[-20:]
+                wait = 300_000 if row["counts_caught_up_s"] else 30_000  # dead: say so soon
                 try:
                     page.wait_for_function("window.soidExplorers[0].hasSpectrum()",
-                                           timeout=300_000 if row["counts_caught_up_s"] else 30_000)
+                                           timeout=wait)
                     row["spectrum_after_map_s"] = time.perf_counter() - drawn
                 except PlaywrightTimeout:
                     row["spectrum_after_map_s"] = None
