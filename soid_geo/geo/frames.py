@@ -204,7 +204,8 @@ class FlatRings:
     def of(cls, rings) -> FlatRings:
         """From ``r.rings`` (per part ``[shell, hole, ...]``) or a reconstruction."""
         if hasattr(rings, "ring_arrays"):
-            return cls(*rings.ring_arrays, rings.n_parts)
+            vertices, length, part = rings.ring_arrays
+            return cls(vertices, length, part, rings.n_parts)
         v, length, part = flatten_rings(rings)
         if v is None:
             return cls(np.zeros(0), np.zeros(0), np.zeros(0), len(rings))
