@@ -390,5 +390,12 @@ def test_notebook_in_jupyterlab_and_notebook7(quartic, jupyter, local_browser):
             page.locator(".soid-prev").click()
             prev = ev.prev_change(start)
             page.wait_for_function(f"window.soidExplorers[0].mu === {prev!r}", timeout=20_000)
+            # the cell run again: its old view is gone from the live explorers
+            page.evaluate("window.__old = window.soidExplorers[0]")
+            page.locator(".jp-Cell .jp-InputArea-editor").first.click()
+            page.keyboard.press("Shift+Enter")
+            page.wait_for_function("window.soidExplorers.length === 1 && window.soidExplorers[0]"
+                                   " !== window.__old && window.soidExplorers[0].drawn()",
+                                   timeout=90_000)
         assert errors == [], (app, errors)
         page.close()

@@ -840,6 +840,8 @@ function build(model, root, array) {
     model.off("change:mu", onMu); model.off("change:counts", onCounts);
     model.off("change:spectrum", onSpectrum); model.off("change:mu_range", onRange);
     ro.disconnect();
+    // a view gone (its cell run again, its output cleared) leaves the list of live ones
+    window.soidExplorers = (window.soidExplorers || []).filter((a) => a !== api);
   };
 }
 
