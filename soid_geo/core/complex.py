@@ -325,21 +325,8 @@ class SoidComplex:
         when the first of its (at most two) faces enters.  Returns arrays
         ``(start, end)`` over undirected edges, empty intervals removed.
         """
-        z = self._scaled_points()
-        fmu = np.append(self.face_mu, np.inf)  # [-1]: no face beyond the hull
-        starts, ends = [], []
-        for f, h in _blocks(self.m):  # by blocks: no 3m-long index arrays
-            em = self._face_edge_mu(z, f)
-            tw = self.twin[h].reshape(-1, 3)
-            # Each undirected edge once: on the hull, or from its lower half-edge.
-            once = (tw < 0) | (np.arange(h.start, h.stop).reshape(-1, 3) < tw)
-            end = np.minimum(self.face_mu[f][:, None], fmu[np.where(tw >= 0, tw // 3, -1)])
-            sel = once & (end > em)
-            starts.append(em[sel])
-            ends.append(end[sel])
-        if not starts:
-            return np.zeros(0), np.zeros(0)
-        return np.concatenate(starts), np.concatenate(ends)
+        start, end, _ = self._free_edges()
+        return start, end
 
     def free_edge_table(self):
         """Edges that are free on some interval of mu, sorted by its start (computed once).
@@ -352,23 +339,30 @@ class SoidComplex:
         """
         table = self.__dict__.get("_free_table")
         if table is None:
-            z = self._scaled_points()
-            fmu = np.append(self.face_mu, np.inf)  # [-1]: no face beyond the hull
-            starts, ends, hs = [], [], []
-            for f, h in _blocks(self.m):
-                em = self._face_edge_mu(z, f)
-                tw = self.twin[h].reshape(-1, 3)
-                he = np.arange(h.start, h.stop).reshape(-1, 3)
-                once = (tw < 0) | (he < tw)
-                end = np.minimum(self.face_mu[f][:, None], fmu[np.where(tw >= 0, tw // 3, -1)])
-                sel = once & (end > em)
-                starts.append(em[sel])
-                ends.append(end[sel])
-                hs.append(he[sel])
-            start, end, he = (np.concatenate(v) for v in (starts, ends, hs))
+            start, end, he = self._free_edges()
             order = np.argsort(start, kind="stable")
             table = self._free_table = (start[order], end[order], he[order])
         return table
+
+    def _free_edges(self):
+        """``(start, end, h)`` of every edge free on a non-empty interval, in half-edge order."""
+        z = self._scaled_points()
+        fmu = np.append(self.face_mu, np.inf)  # [-1]: no face beyond the hull
+        starts, ends, hs = [], [], []
+        for f, h in _blocks(self.m):  # by blocks: no 3m-long index arrays
+            em = self._face_edge_mu(z, f)
+            tw = self.twin[h].reshape(-1, 3)
+            he = np.arange(h.start, h.stop).reshape(-1, 3)
+            # Each undirected edge once: on the hull, or from its lower half-edge.
+            once = (tw < 0) | (he < tw)
+            end = np.minimum(self.face_mu[f][:, None], fmu[np.where(tw >= 0, tw // 3, -1)])
+            sel = once & (end > em)
+            starts.append(em[sel])
+            ends.append(end[sel])
+            hs.append(he[sel])
+        if not starts:
+            return np.zeros(0), np.zeros(0), np.zeros(0, dtype=np.int64)
+        return np.concatenate(starts), np.concatenate(ends), np.concatenate(hs)
 
     def nonmanifold_intervals(self, mu_min=None, *, with_fans=False):
         """Intervals ``[start, end)`` of mu on which a vertex is non-manifold.
