@@ -2,7 +2,7 @@
 
 import numpy as np
 
-__all__ = ["abs_max", "column_bounds", "thread_count"]
+__all__ = ["abs_max", "column_bounds", "ring_successors", "thread_count"]
 
 
 def abs_max(a):
@@ -38,6 +38,26 @@ def column_bounds(a):
     lo = np.array([a[:, j].min() for j in range(a.shape[1])], dtype=a.dtype)
     hi = np.array([a[:, j].max() for j in range(a.shape[1])], dtype=a.dtype)
     return lo, hi
+
+
+def ring_successors(length):
+    """Index of each vertex's successor on its own closed ring, for rings laid out flat.
+
+    ``length``: vertices per ring, the rings' vertices one ring after another
+    (open rings: the last vertex's successor is its ring's first).  All rings
+    at once, as ``np.roll(ring, -1)`` of each would give.
+
+    Examples
+    --------
+    >>> ring_successors(np.array([3, 2])).tolist()
+    [1, 2, 0, 4, 3]
+    """
+    length = np.asarray(length, dtype=np.int64)
+    start = np.repeat(np.cumsum(length) - length, length)
+    nxt = np.arange(int(length.sum())) + 1
+    last = nxt == start + np.repeat(length, length)
+    nxt[last] = start[last]
+    return nxt
 
 
 #: Below this many faces a pass runs in the calling thread: thread start-up

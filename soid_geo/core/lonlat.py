@@ -18,6 +18,8 @@ array([-170.,  170.,   30.])
 
 import numpy as np
 
+from .arrays import ring_successors
+
 __all__ = ["wrap", "unwrapped", "ring_winding", "needs_split", "needs_split_flat", "snap_lon",
            "midpoints", "planar_measures"]  # fmt: skip
 
@@ -89,11 +91,7 @@ def needs_split_flat(lon, size):
     size = np.asarray(size, dtype=np.int64)
     if not len(size):
         return False
-    # index of each vertex's successor on its own (closed) ring, all rings at once
-    start = np.repeat(np.cumsum(size) - size, size)
-    nxt = np.arange(len(lon)) + 1
-    last = nxt == start + np.repeat(size, size)
-    nxt[last] = start[last]
+    nxt = ring_successors(size)
     return bool(np.any(np.abs(lon[nxt] - lon) > 180.0))
 
 

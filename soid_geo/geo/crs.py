@@ -39,7 +39,7 @@ from typing import Optional
 import numpy as np
 import pyproj
 
-from ..core.arrays import thread_count
+from ..core.arrays import ring_successors, thread_count
 from ..core.errors import CRSError, ExtentError
 from ..core.messages import render_template
 from ..core.projection import conformal_frame
@@ -569,13 +569,7 @@ def flat_planar_area_perimeter(vertices, length, part, n_parts, xy):
         return np.zeros(n_parts), np.zeros(n_parts)
     owner_ring = np.repeat(np.arange(len(length)), length)
     idx = np.asarray(vertices)
-    # each vertex's successor on its own ring (np.roll of each ring, all at once)
-    pos = np.arange(len(idx))
-    start = np.repeat(np.cumsum(length) - length, length)
-    nxt_pos = pos + 1
-    last = nxt_pos == start + np.repeat(length, length)
-    nxt_pos[last] = start[last]
-    nxt = idx[nxt_pos]
+    nxt = idx[ring_successors(length)]
     n_rings = len(length)
     # Scaled to unit size by a power of two (exact), so products neither
     # overflow nor underflow at any magnitude (1e-310 or 1e300); the area is
