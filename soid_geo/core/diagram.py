@@ -12,6 +12,7 @@ from .arrays import abs_max, column_bounds
 from .boundary import extract_boundary, gap_components, points_in_ring
 from .complex import SoidComplex
 from .errors import DegenerateInputError, InvalidMuError, InvalidParameterError, InvalidPointsError
+from .geometry import RingArrays
 from .robust import (
     AUTO_FEW_POINTS,
     AUTO_MIN_POINTS,
@@ -352,31 +353,6 @@ def _points_on_ring(pts, ring_xy, tol):
     return (np.hypot(gap[:, :, 0], gap[:, :, 1]) <= tol).any(axis=1)
 
 
-class _FlatRings:
-    """Rings of a reconstruction as flat arrays, part by part, shell first."""
-
-    def __init__(self, vertices, length, part, n_parts):
-        self.vertices = vertices  # input indices, ring after ring
-        self.length = length  # vertices per ring
-        self.part = part  # part of each ring (non-decreasing)
-        self.n_parts = n_parts
-        self._lists = None
-
-    def as_lists(self):
-        if self._lists is None:
-            cut = np.cumsum(self.length)[:-1]
-            rings = np.split(self.vertices, cut) if len(self.length) else []
-            first = np.searchsorted(self.part, np.arange(self.n_parts + 1))
-            self._lists = [rings[a:b] for a, b in zip(first[:-1], first[1:])]
-        return self._lists
-
-    def part_rings(self, pid):
-        """``[shell, hole, ...]`` of one part without building every list."""
-        a, b = np.searchsorted(self.part, [pid, pid + 1])
-        ends = np.cumsum(self.length)
-        return [self.vertices[ends[i] - self.length[i] : ends[i]] for i in range(a, b)]
-
-
 class Reconstruction:
     """The region at one mu: rings, labels, irregularities, geometry.
 
@@ -472,7 +448,7 @@ class Reconstruction:
     @property
     def rings(self):
         """Per part ``[shell, hole, ...]``: input indices, shells CCW, holes CW, open rings."""
-        return self._flat.as_lists()
+        return self._flat.lists()
 
     @property
     def ring_arrays(self):
@@ -1220,7 +1196,7 @@ class Diagram:
         sel_len = lengths[sel]
         pos = np.repeat(ring_first[sel] - (np.cumsum(sel_len) - sel_len), sel_len)
         pos += np.arange(len(pos))
-        rings = _FlatRings(vin[flat[pos]], sel_len, new_part[ring_part[sel]], int(alive.sum()))
+        rings = RingArrays(vin[flat[pos]], sel_len, new_part[ring_part[sel]], int(alive.sum()))
         remap = np.arange(n_keep_parts)
         if island_drop.any():
             # Renumber labels to the surviving parts, order kept.

@@ -9,6 +9,7 @@ unioning triangles.
 import numpy as np
 
 __all__ = [
+    "RingArrays",
     "flat_rings_area",
     "rings_to_multipolygon",
     "rings_to_polygons",
@@ -37,6 +38,74 @@ def flatten_rings(rings):
     per_part = np.fromiter((len(p) for p in rings), dtype=np.int64, count=len(rings))
     part_of_ring = np.repeat(np.arange(len(rings)), per_part)
     return verts, length, part_of_ring
+
+
+class RingArrays:
+    """An outline's rings as flat arrays, part by part, each part's shell first.
+
+    The one form every layer passes rings in: no per-ring Python objects
+    (at 150k parts those cost more than the core's whole new-mu step), the
+    per-part lists made only when asked for.
+
+    Parameters
+    ----------
+    vertices : (k,) int array
+        Input indices, ring after ring (open rings).
+    length : (r,) int array
+        Vertices of each ring.
+    part : (r,) int array
+        Part of each ring, non-decreasing.
+    n_parts : int
+        Number of parts.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> f = RingArrays.of([[np.arange(4), np.arange(4, 7)], [np.arange(7, 10)]])
+    >>> f.length.tolist(), f.part.tolist(), f.n_holes().tolist()
+    ([4, 3, 3], [0, 0, 1], [1, 0])
+    >>> [len(r) for r in f.part_rings(0)]
+    [4, 3]
+    """
+
+    def __init__(self, vertices, length, part, n_parts):
+        self.vertices = np.asarray(vertices, dtype=np.int64)
+        self.length = np.asarray(length, dtype=np.int64)
+        self.part = np.asarray(part, dtype=np.int64)
+        self.n_parts = int(n_parts)
+        self._lists = None
+
+    @classmethod
+    def of(cls, rings) -> "RingArrays":
+        """From per-part ``[shell, hole, ...]`` lists, or a reconstruction (``ring_arrays``)."""
+        if isinstance(rings, cls):
+            return rings
+        if hasattr(rings, "ring_arrays"):
+            vertices, length, part = rings.ring_arrays
+            return cls(vertices, length, part, rings.n_parts)
+        v, length, part = flatten_rings(rings)
+        if v is None:
+            return cls(np.zeros(0), np.zeros(0), np.zeros(0), len(rings))
+        return cls(v, length, part, len(rings))
+
+    def lists(self) -> list:
+        """Per part ``[shell, hole, ...]`` (made once)."""
+        if self._lists is None:
+            cut = np.cumsum(self.length)[:-1]
+            rings = np.split(self.vertices, cut) if len(self.length) else []
+            first = np.searchsorted(self.part, np.arange(self.n_parts + 1))
+            self._lists = [rings[a:b] for a, b in zip(first[:-1], first[1:])]
+        return self._lists
+
+    def part_rings(self, pid: int) -> list:
+        """``[shell, hole, ...]`` of one part, without building every list."""
+        a, b = np.searchsorted(self.part, [pid, pid + 1])
+        ends = np.cumsum(self.length[: b])
+        return [self.vertices[ends[i] - self.length[i] : ends[i]] for i in range(a, b)]
+
+    def n_holes(self) -> np.ndarray:
+        """Holes of each part."""
+        return np.bincount(self.part, minlength=self.n_parts) - 1
 
 
 def _ragged(vertices, length, part, coords):

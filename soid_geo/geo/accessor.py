@@ -106,6 +106,7 @@ from ..core.errors import (
     InvalidParameterError,
     InvalidPointsError,
 )
+from ..core.geometry import RingArrays
 from ..core.projection import wrap_longitudes
 from ..core.ranges import range_records
 from ..core.tuning import DEFAULT_OUTLIER_FACTOR
@@ -113,7 +114,6 @@ from . import antimeridian
 from .crs import as_crs, working_frame
 from .frames import (
     MULTIPOINT,
-    FlatRings,
     carto_params,
     check_carto,
     check_group_columns,
@@ -599,11 +599,11 @@ def _same_plane(grp):
 
 
 def _cartographic(grp, r, carto):
-    """``(FlatRings, source xy, moved)`` of the grown / smoothed outline, or the exact one."""
+    """``(RingArrays, source xy, moved)`` of the grown / smoothed outline, or the exact one."""
     if not carto or not (carto.get("grow") or carto.get("smooth")):
-        return FlatRings.of(r), grp.xy, False
+        return RingArrays.of(r), grp.xy, False
     c = r.cartographic(grow=carto.get("grow"), smooth=carto.get("smooth"))
-    return FlatRings.of(c.rings), grp.frame.inverse(c.coords), True
+    return RingArrays.of(c.rings), grp.frame.inverse(c.coords), True
 
 
 def _ranges(inp, grp, idx, carto):

@@ -27,9 +27,9 @@ from ..core import schema, validate_mu
 from ..core.diagram import check_number
 from ..core.errors import GeometryTypeError, InvalidMuError, InvalidParameterError
 from ..core.geometry import (
+    RingArrays,
     flat_rings_to_multipolygon,
     flat_rings_to_polygons,
-    flatten_rings,
 )
 from ..core.lonlat import needs_split_flat
 from . import antimeridian
@@ -45,7 +45,7 @@ __all__ = [
     "check_sizes",
     "check_point_types",
     "check_group_columns",
-    "FlatRings",
+    "needs_cut",
     "outline_multipolygon",
     "part_polygons",
     "repair",
@@ -186,57 +186,22 @@ def check_group_columns(names: Iterable[str], columns: Sequence, geometry: str) 
 # the pieces of an outline row
 
 
-class FlatRings:
-    """An outline's rings as flat arrays (as ``Reconstruction.ring_arrays``), no per-ring objects.
-
-    At 150k parts, per-ring Python arrays cost more than the core's whole
-    new-mu step: polygons and measures are built from these arrays directly,
-    the lists only made where a lon/lat part crosses the antimeridian.
-    """
-
-    def __init__(self, vertices, length, part, n_parts):
-        self.vertices = np.asarray(vertices, dtype=np.int64)
-        self.length = np.asarray(length, dtype=np.int64)
-        self.part = np.asarray(part, dtype=np.int64)
-        self.n_parts = int(n_parts)
-
-    @classmethod
-    def of(cls, rings) -> FlatRings:
-        """From ``r.rings`` (per part ``[shell, hole, ...]``) or a reconstruction."""
-        if hasattr(rings, "ring_arrays"):
-            vertices, length, part = rings.ring_arrays
-            return cls(vertices, length, part, rings.n_parts)
-        v, length, part = flatten_rings(rings)
-        if v is None:
-            return cls(np.zeros(0), np.zeros(0), np.zeros(0), len(rings))
-        return cls(v, length, part, len(rings))
-
-    def n_holes(self) -> np.ndarray:
-        """Holes of each part."""
-        return np.bincount(self.part, minlength=self.n_parts) - 1
-
-    def lists(self) -> list:
-        """Per part ``[shell, hole, ...]``."""
-        rings = np.split(self.vertices, np.cumsum(self.length)[:-1]) if len(self.length) else []
-        first = np.searchsorted(self.part, np.arange(self.n_parts + 1))
-        return [rings[a:b] for a, b in zip(first[:-1], first[1:])]
-
-    def split_lonlat(self, xy: np.ndarray, lonlat: bool) -> bool:
-        """True when lon/lat parts cross the antimeridian (and must be cut there)."""
-        return lonlat and needs_split_flat(xy[self.vertices, 0], self.length)
+def needs_cut(xy: np.ndarray, f: RingArrays, lonlat: bool) -> bool:
+    """True when lon/lat parts cross the antimeridian (and must be cut there)."""
+    return lonlat and needs_split_flat(xy[f.vertices, 0], f.length)
 
 
 def part_polygons(xy: np.ndarray, rings, lonlat: bool) -> list:
     """One geometry per part (Polygon, or MultiPolygon where split), in source coordinates.
 
     ``rings`` are the core's rings (per part ``[shell, hole, ...]`` as indices
-    into ``xy``, or :class:`FlatRings`); lon/lat parts that cross the
+    into ``xy``, or :class:`~soid_geo.core.geometry.RingArrays`); lon/lat parts that cross the
     antimeridian are split there.
     """
-    f = rings if isinstance(rings, FlatRings) else FlatRings.of(rings)
+    f = RingArrays.of(rings)
     if not f.n_parts:
         return []
-    if f.split_lonlat(xy, lonlat):
+    if needs_cut(xy, f, lonlat):
         return [
             antimeridian.lonlat_polygon(xy[part[0]], [xy[h] for h in part[1:]])
             for part in f.lists()
@@ -244,7 +209,7 @@ def part_polygons(xy: np.ndarray, rings, lonlat: bool) -> list:
     return list(flat_rings_to_polygons(f.vertices, f.length, f.part, xy))
 
 
-def outline_multipolygon(xy: np.ndarray, f: FlatRings, lonlat: bool, check: bool):
+def outline_multipolygon(xy: np.ndarray, f: RingArrays, lonlat: bool, check: bool):
     """All parts as one MultiPolygon, straight from the flat rings where no cut is needed.
 
     The same geometry as :func:`multipolygon` of :func:`part_polygons` (same
@@ -253,7 +218,7 @@ def outline_multipolygon(xy: np.ndarray, f: FlatRings, lonlat: bool, check: bool
     """
     if not f.n_parts:
         return MultiPolygon()
-    if f.split_lonlat(xy, lonlat):
+    if needs_cut(xy, f, lonlat):
         return multipolygon(part_polygons(xy, f, lonlat), check=check)
     geom = flat_rings_to_multipolygon(f.vertices, f.length, f.part, xy)
     return repair(geom) if check else geom
@@ -285,10 +250,10 @@ def multipolygon(parts: list, check: bool = True):
 def measures(xy: np.ndarray, rings, crs, lonlat: Optional[np.ndarray] = None) -> tuple:
     """Per part ``(area_m2, perim_m, area, perim)``: geodesic, or planar without a CRS.
 
-    ``rings``: per part ``[shell, hole, ...]``, or :class:`FlatRings`;
+    ``rings``: per part ``[shell, hole, ...]``, or :class:`~soid_geo.core.geometry.RingArrays`;
     ``lonlat``: ``xy`` already in lon/lat (``to_lonlat(xy, crs)``), if known.
     """
-    f = rings if isinstance(rings, FlatRings) else FlatRings.of(rings)
+    f = RingArrays.of(rings)
     if crs is None:
         a, p = flat_planar_area_perimeter(f.vertices, f.length, f.part, f.n_parts, xy)
         return np.full(f.n_parts, np.nan), np.full(f.n_parts, np.nan), a, p

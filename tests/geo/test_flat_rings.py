@@ -12,6 +12,7 @@ import pytest
 import shapely
 from pyproj import CRS, Transformer
 
+from soid_geo.core.geometry import RingArrays
 from soid_geo.geo import antimeridian, frames
 from soid_geo.geo.crs import to_lonlat
 
@@ -106,13 +107,13 @@ def test_flat_rings_round_trip():
     layer = LAYERS["projected"].soid.prepare()
     layer.outline(mu=1.3)
     rec = layer._inp.groups[0].reconstruct(1.3, 0.0, 0.0)
-    f = frames.FlatRings.of(rec)
+    f = RingArrays.of(rec)
     assert [[h.tolist() for h in part] for part in f.lists()] == \
         [[h.tolist() for h in part] for part in rec.rings]
-    g = frames.FlatRings.of(rec.rings)
+    g = RingArrays.of(rec.rings)
     assert np.array_equal(g.vertices, f.vertices) and np.array_equal(g.part, f.part)
     assert np.array_equal(g.length, f.length) and g.n_parts == f.n_parts
-    assert frames.FlatRings.of([]).n_parts == 0
+    assert RingArrays.of([]).n_parts == 0
     assert frames.part_polygons(grp_xy(LAYERS["projected"]), [], False) == []
 
 
@@ -123,7 +124,7 @@ def test_geodesic_measures_in_threads_are_the_same(monkeypatch):
     layer = gdf.soid.prepare()
     layer.outline(mu=1.3)
     grp = layer._inp.groups[0]
-    f = frames.FlatRings.of(grp.reconstruct(1.3, 0.0, 0.0))
+    f = RingArrays.of(grp.reconstruct(1.3, 0.0, 0.0))
     one = crs_mod.flat_geodesic_area_perimeter(f.vertices, f.length, f.part, f.n_parts,
                                                grp.xy, gdf.crs)
     monkeypatch.setattr(crs_mod, "_PARALLEL_MIN_VERTICES", 0)
