@@ -409,20 +409,72 @@ class Reconstruction:
         self.auto = auto
         self.mu_rule = parameters.get("mu_rule", "given")
         self.scale = parameters.get("scale", "nn")
-        n = len(labels)
-        self.covered = float((labels >= 0).sum() / n) if n else 0.0
-        out = irregularities["outliers"]
-        if parameters.get("min_points"):
-            out = np.union1d(out, irregularities["dropped_points"])
-        self.outliers = out
-        self.n_outliers = len(out)
-        self.status = "ok"
-        self.warnings = []
-        self.labels = labels
-        self.irregularities = irregularities
+        # ``labels`` may be a function giving ``(labels, irregularities)``: the
+        # label pass, the fields read from it and the status then run on first
+        # read (a new mu's polygons need none of them; same values either way).
+        self._details = labels if callable(labels) else (labels, irregularities)
+        self._judged = None  # (status, warnings), or how to judge them on first read
         self._kept = kept  # values, or functions computing them on first use
         self.parameters = parameters
         self._geometry = None
+
+    def _detail(self, i):
+        if callable(self._details):
+            self._details = self._details()
+        return self._details[i]
+
+    @property
+    def labels(self):
+        """Part index covering each input point, -1 where none does ((n,) int)."""
+        return self._detail(0)
+
+    @property
+    def irregularities(self):
+        """Free edges, non-manifold vertices, uncovered, outlier and dropped points (dict)."""
+        return self._detail(1)
+
+    @property
+    def covered(self):
+        """Share of the input points inside the region (label >= 0)."""
+        if "_covered" not in self.__dict__:
+            labels = self.labels
+            n = len(labels)
+            self._covered = float((labels >= 0).sum() / n) if n else 0.0
+        return self._covered
+
+    @property
+    def outliers(self):
+        """Input points left out as outliers (sorted input indices)."""
+        if "_outliers" not in self.__dict__:
+            irr = self.irregularities
+            out = irr["outliers"]
+            if self.parameters.get("min_points"):
+                out = np.union1d(out, irr["dropped_points"])
+            self._outliers = out
+        return self._outliers
+
+    @property
+    def n_outliers(self):
+        """Number of input points left out as outliers."""
+        return len(self.outliers)
+
+    @property
+    def status(self):
+        """``"ok"`` when the region is sound, else why not (judged on first read)."""
+        return self._verdict()[0]
+
+    @property
+    def warnings(self):
+        """One sentence per problem found; empty when ``status`` is ``"ok"``."""
+        return self._verdict()[1]
+
+    def _verdict(self):
+        if self._judged is None:
+            return ("ok", [])
+        if callable(self._judged[1]):  # (n_distinct, hull_area function): judge now
+            n_distinct, hull_area = self._judged
+            self._judge(n_distinct, hull_area())
+        return self._judged
 
     def _kept_value(self, key):
         value = self._kept[key]
@@ -555,7 +607,7 @@ class Reconstruction:
         gaps = None
         if self.mu_rule == "given" and wants_gap_share(area, hull_area):
             gaps = self._kept_value("gap_share")  # only where it can decide
-        self.status, self.warnings = judge(
+        self._judged = judge(
             gaps=gaps,
             n_distinct=n_distinct,
             covered=self.covered,
@@ -1090,7 +1142,7 @@ class Diagram:
         rec = self._reconstruct_view(
             view, mu, auto, float(min_hole), float(min_part), params, int(min_points)
         )
-        rec._judge(view.cx.n, self._hull_area())
+        rec._judged = (view.cx.n, self._hull_area)  # judged on first read of the status
         return rec
 
     def _hull_area(self):
@@ -1128,29 +1180,13 @@ class Diagram:
             # make the polygon invalid.  Closed like a small hole.
             drop_ring |= _flat_holes(cx.xy, flat, ring_first, lengths, area)
 
-        # Labels: lowest surviving part id among each vertex's kept faces.
-        n_keep_parts = bd.n_parts - int(drop_part.sum())
         # int32 part ids (fewer than faces): half the memory of per-face int64.
+        n_keep_parts = bd.n_parts - int(drop_part.sum())
         new_id = np.full(bd.n_parts, -1, dtype=np.int32)
         new_id[~drop_part] = np.arange(n_keep_parts)
         kf = np.flatnonzero(keep)
         face_new = new_id[bd.face_part[kf]] if len(kf) else np.zeros(0, np.int32)
-        big = np.iinfo(np.int32).max
         ok = face_new >= 0
-        # Every face at a vertex is kept and in one part, or the vertex starts
-        # a boundary half-edge in each fan of kept faces it has: so one face
-        # per vertex, then the lowest part over its boundary half-edges.
-        fnew = np.empty(cx.m + 1, dtype=np.int32)  # [-1]: no face
-        np.append(new_id, -1).take(bd.face_part, out=fnew[:-1])
-        fnew[-1] = -1
-        fnew[fnew < 0] = big
-        lab = fnew[cx.vertex_face]
-        b_org = cx.he_org[bd.boundary_he]
-        lab[b_org] = big
-        np.minimum.at(lab, b_org, fnew[bd.boundary_he // 3])
-        in_dropped_part = np.zeros(cx.n, dtype=bool)
-        in_dropped_part[cx.tri[kf[~ok]].ravel()] = True
-        in_dropped_part &= lab == big
 
         # Closed holes: whatever lies inside them (uncovered points, islands)
         # now belongs to the part around the hole.  The inside of a hole is
@@ -1159,17 +1195,11 @@ class Diagram:
         island_drop = np.zeros(bd.n_parts, dtype=bool)
         merged_into = np.arange(n_keep_parts)
         closing = np.flatnonzero(drop_ring & ~drop_part[ring_part])
+        gap = fill = None
         if len(closing):
             gap = gap_components(cx, keep)
             fill = np.full(cx.m, -1, dtype=np.int64)  # gap label -> part it now joins
             fill[gap[cx.twin[bd.ring_he[closing]] // 3]] = new_id[ring_part[closing]]
-            nk = np.flatnonzero(~keep)
-            into = fill[gap[nk]]
-            sel = into >= 0
-            vv = cx.tri[nk[sel]].ravel()
-            pv = np.repeat(into[sel], 3)
-            free = lab[vv] == big
-            lab[vv[free]] = pv[free]
             live = np.flatnonzero(~drop_part)
             stw = cx.twin[bd.ring_he[bd.part_shell[live]]]
             host = np.where(stw >= 0, fill[gap[np.maximum(stw, 0) // 3]], -1)
@@ -1179,9 +1209,6 @@ class Diagram:
                 merged_into[new_id[live[isl]]] = host[isl]
                 for _ in range(8):  # an island in a hole of an island: follow
                     merged_into = merged_into[merged_into]
-                has = lab != big
-                lab[has] = merged_into[lab[has]]
-        lab[lab == big] = -1
 
         # Surviving rings per part, shell first, as flat arrays (per-ring
         # Python objects only if ``rings`` is asked for: 200k parts at 1M).
@@ -1202,35 +1229,46 @@ class Diagram:
             # Renumber labels to the surviving parts, order kept.
             remap = np.full(n_keep_parts, -1, dtype=np.int64)
             remap[new_id[alive]] = np.arange(int(alive.sum()))
-            lab = np.where(lab >= 0, remap[np.maximum(lab, 0)], -1)
 
-        labels = np.full(self.n_points, -1, dtype=np.int64)
-        has_v = view.input_vertex >= 0
-        labels[has_v] = lab[view.input_vertex[has_v]]
-        if not has_v.all() and rings.n_parts:
-            # Points left out of the diagram (outliers) that still fall inside
-            # the region belong to the part covering them.
-            out = np.flatnonzero(~has_v if self._left_out is None
-                                 else ~has_v & ~self._left_out)  # stand-ins stay out
-            e = -self._exp  # unit-sized coordinates: no overflow in the ring tests
-            q = np.ldexp(self.points[out], e)
-            tol = np.ldexp(self.merge_tolerance, e)
-            for pid in range(rings.n_parts - 1, -1, -1):  # lowest id wins
-                part = rings.part_rings(pid)
-                shell = np.ldexp(self.points[part[0]], e)
-                # Only points in the shell's box (grown by tol) can be inside
-                # or on it: the ring tests (points x edges) run on those alone.
-                near = np.flatnonzero(((q >= shell.min(axis=0) - tol)
-                                       & (q <= shell.max(axis=0) + tol)).all(axis=1))
-                if len(near) == 0:
-                    continue
-                qn = q[near]
-                inside = points_in_ring(qn, shell) | _points_on_ring(qn, shell, tol)
-                for hole in part[1:]:
-                    hxy = np.ldexp(self.points[hole], e)
-                    inside &= ~points_in_ring(qn, hxy) | _points_on_ring(qn, hxy, tol)
-                labels[out[near[inside]]] = pid
-        irr = self._irregularities(view, keep, mu, bd, lab, in_dropped_part)
+        def details():
+            """Labels and irregularities: on first use (a new mu's polygons need neither)."""
+            # Labels: lowest surviving part id among each vertex's kept faces.
+            big = np.iinfo(np.int32).max
+            # Every face at a vertex is kept and in one part, or the vertex starts
+            # a boundary half-edge in each fan of kept faces it has: so one face
+            # per vertex, then the lowest part over its boundary half-edges.
+            fnew = np.empty(cx.m + 1, dtype=np.int32)  # [-1]: no face
+            np.append(new_id, -1).take(bd.face_part, out=fnew[:-1])
+            fnew[-1] = -1
+            fnew[fnew < 0] = big
+            lab = fnew[cx.vertex_face]
+            b_org = cx.he_org[bd.boundary_he]
+            lab[b_org] = big
+            np.minimum.at(lab, b_org, fnew[bd.boundary_he // 3])
+            in_dropped_part = np.zeros(cx.n, dtype=bool)
+            in_dropped_part[cx.tri[kf[~ok]].ravel()] = True
+            in_dropped_part &= lab == big
+            if gap is not None:  # what lies in a closed hole joins the part around it
+                nk = np.flatnonzero(~keep)
+                into = fill[gap[nk]]
+                sel = into >= 0
+                vv = cx.tri[nk[sel]].ravel()
+                pv = np.repeat(into[sel], 3)
+                free = lab[vv] == big
+                lab[vv[free]] = pv[free]
+                if island_drop.any():
+                    has = lab != big
+                    lab[has] = merged_into[lab[has]]
+            lab[lab == big] = -1
+            if island_drop.any():
+                lab = np.where(lab >= 0, remap[np.maximum(lab, 0)], -1)
+            labels = np.full(self.n_points, -1, dtype=np.int64)
+            has_v = view.input_vertex >= 0
+            labels[has_v] = lab[view.input_vertex[has_v]]
+            if not has_v.all() and rings.n_parts:
+                self._label_left_out(labels, has_v, rings)
+            return labels, self._irregularities(view, keep, mu, bd, lab, in_dropped_part)
+
         faces = kf[ok]
         # Built on first use: most queries never look at the kept faces, and
         # at 1M points they are a 6M-entry gather.
@@ -1245,7 +1283,33 @@ class Diagram:
             # the surviving rings' signed areas as chained (shells +, holes -)
             "area_estimate": float(area[sel].sum()),
         }
-        return Reconstruction(self, mu, auto, rings, labels, irr, kept, params)
+        return Reconstruction(self, mu, auto, rings, details, None, kept, params)
+
+    def _label_left_out(self, labels, has_v, rings):
+        """Label in place the points left out of the diagram (outliers) inside a part.
+
+        They belong to the part covering them, as the diagram's points do.
+        """
+        out = np.flatnonzero(~has_v if self._left_out is None
+                             else ~has_v & ~self._left_out)  # stand-ins stay out
+        e = -self._exp  # unit-sized coordinates: no overflow in the ring tests
+        q = np.ldexp(self.points[out], e)
+        tol = np.ldexp(self.merge_tolerance, e)
+        for pid in range(rings.n_parts - 1, -1, -1):  # lowest id wins
+            part = rings.part_rings(pid)
+            shell = np.ldexp(self.points[part[0]], e)
+            # Only points in the shell's box (grown by tol) can be inside
+            # or on it: the ring tests (points x edges) run on those alone.
+            near = np.flatnonzero(((q >= shell.min(axis=0) - tol)
+                                   & (q <= shell.max(axis=0) + tol)).all(axis=1))
+            if len(near) == 0:
+                continue
+            qn = q[near]
+            inside = points_in_ring(qn, shell) | _points_on_ring(qn, shell, tol)
+            for hole in part[1:]:
+                hxy = np.ldexp(self.points[hole], e)
+                inside &= ~points_in_ring(qn, hxy) | _points_on_ring(qn, hxy, tol)
+            labels[out[near[inside]]] = pid
 
     def _view_points(self, view):
         """The input points of a view's vertices, in vertex order (cached on the view)."""

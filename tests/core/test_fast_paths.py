@@ -174,3 +174,50 @@ def test_sphere_strays_shown_absent_by_the_grid_count_is_the_plain_rule():
         uv = np.unique(_unit_vectors(lon, lat), axis=0)
         shown.append(_no_strays(uv))
     assert shown[0] and not shown[-1]  # the count shows it on even layers, never with strays
+
+
+@pytest.mark.parametrize("kind", ["thomas", "lattice", "duplicates", "outliers"])
+def test_a_queries_labels_and_status_on_first_read_are_the_same_in_any_order(kind):
+    # The label pass, the irregularities and the status run when first read
+    # (a new mu's polygons need none of them): whatever is read first, the
+    # same values; polygons alone leave them unread.
+    from soid_geo import Diagram
+
+    rng = np.random.default_rng(9)
+    if kind == "thomas":
+        xy = np.vstack([_thomas(rng), rng.random((300, 2)) * 3])
+    elif kind == "lattice":
+        xy = np.mgrid[0:40, 0:40].reshape(2, -1).T.astype(float)
+    elif kind == "duplicates":
+        base = rng.random((1500, 2))
+        xy = np.vstack([base, base[:450]])  # 30 % stacked
+    else:
+        xy = np.vstack([rng.random((2000, 2)), rng.random((20, 2)) * 40 + 5])
+
+    def fields(r, order):
+        got = {}
+        for name in order:
+            got[name] = getattr(r, name)
+        return got
+
+    names = ["status", "warnings", "labels", "covered", "outliers", "n_outliers", "irregularities"]
+    for mu, kw in [("auto", {}), (1.0, {}), (1.3, {"min_hole": 8.0}), (2.5, {"scale": "knn"})]:
+        d = Diagram(xy)
+        first = d.reconstruct(mu, **kw)
+        wkb = first.geometry.wkb
+        assert callable(first._details) and callable(first._judged[1])  # nothing read yet
+        a = fields(first, names)
+        b = fields(d.reconstruct(mu, **kw), names[::-1])
+        c = d.reconstruct(mu, **kw)
+        assert c.geometry.wkb == wkb and (c.n_parts, c.n_holes) == (first.n_parts, first.n_holes)
+        c = fields(c, ["irregularities", "labels", "status"] + names)
+        for got in (b, c):
+            assert got["status"] == a["status"] and got["warnings"] == a["warnings"]
+            assert np.array_equal(got["labels"], a["labels"]) and got["covered"] == a["covered"]
+            assert np.array_equal(got["outliers"], a["outliers"])
+            assert got["n_outliers"] == a["n_outliers"]
+            for key, value in a["irregularities"].items():
+                assert np.array_equal(got["irregularities"][key], value)
+        # labels agree with the polygons they label
+        lab = a["labels"]
+        assert lab.max() < first.n_parts and a["covered"] == np.mean(lab >= 0)
