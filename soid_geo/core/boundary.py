@@ -16,7 +16,7 @@ cutting rounds (one per repeated vertex on the worst ring).
 """
 
 import numpy as np
-from scipy.sparse import csr_matrix
+from scipy.sparse import coo_matrix, csr_matrix
 from scipy.sparse.csgraph import connected_components, depth_first_order
 
 from .arrays import run_blocks
@@ -363,7 +363,7 @@ def _reorder_cut(seq, ring_start, label, succ, cut):
     return np.concatenate([seq, sub_seq])[src], new_start
 
 
-def extract_boundary(cx, keep):
+def extract_boundary(cx, keep, mu=None):
     """Rings, parts and per-face part ids of the faces where ``keep`` is True.
 
     Parameters
@@ -372,6 +372,10 @@ def extract_boundary(cx, keep):
         The complex.
     keep : (m,) bool array
         Kept faces.
+    mu : float, optional
+        The mu at which ``keep`` is ``cx.face_mu <= mu``, if it is: then the
+        parts are carried up from the last mu asked below it (see
+        :func:`_parts_from_below`), the same parts.
 
     Returns
     -------
@@ -379,6 +383,7 @@ def extract_boundary(cx, keep):
     """
     twin = cx.twin
     m = cx.m
+    below = _parts_from_below(cx, keep, mu) if mu is not None else None
     # By blocks of faces (small temporaries, no whole-array intp copy, on
     # all cores): the face across each half-edge (twin // 3; the hull's -1
     # stays -1), whether it is kept (-1 picks the appended False), the
@@ -396,7 +401,9 @@ def extract_boundary(cx, keep):
         tw_keep = keep_x[g]
         kf = keep[f][:, None]
         np.greater(kf, tw_keep, out=bnd[f])  # kept here, not across
-        np.copyto(g, np.arange(f.start, f.stop, dtype=g.dtype)[:, None], where=~(kf & tw_keep))
+        if below is None:
+            np.copyto(g, np.arange(f.start, f.stop, dtype=g.dtype)[:, None],
+                      where=~(kf & tw_keep))
 
     run_blocks(block, m, _BLOCK)
     bnd = bnd.ravel()
@@ -406,9 +413,14 @@ def extract_boundary(cx, keep):
         return Boundary(empty, empty, np.zeros(0), empty, empty, np.full(cx.m, -1), empty)
 
     slots = nb.ravel()
-    indptr = np.arange(0, 3 * m + 1, 3, dtype=nb.dtype)
-    n_comp, comp = _symmetric_components(slots, indptr, m)
-    del indptr
+    if below is None:
+        indptr = np.arange(0, 3 * m + 1, 3, dtype=nb.dtype)
+        n_comp, comp = _symmetric_components(slots, indptr, m)
+        del indptr
+    else:
+        n_comp, comp = below
+    if mu is not None:
+        cx.__dict__["_parts_below"] = (float(mu), cx.face_mu, n_comp, comp)
 
     # Successor of each boundary half-edge: turn around its end vertex
     # through kept faces until the next boundary half-edge (same fan).
@@ -448,6 +460,32 @@ def extract_boundary(cx, keep):
     return Boundary(
         org[seq], ring_start, area, ring_part, part_order, face_part, B, B[seq[ring_start]]
     )
+
+
+def _parts_from_below(cx, keep, mu):
+    """``(count, labels)`` of the parts at ``mu`` from those at the last mu asked below it.
+
+    Parts only merge as mu grows: the faces kept at a lower mu keep their
+    labels, and only the faces that entered since are joined to their kept
+    neighbours (a components pass over the labels, most of them alone, and
+    one relabelling gather) instead of a pass over the whole face graph.
+    The same parts (the labels' numbers differ; nothing downstream reads
+    them but to group).  None when there is no lower mu to start from.
+    """
+    state = cx.__dict__.get("_parts_below")
+    if state is None or state[1] is not cx.face_mu or not state[0] <= mu:
+        return None
+    mu0, _, n0, comp0 = state
+    new = np.flatnonzero(keep & ~(cx.face_mu <= mu0))
+    if len(new) == 0:
+        return n0, comp0
+    nbr = cx.twin.reshape(-1, 3)[new] // 3
+    ok = (nbr >= 0) & np.append(keep, False)[nbr]
+    a = np.repeat(comp0[new], 3).reshape(-1, 3)[ok]
+    b = comp0[nbr[ok]]
+    graph = coo_matrix((np.ones(len(a), dtype=np.int8), (a, b)), shape=(n0, n0))
+    n_comp, lab = connected_components(graph, directed=False)
+    return n_comp, lab.astype(comp0.dtype, copy=False)[comp0]
 
 
 def gap_components(cx, keep):

@@ -1154,7 +1154,7 @@ class Diagram:
     def _reconstruct_view(self, view, mu, auto, min_hole, min_part, params, min_points=0):
         cx = view.cx
         keep = cx.face_mu <= mu
-        bd = extract_boundary(cx, keep)
+        bd = extract_boundary(cx, keep, mu)
         flat, ring_first = bd._flat, bd._start
         n_rings = len(ring_first)
         lengths = np.diff(np.append(ring_first, len(flat))).astype(np.int64)

@@ -278,6 +278,7 @@ def rescaled(cx, scale, excluded, edge=None):
     out.__class__ = _Rescaled
     out.__dict__.pop("_vertex_face", None)
     out.__dict__.pop("_free_table", None)  # the thresholds change: not the original's
+    out.__dict__.pop("_parts_below", None)
     out.__dict__.pop("cover_mu", None)
     out.__dict__["_vertex_face"] = cx.vertex_face
     out._r_scaled = scale * cx._scale

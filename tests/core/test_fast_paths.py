@@ -221,3 +221,34 @@ def test_a_queries_labels_and_status_on_first_read_are_the_same_in_any_order(kin
         # labels agree with the polygons they label
         lab = a["labels"]
         assert lab.max() < first.n_parts and a["covered"] == np.mean(lab >= 0)
+
+
+@pytest.mark.parametrize("kind", ["thomas", "uniform", "lattice", "duplicates"])
+def test_parts_carried_up_from_a_lower_mu_are_the_full_pass(kind):
+    # A query's parts come from the last mu asked below it (only the faces
+    # that entered since are joined): the same rings, parts and face parts
+    # as the full pass, up, down and at the same mu again.
+    from soid_geo import Diagram
+    from soid_geo.core.boundary import extract_boundary
+
+    rng = np.random.default_rng(12)
+    if kind == "thomas":
+        xy = np.vstack([_thomas(rng), rng.random((300, 2)) * 3])
+    elif kind == "uniform":
+        xy = rng.random((4000, 2))
+    elif kind == "lattice":
+        xy = np.mgrid[0:50, 0:50].reshape(2, -1).T.astype(float)
+    else:
+        base = rng.random((2000, 2))
+        xy = np.vstack([base, base[:600]])
+    cx = Diagram(xy)._full.cx
+    carried = 0
+    for mu in [0.9, 1.0, 1.2, 1.2, 3.0, 1.1, 1.15, 0.5, 0.7, 60.0]:
+        keep = cx.face_mu <= mu
+        state = cx.__dict__.get("_parts_below")
+        carried += state is not None and state[0] <= mu
+        got, want = extract_boundary(cx, keep, mu), extract_boundary(cx, keep)
+        for name in ("_flat", "_start", "ring_area", "ring_part", "part_shell", "face_part",
+                     "boundary_he", "ring_he"):
+            assert np.array_equal(getattr(got, name), getattr(want, name)), name
+    assert carried >= 5
