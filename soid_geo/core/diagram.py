@@ -19,6 +19,7 @@ from .robust import (
     AUTO_NU0,
     AUTO_PAPER_MAX,
     AUTO_PAPER_UNCOVERED,
+    _undirected,
     area_stable_mu,
     edge_correction,
     face_areas,
@@ -890,10 +891,13 @@ class Diagram:
         if exclude not in self._robust:
             full = self._full
             knn = None
+            # both sum over the Delaunay edges: the edge list made once
+            edges = _undirected(full.cx) if self._edge is None or self._scale is None else None
             if self._edge is None:  # one neighbour query for the edges and the scale
-                *self._edge, knn = edge_correction(full.cx)
+                *self._edge, knn = edge_correction(full.cx, edges=edges)
             if self._scale is None:
-                self._scale = robust_scale(full.cx, knn=knn)
+                self._scale = robust_scale(full.cx, knn=knn, edges=edges)
+            del edges
             scale, gross = self._scale
             if not exclude or not gross.any():
                 gross = None

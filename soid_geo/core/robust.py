@@ -176,15 +176,16 @@ def _undirected(cx):
     return cx.he_org[und], dst.ravel()[und]
 
 
-def robust_scale(cx, k=AUTO_K, cap=AUTO_CAP, gross=AUTO_GROSS, knn=None):
+def robust_scale(cx, k=AUTO_K, cap=AUTO_CAP, gross=AUTO_GROSS, knn=None, edges=None):
     """The k-th-neighbour scale of the complex's points, capped, and the gross outliers.
 
     ``knn``: the points' k-th-neighbour distances if already known
-    (:func:`edge_correction` gives them from its own query).  Returns
-    ``(scale, outlier)``: (n,) float and (n,) bool.
+    (:func:`edge_correction` gives them from its own query); ``edges``:
+    :func:`_undirected` ``(cx)`` if already made.  Returns ``(scale,
+    outlier)``: (n,) float and (n,) bool.
     """
     s = knn_radius(cx.xy, k) if knn is None else knn
-    o, d = _undirected(cx)
+    o, d = _undirected(cx) if edges is None else edges
     ls = np.log(s)
     tot = np.bincount(o, ls[d], cx.n) + np.bincount(d, ls[o], cx.n)
     cnt = np.bincount(o, minlength=cx.n) + np.bincount(d, minlength=cx.n)
@@ -197,7 +198,7 @@ def robust_scale(cx, k=AUTO_K, cap=AUTO_CAP, gross=AUTO_GROSS, knn=None):
     return scale, outlier
 
 
-def edge_correction(cx, k=AUTO_EDGE_K, knn=AUTO_K):
+def edge_correction(cx, k=AUTO_EDGE_K, knn=AUTO_K, edges=None):
     """How much each point's scale is inflated towards the empty side of a part's edge.
 
     At a part's edge half of a point's neighbourhood is empty, so its
@@ -219,6 +220,8 @@ def edge_correction(cx, k=AUTO_EDGE_K, knn=AUTO_K):
     empty side (0 where the neighbours' centroid is the point), both ratios
     and directions (invariant under translation, rotation and scale), and
     ``s``, :func:`knn_radius` ``(cx.xy, knn)`` from the same query.
+    ``edges``: :func:`_undirected` ``(cx)`` if already made (both this and
+    :func:`robust_scale` sum over the Delaunay edges).
 
     Examples
     --------
@@ -254,7 +257,7 @@ def edge_correction(cx, k=AUTO_EDGE_K, knn=AUTO_K):
     ramp = np.clip((off - AUTO_EDGE_INSIDE) / (AUTO_EDGE_AT - AUTO_EDGE_INSIDE), 0.0, 1.0)
     fade = np.clip((AUTO_EDGE_ALONE - off) / (AUTO_EDGE_ALONE - AUTO_EDGE_FADE), 0.0, 1.0)
     lf = np.log1p((AUTO_EDGE_MAX - 1.0) * ramp * fade)
-    o, d = _undirected(cx)
+    o, d = _undirected(cx) if edges is None else edges
     cnt = np.bincount(o, minlength=n) + np.bincount(d, minlength=n) + 1
     gain = np.expm1((np.bincount(o, lf[d], n) + np.bincount(d, lf[o], n) + lf) / cnt)
     gain *= fade  # not from its neighbours either: an isolated point's scale stays whole

@@ -80,7 +80,7 @@ def test_robust_scale_edges_and_rescaled_cover_are_the_plain_ones():
     # order as the half-edges, so the sums are bit for bit), and a rescaled
     # complex's cover_mu is computed on first use: the plain definitions.
     from soid_geo import Diagram
-    from soid_geo.core.robust import _undirected, rescaled, robust_scale
+    from soid_geo.core.robust import _undirected, edge_correction, rescaled, robust_scale
 
     rng = np.random.default_rng(5)
     g = np.mgrid[0:40, 0:40].reshape(2, -1).T.astype(float)  # ties everywhere
@@ -91,6 +91,12 @@ def test_robust_scale_edges_and_rescaled_cover_are_the_plain_ones():
         o, d = _undirected(cx)
         assert np.array_equal(o, cx.he_org[und]) and np.array_equal(d, cx.dst_of(und))
         scale, gross = robust_scale(cx)
+        # the edge list made once for both sums: the same values
+        gain, u, kth = edge_correction(cx)
+        shared = edge_correction(cx, edges=(o, d))
+        assert all(np.array_equal(a, b) for a, b in zip(shared, (gain, u, kth)))
+        for a, b in zip(robust_scale(cx, knn=kth, edges=(o, d)), (scale, gross)):
+            assert np.array_equal(a, b)
         gross[::97] = True  # some excluded vertices: their faces never enter
         rc = rescaled(cx, scale, gross)
         want = np.full(cx.n, np.inf)
