@@ -363,6 +363,29 @@ def _reorder_cut(seq, ring_start, label, succ, cut):
     return np.concatenate([seq, sub_seq])[src], new_start
 
 
+def _largest_per_group(group, value, n_groups):
+    """Per group present, the first index of its largest value (NaN below any number).
+
+    What ``np.lexsort((-value, group))`` puts first in each group, in group
+    order, from two scatters over the rings instead of a sort of them.
+
+    Examples
+    --------
+    >>> _largest_per_group(np.array([1, 0, 1, 1]), np.array([2.0, 5.0, 3.0, 3.0]), 3).tolist()
+    [1, 2]
+    """
+    nan = np.isnan(value)
+    key = np.where(nan, -np.inf, value)
+    best = np.full(n_groups, -np.inf)
+    np.maximum.at(best, group, key)
+    has_number = np.zeros(n_groups, dtype=bool)
+    has_number[group[~nan]] = True
+    cand = np.flatnonzero((key == best[group]) & ~(nan & has_number[group]))
+    first = np.full(n_groups, len(group), dtype=np.int64)
+    np.minimum.at(first, group[cand], cand)
+    return first[first < len(group)]
+
+
 def extract_boundary(cx, keep, mu=None):
     """Rings, parts and per-face part ids of the faces where ``keep`` is True.
 
@@ -444,9 +467,7 @@ def extract_boundary(cx, keep, mu=None):
     # Each part has exactly one outer ring (the split surface is a disk with
     # holes): the ring of largest signed area.  Choosing it by topology, not
     # by the sign of a sliver's area, keeps near-degenerate parts whole.
-    by_comp = np.lexsort((-area, ring_comp))
-    first = np.concatenate([[True], ring_comp[by_comp][1:] != ring_comp[by_comp][:-1]])
-    shells = by_comp[first]
+    shells = _largest_per_group(ring_comp, area, n_comp)
     is_shell = np.zeros(n_cyc, dtype=bool)
     is_shell[shells] = True
     # Holes run clockwise by construction; keep the sign convention exact.

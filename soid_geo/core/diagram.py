@@ -1223,7 +1223,8 @@ class Diagram:
         is_shell[bd.part_shell] = True
         take = (is_shell | ((area < 0) & ~drop_ring)) & alive[ring_part]
         sel = np.flatnonzero(take)
-        sel = sel[np.lexsort((sel, ~is_shell[sel], ring_part[sel]))]
+        # by part, its shell first, then ring: one sort of a unique key (no lexsort)
+        sel = sel[np.argsort((ring_part[sel] * 2 + ~is_shell[sel]) * n_rings + sel)]
         sel_len = lengths[sel]
         pos = np.repeat(ring_first[sel] - (np.cumsum(sel_len) - sel_len), sel_len)
         pos += np.arange(len(pos))

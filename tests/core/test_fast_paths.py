@@ -258,3 +258,18 @@ def test_parts_carried_up_from_a_lower_mu_are_the_full_pass(kind):
                      "boundary_he", "ring_he"):
             assert np.array_equal(getattr(got, name), getattr(want, name)), name
     assert carried >= 5
+
+
+def test_largest_ring_per_part_is_the_lexsorts_first():
+    # Each part's shell: the first ring of largest area, as np.lexsort((-area,
+    # part)) ranks them (ties by index, NaN after every number), from scatters.
+    from soid_geo.core.boundary import _largest_per_group
+
+    rng = np.random.default_rng(13)
+    for _ in range(500):
+        n, k = int(rng.integers(1, 60)), int(rng.integers(1, 15))
+        g = rng.integers(0, k, n)
+        v = rng.choice([0.0, -0.0, 1.0, 2.5, -1.0, np.inf, -np.inf, np.nan], n)
+        o = np.lexsort((-v, g))
+        want = o[np.concatenate([[True], g[o][1:] != g[o][:-1]])]
+        assert np.array_equal(_largest_per_group(g, v, k), want)
