@@ -264,13 +264,13 @@ class SoidComplex:
 
     @staticmethod
     def next_he(h):
-        """Next half-edge in the same face."""
-        return h - h % 3 + _NEXT[h % 3]
+        """Next half-edge in the same face (``h - h % 3 + _NEXT[h % 3]``, one modulo)."""
+        return h + np.where(h % 3 == 2, -2, 1)
 
     @staticmethod
     def prev_he(h):
-        """Previous half-edge in the same face."""
-        return h - h % 3 + _PREV[h % 3]
+        """Previous half-edge in the same face (``h - h % 3 + _PREV[h % 3]``)."""
+        return h + np.where(h % 3 == 0, 2, -1)
 
     # -- neighbourhood statistics -----------------------------------------
     def isolated_points(self, factor):

@@ -273,3 +273,13 @@ def test_largest_ring_per_part_is_the_lexsorts_first():
         o = np.lexsort((-v, g))
         want = o[np.concatenate([[True], g[o][1:] != g[o][:-1]])]
         assert np.array_equal(_largest_per_group(g, v, k), want)
+
+
+def test_next_and_previous_half_edge_are_the_table_lookups():
+    from soid_geo.core.complex import _NEXT, _PREV, SoidComplex
+
+    for dt in (np.int32, np.int64):
+        h = np.arange(-3, 3000, dtype=dt)  # -1 (no twin) maps as it always did
+        for got, table in ((SoidComplex.next_he(h), _NEXT), (SoidComplex.prev_he(h), _PREV)):
+            want = h - h % 3 + table[h % 3]
+            assert np.array_equal(got, want) and got.dtype == want.dtype
