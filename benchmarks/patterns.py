@@ -20,7 +20,9 @@ Timed, each from its own start:
     ``Diagram(xy).reconstruct(1.0).geometry``: the paper's diagram.
 ``new mu``
     On that diagram, ``reconstruct(mu).geometry`` at mu = 1.2 and 1.5 (the
-    slower is kept): a new mu with all its rings, parts and polygons.
+    slower is kept): a new mu with all its rings, parts and polygons; and
+    with its ``status`` and ``labels`` read too (computed on first read: the
+    label pass, irregularities and judging), ``new_mu_full``.
 ``accessor``
     ``gdf.soid.outline()`` on a lon/lat GeoDataFrame of the points (making
     the frame is not timed): projection, outline, lon/lat rows, measures.
@@ -92,13 +94,18 @@ def _case(process: str, n: int) -> dict:
     r.geometry  # noqa: B018
     out["outline_mu1"] = time.perf_counter() - t0
     out["mu1_parts"] = r.n_parts
+    # Not timed: a diagram's first status read builds its free-edge table, once.
+    r.status  # noqa: B018
     new = []
     for mu in NEW_MUS:
         t0, c0 = time.perf_counter(), time.process_time()
         r = d.reconstruct(mu)
         r.geometry  # noqa: B018
-        new.append((time.perf_counter() - t0, mu, r.n_parts, time.process_time() - c0))
-    out["new_mu"], out["new_mu_at"], out["new_mu_parts"], out["new_mu_cpu"] = max(new)
+        t1 = time.perf_counter()
+        r.status, r.labels  # noqa: B018 - read on first use: the label pass, irregularities
+        new.append((t1 - t0, mu, r.n_parts, time.process_time() - c0, time.perf_counter() - t0))
+    (out["new_mu"], out["new_mu_at"], out["new_mu_parts"], out["new_mu_cpu"],
+     out["new_mu_full"]) = max(new)
     del d, r
     import geopandas as gpd
     from pyproj import Transformer
@@ -114,8 +121,8 @@ def _case(process: str, n: int) -> dict:
 
 
 #: The timings of a row; the faster of several runs is kept for each.
-TIMINGS = ("outline", "outline_cpu", "outline_mu1", "new_mu", "new_mu_cpu", "accessor",
-           "accessor_cpu")
+TIMINGS = ("outline", "outline_cpu", "outline_mu1", "new_mu", "new_mu_cpu", "new_mu_full",
+           "accessor", "accessor_cpu")
 
 
 def best_of(best: dict, res: dict) -> dict:
@@ -153,17 +160,18 @@ def table(results: dict) -> str:
 
     lines = [
         "| process | n | outline (mu='auto') | its CPU | mu chosen, parts, status "
-        "| outline mu=1 (parts) | new mu on the diagram (parts) | auto / outline mu=1 "
-        "| gdf.soid.outline() | its CPU |",
-        "| --- | ---: | ---: | ---: | --- | ---: | ---: | ---: | ---: | ---: |",
+        "| outline mu=1 (parts) | new mu on the diagram (parts) | with status, labels "
+        "| auto / outline mu=1 | gdf.soid.outline() | its CPU |",
+        "| --- | ---: | ---: | ---: | --- | ---: | ---: | ---: | ---: | ---: | ---: |",
     ]
     for r in rows:
+        full = f"{r['new_mu_full']:.2f} s" if "new_mu_full" in r else "-"
         lines.append(
             f"| {r['process']} | {r['n']:,} | {cell(r, 'outline')} | {cell(r, 'outline_cpu')} "
             f"| {r['auto_mu']:.3g} ({r['auto_rule']}), {r['auto_parts']}, {r['status']} "
             f"| {cell(r, 'outline_mu1')} ({r['mu1_parts']:,}) "
             f"| {r['new_mu']:.2f} s, CPU {r.get('new_mu_cpu', float('nan')):.2f} s, at "
-            f"{r['new_mu_at']} ({r['new_mu_parts']:,}) "
+            f"{r['new_mu_at']} ({r['new_mu_parts']:,}) | {full} "
             f"| {r['outline'] / r['outline_mu1']:.2f}x | {cell(r, 'accessor')} "
             f"| {cell(r, 'accessor_cpu')} |"
         )
