@@ -1408,9 +1408,9 @@ class Diagram:
         tri = cx.xy[cx.tri]
         e1, e2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
         face_area = 0.5 * (e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])  # unit-sized units
-        for i, mu in enumerate(mus):  # one vectorised pass per requested mu
+        for i, mu in enumerate(mus):  # one vectorised pass per requested mu, ascending
             keep = cx.face_mu <= mu
-            bd = extract_boundary(cx, keep)
+            bd = extract_boundary(cx, keep, mu)  # parts carried up from the mu before
             n_parts[i], n_holes[i] = bd.n_parts, bd.n_holes
             out = np.bincount(cx.he_org[bd.boundary_he], minlength=cx.n)
             n_nonman[i] = np.count_nonzero(out >= 2)
