@@ -10,6 +10,7 @@ import numpy as np
 from . import messages
 from .arrays import abs_max, column_bounds
 from .boundary import extract_boundary, gap_components, points_in_ring
+from .bridges import barred, bridge_faces
 from .complex import SoidComplex
 from .errors import DegenerateInputError, InvalidMuError, InvalidParameterError, InvalidPointsError
 from .geometry import RingArrays
@@ -1058,6 +1059,7 @@ class Diagram:
         outliers=None,
         mu_min=AUTO_MU_MIN,
         scale="nn",
+        bridges=None,
     ):
         """The region at ``mu``.
 
@@ -1087,8 +1089,14 @@ class Diagram:
             For a numeric mu: the radius thresholds divide by, the paper's
             nearest-neighbour radius or the k-th-neighbour scale that
             ``mu="auto"`` uses on irregular layers (gross outliers left out).
-            ``reconstruct(r.mu, scale="knn", min_hole=8, min_points=10)``
-            repeats an automatic result whose ``r.scale`` is ``"knn"``.
+            ``reconstruct(r.mu, scale="knn", min_hole=8, min_points=10,
+            bridges=True)`` repeats an automatic result whose ``r.scale`` is
+            ``"knn"``.
+        bridges : bool, optional
+            Cut parts apart that are joined across a long gap by a few long
+            faces (:mod:`soid_geo.core.bridges`); only on the
+            k-th-neighbour scale.  Default: on for "auto" where it chose that
+            scale, off for a numeric mu (the paper's diagram).
 
         Returns
         -------
@@ -1126,8 +1134,17 @@ class Diagram:
             min_part = AUTO_MIN_PART if auto else 0.0
         min_hole = check_number("min_hole", min_hole)
         min_part = check_number("min_part", min_part)
+        if bridges is None:
+            bridges = auto and scale == "knn"
+        if not isinstance(bridges, (bool, np.bool_)):
+            raise InvalidParameterError(f"bridges must be True or False, got {bridges!r}")
+        if bridges and scale != "knn":
+            raise InvalidParameterError("bridges=True needs scale='knn' (the automatic scale)")
+        n_cuts = 0
         if scale == "knn":
             view = self._robust_view(outliers == "exclude")
+            if bridges:
+                view, n_cuts = self._bridged_view(view, float(mu))
         else:
             view = self._inlier_view() if outliers == "exclude" else self._full
         params = {
@@ -1142,12 +1159,26 @@ class Diagram:
             "mu_rule": rule,
             "scale": scale,
             "min_points": int(min_points),
+            "bridges": bool(bridges),
+            "bridges_cut": int(n_cuts),
         }
         rec = self._reconstruct_view(
             view, mu, auto, float(min_hole), float(min_part), params, int(min_points)
         )
         rec._judged = (view.cx.n, self._hull_area)  # judged on first read of the status
         return rec
+
+    def _bridged_view(self, view, mu):
+        """``view`` with the bridges across long gaps at ``mu`` barred, and how many (cached)."""
+        cache = self.__dict__.setdefault("_bridged", {})
+        key = (id(view), mu)
+        if key not in cache:
+            faces, n_cuts = bridge_faces(view.cx, mu)
+            if n_cuts:
+                view = _View(barred(view.cx, faces), view.vertex_input, view.input_vertex,
+                             view.scale, view.excluded)
+            cache[key] = (view, n_cuts)
+        return cache[key]
 
     def _hull_area(self):
         """Area of the convex hull of the points (that of the triangulation)."""

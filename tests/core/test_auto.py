@@ -119,8 +119,8 @@ def test_irregular_layers_use_the_robust_scale():
     assert r.scale == "knn" and r.mu_rule in ("stable", "filled")
     # The paper's rule would wait for the last isolated point.
     assert d.auto_mu() > 3 * r.mu
-    # The automatic result is one numeric query on that scale.
-    again = d.reconstruct(r.mu, scale="knn", min_hole=8, min_points=10)
+    # The automatic result is one numeric query on that scale (bridges cut).
+    again = d.reconstruct(r.mu, scale="knn", min_hole=8, min_points=10, bridges=True)
     assert shapely.equals_exact(r.geometry, again.geometry, 0.0)
     assert (r.labels == again.labels).all()
 

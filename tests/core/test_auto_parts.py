@@ -53,11 +53,62 @@ def test_strips_four_spacings_apart_are_two_parts(seed):
     assert r.labels[0] != r.labels[-1]
 
 
-@pytest.mark.xfail(strict=True, reason="known limit: mu='auto' bridges a long gap up to about "
-                   "3 point spacings wide on uniform random points (docs/method.md)")
-def test_strips_a_long_narrow_gap_apart_are_two_parts():
-    r = Diagram(_strips(3.0, 0)).reconstruct()
-    assert r.n_parts == 2
+@pytest.mark.parametrize("seed", [0, 2])
+def test_strips_a_long_narrow_gap_apart_are_two_parts(seed):
+    # The chosen mu bridges a gap of 3 spacings (edges that long enter inside
+    # the strips too); the bridge is cut: its few closed edges are long for
+    # the points, and most of the gap's edges are still open (core.bridges).
+    pts = _strips(3.0, seed)
+    d = Diagram(pts)
+    r = d.reconstruct()
+    check_reconstruction(d, r, pts)
+    assert r.parameters["bridges_cut"] >= 1
+    assert r.n_parts == 2 and r.status == "ok" and r.covered >= 0.95
+    lab = r.labels
+    assert len(set(lab[:800][lab[:800] >= 0])) == 1 and len(set(lab[800:][lab[800:] >= 0])) == 1
+    assert lab[0] != lab[-1]
+    # without the cut, the same mu joins them
+    assert d.reconstruct(bridges=False).n_parts == 1
+
+
+@pytest.mark.xfail(strict=True, reason="known limit: a gap of 3 spacings stays bridged in about "
+                   "one seed of four (docs/method.md, 'Bridges across long gaps')")
+def test_strips_a_long_narrow_gap_apart_are_two_parts_every_seed():
+    assert Diagram(_strips(3.0, 1)).reconstruct().n_parts == 2
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_a_uniform_blob_is_never_cut(seed):
+    rng = np.random.default_rng(seed)
+    pts = rng.uniform(0, 40, (2000, 2))
+    r = Diagram(pts).reconstruct()
+    assert r.n_parts == 1 and r.parameters["bridges_cut"] == 0 and r.status == "ok"
+
+
+def test_a_cut_is_invariant_under_similarity():
+    pts = _strips(3.0, 0)
+    a = Diagram(pts).reconstruct()
+    t = np.deg2rad(33.0)
+    rot = np.array([[np.cos(t), -np.sin(t)], [np.sin(t), np.cos(t)]])
+    b = Diagram(pts @ rot.T * 1e4 + [5e5, 6.7e6]).reconstruct()
+    assert a.parameters["bridges_cut"] == b.parameters["bridges_cut"] >= 1
+    assert a.n_parts == b.n_parts == 2
+    assert (a.labels == b.labels).all()
+
+
+def test_bridges_are_off_for_a_numeric_mu_and_checked():
+    from soid_geo.core.errors import InvalidParameterError
+
+    d = Diagram(_strips(3.0, 0))
+    r = d.reconstruct()
+    plain = d.reconstruct(r.mu, scale="knn", min_hole=8, min_points=10)
+    assert plain.parameters["bridges"] is False and plain.n_parts == 1
+    again = d.reconstruct(r.mu, scale="knn", min_hole=8, min_points=10, bridges=True)
+    assert shapely.equals_exact(r.geometry, again.geometry, 0.0)
+    with pytest.raises(InvalidParameterError, match="bridges=True needs scale='knn'"):
+        d.reconstruct(1.0, bridges=True)
+    with pytest.raises(InvalidParameterError, match="bridges must be True or False"):
+        d.reconstruct(bridges="yes")
 
 
 def test_edge_correction_at_a_parts_edge_not_inside_nor_for_an_isolated_point():
