@@ -31,7 +31,9 @@ waits for the last isolated point, so it ends near the convex hull.
    (face areas binned by threshold), not one reconstruction per step;
 4. keeps a part only if it has :data:`AUTO_MIN_POINTS` points or more
    (HDBSCAN's minimum cluster size): the points of smaller parts are
-   outliers too.
+   outliers too;
+5. cuts two parts apart that a few long faces join across a long gap
+   (:mod:`soid_geo.core.bridges`).
 
 All of it is a ratio of distances or a count: invariant under translation,
 rotation and scale.
