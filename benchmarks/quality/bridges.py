@@ -2,6 +2,7 @@
 
     python -m benchmarks.quality.bridges                    # all runs: the rule on and off
     python -m benchmarks.quality.bridges --min-open 8 --long 0.7 --regions philippines
+    python -m benchmarks.quality.bridges --figure docs/img/bridges.png   # the figure only
 
 The rule's evidence in docs/method.md ("Bridges across long gaps") comes from
 this script: one set of options for every region and process.
@@ -36,6 +37,54 @@ def outline(xy, cut=True, **params):
     return rec.geometry, {**info, "n_cuts": n_cuts}
 
 
+def _strips(gap, seed, n=1600, length=40.0, width=10.0):
+    """Two strips of uniform random points ``gap`` spacings apart (tests/core/test_auto_parts)."""
+    rng = np.random.default_rng(seed)
+    spacing = np.sqrt(2 * length * width / n)
+    off = width + gap * spacing
+    a = rng.uniform([0, 0], [length, width], (n // 2, 2))
+    b = rng.uniform([0, off], [length, off + width], (n // 2, 2))
+    return np.concatenate([a, b])
+
+
+def figure(path):
+    """Before / after the cut: the Philippines (gradient, n = 4000, seed 0) and two strips."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    import soid_geo
+
+    from .processes import sample
+    from .regions import region
+
+    geom, _ = region("philippines")
+    xy, _ = sample("gradient", geom, 4000, 0, cache_key="philippines")
+    cases = [("the Philippines (scaled down), density gradient, n = 4000", xy, geom),
+             ("two strips 3 spacings apart, n = 1600", _strips(3.0, 0), None)]
+    fig, axs = plt.subplots(2, 2, figsize=(11, 9.5), gridspec_kw={"height_ratios": [2.2, 1]})
+    for row, (name, pts, truth) in zip(axs, cases):
+        d = soid_geo.Diagram(pts)
+        for ax, cut in zip(row, (False, True)):
+            r = d.reconstruct("auto", bridges=cut)
+            for k, poly in enumerate(r.geometry.geoms):
+                ax.fill(*poly.exterior.xy, color=f"C{k % 10}", alpha=0.45, lw=0)
+                for hole in poly.interiors:
+                    ax.fill(*hole.xy, color="white", lw=0)
+            if truth is not None:
+                for poly in getattr(truth, "geoms", [truth]):
+                    ax.plot(*poly.exterior.xy, color="red", lw=0.6, ls="--")
+            ax.plot(pts[:, 0], pts[:, 1], "k.", ms=0.6)
+            ax.set_aspect("equal")
+            ax.set_xticks([])
+            ax.set_yticks([])
+            what = f"bridges cut: {r.parameters['bridges_cut']}" if cut else "no cut (before)"
+            ax.set_title(f"{name}\nmu = {r.mu:.2f}, {r.n_parts} parts; {what}", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+
+
 def main(argv=None):
     import argparse
 
@@ -54,7 +103,11 @@ def main(argv=None):
     ap.add_argument("--levels", type=int, default=core_bridges.BRIDGE_LEVELS)
     ap.add_argument("--step", type=float, default=core_bridges.BRIDGE_STEP)
     ap.add_argument("--csv", default=None)
+    ap.add_argument("--figure", default=None, help="write the before/after figure here and stop")
     a = ap.parse_args(argv)
+    if a.figure:
+        figure(a.figure)
+        return None
     params = {"gap": a.gap, "min_open": a.min_open, "long": a.long, "n_levels": a.levels,
               "step": a.step}
     df = run({"no_bridges": lambda xy: outline(xy, cut=False),
@@ -68,7 +121,7 @@ def main(argv=None):
                 covered=("covered", "median")).to_string())
     print(df.groupby(["method", "region"])["parts_right"].mean().unstack().to_string())
     print(df.groupby(["method", "process"])["iou"].median().unstack().to_string())
-    return np.nan
+    return None
 
 
 if __name__ == "__main__":
