@@ -38,7 +38,7 @@ __all__ = ["outline"]
 def outline(ddf, mu=None, *, by=None, min_hole=None, min_part=None, snap=0.0, crs=None,
             explode=False, outlier_factor=DEFAULT_OUTLIER_FACTOR, npartitions=None,
             grow=None, smooth=None, ranges=False, aoo_cell=2000.0, aoo_grid="fixed",
-            progress=False):
+            progress=False, spill_dir=None):
     """Outline a dask point layer: ``gdf.soid.outline(...)`` beyond one machine.
 
     Parameters
@@ -74,6 +74,15 @@ def outline(ddf, mu=None, *, by=None, min_hole=None, min_part=None, snap=0.0, cr
     progress : bool, default False
         Show dask's progress bar (``distributed.progress`` on a cluster,
         ``dask.diagnostics.ProgressBar`` otherwise) on the long steps.
+    spill_dir : str or path, optional
+        Out of core, for a layer the workers' memory cannot hold (one layer,
+        a numeric mu): the spatial partitions, the shuffle and the proved
+        patches go through files in a directory made under this one (removed
+        at the end), and the partitions are resolved in waves, so a worker
+        holds a few partitions' work at a time, not a share of the layer.
+        Every worker and the client must see it at the same path (any local
+        directory with a ``LocalCluster``; a shared file system on a
+        cluster).  Same result; see ``docs/scale.md``.
 
     Returns
     -------
@@ -141,17 +150,38 @@ def outline(ddf, mu=None, *, by=None, min_hole=None, min_part=None, snap=0.0, cr
             f"{names} with a numeric mu on one layer is not supported by "
             "soid_geo.dask.outline yet: use mu='auto' (outlined on the client), by=, or "
             f"the accessor (ddf.compute().soid.outline({names.split(',')[0]}...))")
+    if spill_dir is not None:
+        _check_spill_dir(spill_dir)
     options = {"min_hole": min_hole, "min_part": min_part, "snap": snap, "crs": crs,
                "explode": explode, "outlier_factor": outlier_factor}
     from .common import tuned_workers
 
     with tuned_workers():
         return _outline(ddf, source, geometry, layer_crs, is_series, by, mu, options,
-                        npartitions, progress, carto, extra)
+                        npartitions, progress, carto, extra, spill_dir)
+
+
+def _check_spill_dir(spill_dir):
+    """``spill_dir=`` must be a directory this process can make and write in."""
+    import os
+
+    from ..core.errors import InvalidParameterError
+
+    try:
+        os.makedirs(spill_dir, exist_ok=True)
+        ok = os.access(spill_dir, os.W_OK | os.X_OK)
+    except (OSError, TypeError) as err:
+        raise InvalidParameterError(
+            f"spill_dir={spill_dir!r} is not a directory soid_geo.dask can write in: "
+            f"{getattr(err, 'strerror', None) or err}") from None
+    if not ok:
+        raise InvalidParameterError(
+            f"spill_dir={spill_dir!r} is not a directory soid_geo.dask can write in: "
+            "permission denied")
 
 
 def _outline(ddf, source, geometry, layer_crs, is_series, by, mu, options, npartitions,
-             progress, carto, extra):
+             progress, carto, extra, spill_dir=None):
     if by is not None:
         from .groups import group_keys, outline_groups
 
@@ -169,4 +199,5 @@ def _outline(ddf, source, geometry, layer_crs, is_series, by, mu, options, npart
     from .layer import outline_layer
 
     return outline_layer(ddf if source is None else source, geometry, layer_crs, mu, options,
-                         npartitions=npartitions, progress=progress, carto=carto, extra=extra)
+                         npartitions=npartitions, progress=progress, carto=carto, extra=extra,
+                         spill_dir=spill_dir)

@@ -30,6 +30,7 @@ boundary comes back to the client):
 import dataclasses
 import logging
 import math
+import os
 import time
 
 import dask
@@ -41,6 +42,7 @@ from ..core.errors import CRSError, InvalidPointsError
 from ..core.projection import conformal_proj_string_at
 from ..core.tuning import AUTO_MIN_HOLE, AUTO_MIN_PART, AUTO_MU_MIN, first_regular_mu
 from ..geo.frames import check_mus, provenance_attrs
+from . import store
 from .common import capture, outline_params, rewarn
 from .local import (
     Grid,
@@ -96,6 +98,13 @@ class Settings:
     divisions = None
     #: Show dask's progress bar on the long steps (set per run by ``progress=``).
     progress = False
+    #: Out of core (set per run by ``spill_dir=``): the directory the spatial
+    #: partitions, the shuffle's chunks and the patches are written to.
+    spill_dir = None
+    #: Partitions resolved at once when spilling (their states, and the
+    #: answering indexes they use, live only during their wave); None: four
+    #: per worker thread, at least 8.
+    wave_partitions = None
 
 
 def persist(*objs, label=None):
@@ -266,12 +275,26 @@ def _working_frame(stats, source_crs, crs, exts):
 
 
 def outline_layer(ddf, geometry, crs, mu, options, npartitions=None, progress=False,
-                  carto=None, extra=None):
+                  carto=None, extra=None, spill_dir=None):
     """``gdf.soid.outline(mu, **options)`` for one huge point set (no ``by=``).
 
     ``ddf`` is a dask-geopandas collection or a :class:`.parquet.ParquetPoints`
     (a GeoParquet dataset read chunk by chunk, without shapely objects).
+    ``spill_dir``: out of core, the partitions and patches in files there
+    (:mod:`.store`; default ``Settings.spill_dir``).
     """
+    spill_dir = spill_dir if spill_dir is not None else Settings.spill_dir
+    spill = store.Store(os.fspath(spill_dir)) if spill_dir is not None else None
+    try:
+        return _outline_layer(ddf, geometry, crs, mu, options, npartitions, progress, carto,
+                              extra, spill)
+    finally:
+        if spill is not None:
+            spill.close()
+
+
+def _outline_layer(ddf, geometry, crs, mu, options, npartitions, progress, carto, extra,
+                   spill):
     global LAST_REPORT
     from .parquet import ParquetPoints, read_chunk
 
@@ -356,12 +379,26 @@ def outline_layer(ddf, geometry, crs, mu, options, npartitions=None, progress=Fa
     bounds = (*wmin, *wmax)
     splitters = _splitters(sample, weight, bounds, n_sp)
     n_sp = len(splitters) + 1
-    pieces = [dask.delayed(_bucket, nout=n_sp)(f, working, keep_source, bounds, splitters)
-              for f in frames]
-    parts = list(persist(*[dask.delayed(_gather)(*[p[k] for p in pieces])
-                           for k in range(n_sp)], label="read and sort the points"))
-    del reads, frames, pieces  # only the spatial partitions stay in the cluster's memory
-    summaries = dask.compute(*[dask.delayed(part_summary)(p, tuple(offset)) for p in parts])
+    if spill is None:
+        pieces = [dask.delayed(_bucket, nout=n_sp)(f, working, keep_source, bounds, splitters)
+                  for f in frames]
+        parts = list(persist(*[dask.delayed(_gather)(*[p[k] for p in pieces])
+                               for k in range(n_sp)], label="read and sort the points"))
+        del pieces
+    else:
+        # out of core: each chunk sorted along the curve to a file, each partition
+        # reads its slice of every chunk (memory: a chunk or a partition per task)
+        chunks = dask.compute(*persist(*[
+            dask.delayed(_bucket_to)(spill.path("chunk"), f, working, keep_source, bounds,
+                                     splitters) for f in frames],
+            label="read and sort the chunks"))
+        parts = list(dask.compute(*persist(*[
+            dask.delayed(store.stored)(spill.path(f"part{k}"), _gather_from, k, *chunks)
+            for k in range(n_sp)], label="spatial partitions")))
+        for c in chunks:
+            os.remove(c[0])
+    del reads, frames  # only the spatial partitions stay (in memory or in the store)
+    summaries = _each(part_summary, parts, tuple(offset))
     hull = _global_hull(summaries)
     if hull is None:  # collinear or (nearly) so: the core decides, on the client
         return _on_client(ddf, mu, client_options)
@@ -376,7 +413,7 @@ def outline_layer(ddf, geometry, crs, mu, options, npartitions=None, progress=Fa
                                else DUPLICATE_TOLERANCE * extent)
     clock("seconds_spatial")
 
-    run = _Run(parts, summaries, grid, h, hull, rounding)
+    run = _Run(parts, summaries, grid, h, hull, rounding, spill)
     merge = run.snap_merge(float(options["snap"])) if float(options["snap"]) > 0 else None
     if merge is not None:  # the core's unit is taken over the points kept
         run.renorm(merge[0])
@@ -416,8 +453,7 @@ def outline_layer(ddf, geometry, crs, mu, options, npartitions=None, progress=Fa
         records[-1]["mu_rule"] = "regular" if auto else "given"
         if records[-1]["rings"].n_parts:
             if n_distinct is None:
-                n_distinct = sum(dask.compute(*[dask.delayed(_n_owned_vertices)(p)
-                                                for p in full]))
+                n_distinct = sum(_each(_n_owned_vertices, full))
             records[-1]["status"], warns = _status(records[-1], view, n_points, n_distinct,
                                                    hull_area)
             if warns:  # the accessor's warning for a region that is there but not sound
@@ -531,16 +567,32 @@ def _working_bounds(frame, working):
     return xy.min(axis=0), xy.max(axis=0)
 
 
-def _bucket(frame, working, keep_source, bounds, splitters):
-    """One input chunk in working coordinates, sorted along the curve, cut at the splitters."""
+def _sorted_chunk(frame, working, keep_source, bounds, splitters):
+    """One input chunk in working coordinates, sorted along the curve; its cuts."""
     w = _to_working(frame, working, keep_source)
     hd = _hilbert(w["wx"].to_numpy(), w["wy"].to_numpy(), bounds).astype(np.int64)
     order = np.argsort(hd, kind="stable")
     hd = hd[order]
-    w = w.take(order)
+    w = w.take(order).reset_index(drop=True)
     w["hd"] = hd
-    cuts = [0, *np.searchsorted(hd, splitters, side="left"), len(hd)]
+    return w, [0, *np.searchsorted(hd, splitters, side="left"), len(hd)]
+
+
+def _bucket(frame, working, keep_source, bounds, splitters):
+    """One input chunk sorted along the curve, cut at the splitters."""
+    w, cuts = _sorted_chunk(frame, working, keep_source, bounds, splitters)
     return tuple(w.iloc[a:b] for a, b in zip(cuts[:-1], cuts[1:]))
+
+
+def _bucket_to(path, frame, working, keep_source, bounds, splitters):
+    """:func:`_bucket` out of core: the sorted chunk to a file, its cuts back."""
+    return store.put_chunk(path, *_sorted_chunk(frame, working, keep_source, bounds,
+                                                splitters))
+
+
+def _gather_from(k, *pieces):
+    """:func:`_gather` of partition ``k``'s slices of chunks written by :func:`_bucket_to`."""
+    return _gather(*[store.chunk_slice(p, k) for p in pieces])
 
 
 def _gather(*pieces):
@@ -610,7 +662,14 @@ def _get(obj, key):
     return obj[key]
 
 
+def _each(fn, objs, *args):
+    """``fn(obj, *args)`` for every partition or patch (stored or not), computed."""
+    return dask.compute(*[dask.delayed(store.on)(fn, p, *args) for p in objs])
+
+
 def _attr(obj, name):
+    if isinstance(obj, store.Stored) and name in obj.meta:
+        return obj.meta[name]
     return getattr(obj, name)
 
 
@@ -631,20 +690,26 @@ def _build_occupancy(grid, *cells):
 class _Run:
     """The spatial partitions, their grid, and the rounds that prove their stars."""
 
-    def __init__(self, parts, summaries, grid, h, hull, rounding):
+    def __init__(self, parts, summaries, grid, h, hull, rounding, spill=None):
         self.rounding = rounding
         self.parts = parts
+        self.spill = spill
         self.summaries = summaries
         self.grid = grid
         self.h = list(h)
         self.hull = hull
         self.n = len(parts)
-        self.cells = [dask.delayed(part_cells)(p, grid) for p in parts]
+        self.cells = [dask.delayed(part_cells)(self.part(j), grid) for j in range(self.n)]
         self.occ = dask.persist(dask.delayed(_build_occupancy)(grid, *self.cells))[0]
         self.boxes = [_cell_box(s, grid, 0) for s in summaries]
         self.regions = [None] * self.n
         self.index = [None] * self.n
         self.log = {"partitions": self.n, "rounds": 0, "repaired_partitions": 0, "grown": 0}
+
+    def part(self, j):
+        """Partition ``j`` for a task: itself, or (out of core) a task that reads it."""
+        p = self.parts[j]
+        return dask.delayed(store.load, pure=True)(p) if isinstance(p, store.Stored) else p
 
     def _region(self, k):
         if self.regions[k] is None:
@@ -654,14 +719,14 @@ class _Run:
 
     def renorm(self, exclude):
         """The core's unit over the points left after ``exclude`` (merged away, outliers)."""
-        got = dask.compute(*[dask.delayed(_max_abs)(p, self.grid, exclude) for p in self.parts])
+        got = _each(_max_abs, self.parts, self.grid, exclude)
         norm = float(max(got)) or 1.0
         self.grid = dataclasses.replace(self.grid, norm=norm,
                                         rounding=max(1.0, self.rounding / norm))
 
     def _index(self, j):
         if self.index[j] is None:
-            self.index[j] = dask.persist(dask.delayed(PointIndex)(self.parts[j], self.grid))[0]
+            self.index[j] = dask.persist(dask.delayed(PointIndex)(self.part(j), self.grid))[0]
         return self.index[j]
 
     def _neighbours(self, k):
@@ -670,9 +735,9 @@ class _Run:
 
     def _local(self, k, exclude, merge):
         region = self._region(k)
-        halos = [dask.delayed(select_halo)(self.parts[j], region, self.grid, j)
+        halos = [dask.delayed(select_halo)(self.part(j), region, self.grid, j)
                  for j in self._neighbours(k)]
-        return dask.delayed(local_phase)(self.parts[k], halos, k, self.h[k], region, self.occ,
+        return dask.delayed(local_phase)(self.part(k), halos, k, self.h[k], region, self.occ,
                                          self.hull, self.grid, exclude, merge)
 
     def snap_merge(self, snap):
@@ -680,9 +745,9 @@ class _Run:
         tasks = []
         for k in range(self.n):
             region = self._region(k)
-            halos = [dask.delayed(select_halo)(self.parts[j], region, self.grid, j)
+            halos = [dask.delayed(select_halo)(self.part(j), region, self.grid, j)
                      for j in self._neighbours(k)]
-            tasks.append(dask.delayed(_snap_pairs)(self.parts[k], halos, k, self.grid, snap))
+            tasks.append(dask.delayed(_snap_pairs)(self.part(k), halos, k, self.grid, snap))
         pairs = [p for p in dask.compute(*tasks) if len(p)]
         if not pairs:
             return None
@@ -701,46 +766,45 @@ class _Run:
         order = np.argsort(rep)
         return drop, rep[order], (size - 1)[order]
 
+    def _wave(self):
+        """Partitions resolved at once: all in memory; out of core a bounded wave."""
+        if self.spill is None:
+            return self.n
+        if Settings.wave_partitions:
+            return int(Settings.wave_partitions)
+        try:
+            import distributed
+
+            threads = sum(w["nthreads"] for w in
+                          distributed.get_client().scheduler_info()["workers"].values())
+        except (ImportError, ValueError):
+            threads = os.cpu_count() or 1
+        return max(8, 4 * threads)
+
     def patches(self, exclude, merge):
-        """Resolve every partition (rounds of queries) and return persisted patches."""
+        """Resolve every partition (rounds of queries) and return persisted patches.
+
+        Out of core, the partitions go in waves along the curve: a wave's states
+        and the answering indexes it used are let go before the next wave, and
+        each patch is written to the store as it is made.  A partition's proofs
+        read only its own state and the other partitions' points (never their
+        states), so the waves change when work is done, not what is proved.
+        """
         t0 = time.perf_counter()
-        states = persist(*[self._local(k, exclude, merge) for k in range(self.n)],
-                         label=f"triangulate {self.n} partitions")
-        states = list(states)
-        for _ in range(MAX_ROUNDS):
-            info = dask.compute(*[dask.delayed(_state_info)(s) for s in states])
-            now = time.perf_counter()
-            self.log["seconds_rounds" if self.log["rounds"] or "seconds_local" in self.log
-                     else "seconds_local"] = round(now - t0, 3)
-            grow = [k for k, i in enumerate(info) if i["degenerate"]]
-            asking = {k: i for k, i in enumerate(info) if i["queries"] and not i["degenerate"]}
-            if not grow and not asking:
-                break
-            self.log["rounds"] += 1
-            for k in grow:  # too few or collinear points around: a wider region
-                self.log["grown"] += 1
-                self.h[k] = self.h[k] * 2 + 1
-                self.regions[k] = None
-                states[k] = self._local(k, exclude, merge)
-            if asking:
-                self.log["repaired_partitions"] += len(asking)
-                # per round: partitions asking, and their disk / hull-edge / radius queries
-                self.log.setdefault("round_queries", []).append(
-                    [len(asking)] + [sum(len(i["queries"].get(t, {}).get(f, ()))
-                                         for i in asking.values())
-                                     for t, f in (("disk", "rad"), ("half", "a_gid"),
-                                                  ("nn", "gid"))])
-                states = self._round(states, asking, exclude)
-            states = list(dask.persist(*states))
-        else:  # pragma: no cover - each round adds points, so this is a guard
-            raise RuntimeError("soid_geo.dask: the halo repairs did not settle; please report")
-        # the answering indexes (a kd-tree and cells per partition) are done with:
-        # let the cluster free them before the patches are made, not after the last mu
+        laps = dict.fromkeys(("local", "rounds", "patches"), 0.0)
+        size = self._wave()
+        waves = [list(range(w, min(w + size, self.n))) for w in range(0, self.n, size)]
+        self.log["waves"] = len(waves)
+        patches = []
+        for i, wave in enumerate(waves):
+            tag = f" (wave {i + 1} of {len(waves)})" if len(waves) > 1 else ""
+            patches += self._resolve(wave, exclude, merge, tag, laps)
+            if self.spill is not None:  # the next wave builds its own
+                self.index = [None] * self.n
+                for k in wave:
+                    self.regions[k] = None
+        # the answering indexes are done with: freed before the first mu
         self.index = [None] * self.n
-        patches = persist(*[dask.delayed(make_patch)(s) for s in states],
-                          label="owned stars and thresholds")
-        _wait(patches)
-        del states  # the rounds' states go as soon as the patches are made
         stats = dask.compute(*[dask.delayed(_attr)(p, "stats") for p in patches])
         for key, name in (("n_halo", "halo_points"), ("n_added", "added_points"),
                           ("suspect_faces", "suspect_faces"), ("bad_hull", "bad_hull"),
@@ -749,7 +813,67 @@ class _Run:
             self.log[name] = sum(st.get(key, 0) for st in stats)
         self.log["owned_points"] = sum(p_n for p_n in dask.compute(
             *[dask.delayed(_attr)(p, "n_owned_points") for p in patches]))
+        self.log["seconds_local"] = round(laps["local"], 3)
+        self.log["seconds_rounds"] = round(laps["local"] + laps["rounds"], 3)
         self.log["seconds_patches"] = round(time.perf_counter() - t0, 3)
+        if self.spill is not None:
+            self.log["stored_bytes"] = int(sum(p.nbytes for p in patches)
+                                           + sum(p.nbytes for p in self.parts))
+        return patches
+
+    def _resolve(self, wave, exclude, merge, tag, laps):
+        """The patches of the partitions ``wave`` (proved to the end, then let go)."""
+        t0 = time.perf_counter()
+        states = dict(zip(wave, persist(*[self._local(k, exclude, merge) for k in wave],
+                                        label=f"triangulate {len(wave)} partitions{tag}")))
+        rounds = 0
+        for _ in range(MAX_ROUNDS):
+            info = dict(zip(states, dask.compute(*[dask.delayed(_state_info)(s)
+                                                   for s in states.values()])))
+            now = time.perf_counter()
+            laps["rounds" if rounds else "local"] += now - t0
+            t0 = now
+            grow = [k for k, i in info.items() if i["degenerate"]]
+            asking = {k: i for k, i in info.items() if i["queries"] and not i["degenerate"]}
+            if not grow and not asking:
+                break
+            rounds += 1
+            for k in grow:  # too few or collinear points around: a wider region
+                self.log["grown"] += 1
+                self.h[k] = self.h[k] * 2 + 1
+                self.regions[k] = None
+                states[k] = self._local(k, exclude, merge)
+            if asking:
+                self.log["repaired_partitions"] += len(asking)
+                # per round: partitions asking, and their disk / hull-edge / radius queries
+                q = [len(asking)] + [sum(len(i["queries"].get(t, {}).get(f, ()))
+                                         for i in asking.values())
+                                     for t, f in (("disk", "rad"), ("half", "a_gid"),
+                                                  ("nn", "gid"))]
+                got = self.log.setdefault("round_queries", [])
+                if len(got) < rounds:
+                    got.append([0, 0, 0, 0])
+                got[rounds - 1] = [a + b for a, b in zip(got[rounds - 1], q)]
+                states = self._round(states, asking, exclude)
+            states = dict(zip(states, dask.persist(*states.values())))
+        else:  # pragma: no cover - each round adds points, so this is a guard
+            raise RuntimeError("soid_geo.dask: the halo repairs did not settle; please report")
+        self.log["rounds"] = max(self.log["rounds"], rounds)
+        # the answering indexes (a kd-tree and cells per partition) are done with:
+        # let the cluster free them before the patches are made, not after the last mu
+        if self.spill is None:
+            self.index = [None] * self.n
+            made = [dask.delayed(make_patch)(s) for s in states.values()]
+        else:
+            made = [dask.delayed(store.stored)(self.spill.path(f"patch{k}"), make_patch, s,
+                                               meta=("stats", "n_owned_points"))
+                    for k, s in states.items()]
+        patches = persist(*made, label=f"owned stars and thresholds{tag}")
+        _wait(patches)
+        del states  # the rounds' states go as soon as the patches are made
+        if self.spill is not None:  # the references only (a path and a few numbers)
+            patches = dask.compute(*patches)
+        laps["patches"] += time.perf_counter() - t0
         return list(patches)
 
     def _round(self, states, asking, exclude):
@@ -784,18 +908,18 @@ class _Run:
             return full
         flagged = np.zeros(0, np.int64)
         while True:
-            got = dask.compute(*[dask.delayed(patch_outliers)(p, flagged, factor) for p in full])
+            got = _each(patch_outliers, full, flagged, factor)
             now = np.sort(np.concatenate(got)) if got else np.zeros(0, np.int64)
             if np.array_equal(now, flagged):
                 break
             flagged = now
         if len(flagged) == 0:
             return full
-        n_distinct = sum(dask.compute(*[dask.delayed(_n_owned_vertices)(p) for p in full]))
+        n_distinct = sum(_each(_n_owned_vertices, full))
         if n_distinct - len(flagged) < 3:
             return full
         self.log["outliers"] = int(len(flagged))
-        got = dask.compute(*[dask.delayed(_owned_points)(p, flagged) for p in full])
+        got = _each(_owned_points, full, flagged)
         self.outlier_points = (np.vstack([g[0] for g in got]), np.concatenate([g[1] for g in got]))
         full_grid = self.grid
         drop = flagged if merge is None else np.union1d(flagged, merge[0])
@@ -914,25 +1038,24 @@ def _snap_pairs(own, halos, k, grid, snap):
 
 
 def _auto_mu(patches, mu_min):
-    got = dask.compute(*[dask.delayed(patch_intervals)(p, mu_min) for p in patches])
+    got = _each(patch_intervals, patches, mu_min)
     s = np.concatenate([g[0] for g in got])
     e = np.concatenate([g[1] for g in got])
     return first_regular_mu(s, e, mu_min)
 
 
 def _critical(patches):
-    got = dask.compute(*[dask.delayed(patch_critical)(p) for p in patches])
+    got = _each(patch_critical, patches)
     vals = [g for g in got if np.isfinite(g)]
     return float(max(vals)) if vals else float("nan")
 
 
 def _at_mu(patches, mu, min_hole, min_part, n_points, explode=False, left_out=None, tol=0.0):
-    recs = dask.compute(*[dask.delayed(patch_boundary)(p, mu) for p in patches])
+    recs = _each(patch_boundary, patches, mu)
     rings = assemble(recs, min_hole, min_part)
     n_uncov = sum(r["n_uncov"] for r in recs)
     if rings.closed_holes and n_uncov:
-        n_uncov -= sum(dask.compute(*[dask.delayed(patch_uncovered_in)(p, mu, rings.closed_holes)
-                                      for p in patches]))
+        n_uncov -= sum(_each(patch_uncovered_in, patches, mu, rings.closed_holes))
     counts = None
     n_labelled = 0
     if rings.n_parts and not explode and left_out is None and rings.n_dropped == 0:
@@ -947,7 +1070,7 @@ def _at_mu(patches, mu, min_hole, min_part, n_points, explode=False, left_out=No
         from ..core.geometry import rings_to_polygons
 
         polys = rings_to_polygons(rings.parts, rings.xy)
-        got = dask.compute(*[dask.delayed(patch_part_counts)(p, polys) for p in patches])
+        got = _each(patch_part_counts, patches, polys)
         counts = np.sum(got, axis=0)
         if left_out is not None and len(left_out[0]):
             # points left out as outliers that fall inside (or within the duplicate
@@ -982,8 +1105,7 @@ def _status(rec, patches, n_points, n_distinct, hull_area):
         else 0.0
     gaps = None
     if wants_gap_share(area, hull_area):
-        a = np.concatenate(dask.compute(*[dask.delayed(patch_kept_areas)(p, rec["mu"])
-                                          for p in patches]))
+        a = np.concatenate(_each(patch_kept_areas, patches, rec["mu"]))
         tot = a.sum()
         gaps = float(a[a > AUTO_GAP_FACE * np.median(a)].sum() / tot) if tot > 0 else 0.0
     sizes = rec["counts"] if rec["counts"] is not None else np.full(rings.n_parts, n_points)
