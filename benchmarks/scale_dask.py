@@ -142,10 +142,12 @@ def _geo_meta(meta, xy):
     return json.dumps(geo).encode()
 
 
-def _rss():
+def _rss(dask_worker):
     import psutil
 
-    return psutil.Process().memory_info().rss
+    # resident memory, and the bytes of task results the worker holds (what
+    # "stays in the cluster" between steps: dask's own sizeof of each result)
+    return psutil.Process().memory_info().rss, dask_worker.state.nbytes
 
 
 class _MemorySampler:
@@ -155,6 +157,7 @@ class _MemorySampler:
         import threading
 
         self.client, self.peak, self.stop = client, {}, threading.Event()
+        self.kept = {}
         self.thread = threading.Thread(target=self._loop, daemon=True)
 
     def _loop(self):
@@ -163,8 +166,9 @@ class _MemorySampler:
                 got = self.client.run(_rss)
             except Exception:  # noqa: BLE001 - a worker restarting
                 continue
-            for k, v in got.items():
+            for k, (v, kept) in got.items():
                 self.peak[k] = max(self.peak.get(k, 0), v)
+                self.kept[k] = max(self.kept.get(k, 0), kept)
 
     def __enter__(self):
         self.thread.start()
@@ -205,7 +209,8 @@ def _stream_summary(records):
 STEPS = {
     "read the chunks": ("read_chunk", "extract", "get", "working_bounds", "lonlat_sums",
                         "max_angle"),
-    "spatial shuffle (Hilbert sample sort)": ("bucket", "gather", "getitem"),
+    "spatial shuffle (Hilbert sample sort)": ("bucket", "gather", "getitem", "bucket_to",
+                                              "gather_from"),
     "partition summaries, occupancy pyramid": ("part_summary", "part_cells",
                                                "build_occupancy", "make_region", "attr"),
     "halo selection": ("select_halo",),
@@ -239,7 +244,7 @@ def breakdown(row):
     return out
 
 
-def _dask_run(client, path, progress=False):
+def _dask_run(client, path, progress=False, spill=None):
     import distributed
 
     import soid_geo.dask
@@ -248,11 +253,11 @@ def _dask_run(client, path, progress=False):
     cpu0 = client.run(_cpu)
     with distributed.get_task_stream(client=client) as ts, _MemorySampler(client) as mem:
         t = time.perf_counter()
-        out = soid_geo.dask.outline(str(path), mu=1.0, progress=progress)
+        out = soid_geo.dask.outline(str(path), mu=1.0, progress=progress, spill_dir=spill)
         wall = time.perf_counter() - t
     cpu1 = client.run(_cpu)
-    return out, wall, dict(layer.LAST_REPORT), sorted(round(cpu1[k] - cpu0[k], 1)
-                                                      for k in cpu1), ts.data, mem.peak
+    rep = dict(layer.LAST_REPORT, worker_kept_mb=sorted(round(v / 1e6) for v in mem.kept.values()))
+    return out, wall, rep, sorted(round(cpu1[k] - cpu0[k], 1) for k in cpu1), ts.data, mem.peak
 
 
 def _accessor_run(path):
@@ -341,7 +346,7 @@ def cpu(n, data):
     return row
 
 
-def run(n, data, workers, memory, progress, tiled):
+def run(n, data, workers, memory, progress, tiled, spill=None):
     path = Path(data) / (f"tiles_{n:.0e}.parquet" if tiled else f"points_{n:.0e}.parquet")
     rows = []
     for w in workers:
@@ -349,9 +354,9 @@ def run(n, data, workers, memory, progress, tiled):
         with cluster, client:
             client.run(lambda: __import__("soid_geo.dask.layer"))
             load = _load()
-            got = _dask_run(client, path, progress=progress)
+            got = _dask_run(client, path, progress=progress, spill=spill)
         row = _row(*got, workers=w, kind="run")
-        row.update(load_before=load, memory_limit=memory)
+        row.update(load_before=load, memory_limit=memory, spill=spill is not None)
         _log(row, data)
         rows.append(row)
     return rows
@@ -359,6 +364,7 @@ def run(n, data, workers, memory, progress, tiled):
 
 def _log(row, data):
     print(json.dumps({k: v for k, v in row.items() if k not in ("report", "stream")}),
+          {k: row.get("report", {}).get(k) for k in ("worker_kept_mb", "waves", "stored_bytes")},
           flush=True)
     with open(Path(data) / "results.jsonl", "a") as f:
         f.write(json.dumps(row) + "\n")
@@ -554,6 +560,7 @@ def main(argv=None):
     ap.add_argument("--progress", action="store_true", help="dask's progress bar")
     ap.add_argument("--tiled", action="store_true", help="run: the tiles_<n> dataset")
     ap.add_argument("--markdown", default=None, help="file whose section to rewrite")
+    ap.add_argument("--spill", default=None, help="run: out of core, spill_dir= of the run")
     a = ap.parse_args(argv)
     Path(a.data).mkdir(parents=True, exist_ok=True)
     if a.what == "make":
@@ -570,7 +577,7 @@ def main(argv=None):
             cpu(int(n), a.data)
     elif a.what == "run":
         for n in a.n:
-            run(int(n), a.data, a.workers, a.memory, a.progress, a.tiled)
+            run(int(n), a.data, a.workers, a.memory, a.progress, a.tiled, a.spill)
     if a.markdown and a.what in ("ratio", "run", "markdown"):
         markdown(a.data, a.markdown)
 

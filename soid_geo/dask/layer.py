@@ -32,6 +32,7 @@ import logging
 import math
 import os
 import time
+from uuid import uuid4
 
 import dask
 import numpy as np
@@ -46,7 +47,9 @@ from . import store
 from .common import capture, outline_params, rewarn
 from .local import (
     Grid,
+    Patch,
     PointIndex,
+    State,
     answer_queries,
     local_phase,
     make_patch,
@@ -105,6 +108,34 @@ class Settings:
     #: answering indexes they use, live only during their wave); None: four
     #: per worker thread, at least 8.
     wave_partitions = None
+
+
+def _nbytes(obj):
+    """Bytes of the numpy arrays (and frames) an object holds, one level of containers deep."""
+    from dask.sizeof import sizeof
+
+    total = 0
+    for v in vars(obj).values():
+        if isinstance(v, (np.ndarray, pd.DataFrame, pd.Series)):
+            total += sizeof(v)
+        elif isinstance(v, (list, tuple)):
+            total += sum(sizeof(x) for x in v if isinstance(x, np.ndarray))
+        elif type(v).__name__ == "cKDTree":  # its copy of the points and their order
+            total += v.data.nbytes + v.indices.nbytes
+    return total
+
+
+def _register_sizes():
+    # dask measures a result with sys.getsizeof unless told: a patch of 40 MB of
+    # arrays counted as a few hundred bytes, so workers' memory limits, spilling
+    # and the dashboard never saw the states and patches
+    from dask.sizeof import sizeof
+
+    for cls in (State, Patch, PointIndex):
+        sizeof.register(cls)(_nbytes)
+
+
+_register_sizes()  # every worker imports this module with its first task (_bucket, _extract)
 
 
 def persist(*objs, label=None):
@@ -393,7 +424,7 @@ def _outline_layer(ddf, geometry, crs, mu, options, npartitions, progress, carto
                                      splitters) for f in frames],
             label="read and sort the chunks"))
         parts = list(dask.compute(*persist(*[
-            dask.delayed(store.stored)(spill.path(f"part{k}"), _gather_from, k, *chunks)
+            _stored(spill.path(f"part{k}"), _gather_from, k, *chunks)
             for k in range(n_sp)], label="spatial partitions")))
         for c in chunks:
             os.remove(c[0])
@@ -662,9 +693,23 @@ def _get(obj, key):
     return obj[key]
 
 
+def _on(fn, obj, *args):
+    """The task ``fn(obj, *args)``, ``obj`` a partition or patch, stored or not.
+
+    Its key is named after ``fn`` (not ``on``), for dask's dashboard and task stream.
+    """
+    return dask.delayed(store.on)(fn, obj, *args, dask_key_name=f"{fn.__name__}-{uuid4().hex}")
+
+
+def _stored(path, fn, *args, meta=None):
+    """The task ``store.stored(path, fn, *args)``, its key named after ``fn``."""
+    return dask.delayed(store.stored)(path, fn, *args, meta=meta,
+                                      dask_key_name=f"{fn.__name__}-{uuid4().hex}")
+
+
 def _each(fn, objs, *args):
     """``fn(obj, *args)`` for every partition or patch (stored or not), computed."""
-    return dask.compute(*[dask.delayed(store.on)(fn, p, *args) for p in objs])
+    return dask.compute(*[_on(fn, p, *args) for p in objs])
 
 
 def _attr(obj, name):
@@ -699,17 +744,20 @@ class _Run:
         self.h = list(h)
         self.hull = hull
         self.n = len(parts)
-        self.cells = [dask.delayed(part_cells)(self.part(j), grid) for j in range(self.n)]
+        self.cells = [self.on(part_cells, j, grid) for j in range(self.n)]
         self.occ = dask.persist(dask.delayed(_build_occupancy)(grid, *self.cells))[0]
         self.boxes = [_cell_box(s, grid, 0) for s in summaries]
         self.regions = [None] * self.n
         self.index = [None] * self.n
         self.log = {"partitions": self.n, "rounds": 0, "repaired_partitions": 0, "grown": 0}
 
-    def part(self, j):
-        """Partition ``j`` for a task: itself, or (out of core) a task that reads it."""
-        p = self.parts[j]
-        return dask.delayed(store.load, pure=True)(p) if isinstance(p, store.Stored) else p
+    def on(self, fn, j, *args):
+        """A task ``fn(partition j, *args)``.
+
+        Out of core, the task reads the partition's file itself: a read where the
+        task runs rather than a frame sent from the worker that loaded it.
+        """
+        return _on(fn, self.parts[j], *args)
 
     def _region(self, k):
         if self.regions[k] is None:
@@ -726,7 +774,7 @@ class _Run:
 
     def _index(self, j):
         if self.index[j] is None:
-            self.index[j] = dask.persist(dask.delayed(PointIndex)(self.part(j), self.grid))[0]
+            self.index[j] = dask.persist(self.on(PointIndex, j, self.grid))[0]
         return self.index[j]
 
     def _neighbours(self, k):
@@ -735,9 +783,9 @@ class _Run:
 
     def _local(self, k, exclude, merge):
         region = self._region(k)
-        halos = [dask.delayed(select_halo)(self.part(j), region, self.grid, j)
+        halos = [self.on(select_halo, j, region, self.grid, j)
                  for j in self._neighbours(k)]
-        return dask.delayed(local_phase)(self.part(k), halos, k, self.h[k], region, self.occ,
+        return self.on(local_phase, k, halos, k, self.h[k], region, self.occ,
                                          self.hull, self.grid, exclude, merge)
 
     def snap_merge(self, snap):
@@ -745,9 +793,9 @@ class _Run:
         tasks = []
         for k in range(self.n):
             region = self._region(k)
-            halos = [dask.delayed(select_halo)(self.part(j), region, self.grid, j)
+            halos = [self.on(select_halo, j, region, self.grid, j)
                      for j in self._neighbours(k)]
-            tasks.append(dask.delayed(_snap_pairs)(self.part(k), halos, k, self.grid, snap))
+            tasks.append(self.on(_snap_pairs, k, halos, k, self.grid, snap))
         pairs = [p for p in dask.compute(*tasks) if len(p)]
         if not pairs:
             return None
@@ -865,8 +913,8 @@ class _Run:
             self.index = [None] * self.n
             made = [dask.delayed(make_patch)(s) for s in states.values()]
         else:
-            made = [dask.delayed(store.stored)(self.spill.path(f"patch{k}"), make_patch, s,
-                                               meta=("stats", "n_owned_points"))
+            made = [_stored(self.spill.path(f"patch{k}"), make_patch, s,
+                            meta=("stats", "n_owned_points"))
                     for k, s in states.items()]
         patches = persist(*made, label=f"owned stars and thresholds{tag}")
         _wait(patches)
