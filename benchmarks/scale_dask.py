@@ -13,7 +13,8 @@ Usage::
 ``make`` writes a maximal Poisson-disk sample (soid_geo.sampling) of a 100 km
 square with three round holes, in UTM metres, as a GeoParquet dataset of
 ~1M-row files.  ``tiles`` writes a layer too big to build in memory: copies
-of the 1M-point sample side by side (a square of tiles), file by file, never
+of the 1M-point sample side by side (a square of tiles, every other one
+mirrored so that neighbours meet as mirror images), file by file, never
 more than one tile in memory.
 
 ``ratio`` is the issue's measure: the best of ``--repeat`` runs of each, read to
@@ -100,7 +101,7 @@ def tiles(n, data, base=1_000_000):
     import pyarrow.parquet as pq
 
     src = make(base, data)
-    out = Path(data) / f"tiles_{n:.0e}.parquet"
+    out = Path(data) / f"mtiles_{n:.0e}.parquet"
     k = int(round(n / base))
     if out.exists() and len(list(out.glob("*.parquet"))) == k:
         print(f"{out} exists")
@@ -110,9 +111,17 @@ def tiles(n, data, base=1_000_000):
     side = int(np.ceil(np.sqrt(k)))
     meta = pq.ParquetFile(next(Path(src).glob("*.parquet"))).schema_arrow.metadata
     t = time.perf_counter()
+    lo = xy.min(axis=0)
+    size = 100_000.0
     for i in range(k):
-        shift = np.array([(i % side) * 100_000.0, (i // side) * 100_000.0])
-        tile = np.ascontiguousarray(xy + shift)  # rows of (x, y) bytes for the WKB
+        cx, cy = i % side, i // side
+        # every other tile mirrored, so that tiles meet as mirror images along
+        # their seams: the layer stays one sample there, not a seam of gaps
+        # (plain copies side by side left slivers between tiles: 1225 parts at 20M)
+        local = xy - lo
+        local = np.column_stack([size - local[:, 0] if cx % 2 else local[:, 0],
+                                 size - local[:, 1] if cy % 2 else local[:, 1]])
+        tile = np.ascontiguousarray(local + lo + [cx * size, cy * size])  # (x, y) rows
         wkb = np.empty((len(tile), 21), dtype=np.uint8)  # little-endian 2-D WKB points
         wkb[:, 0] = 1
         wkb[:, 1:5] = np.frombuffer(np.uint32(1).tobytes(), np.uint8)
@@ -218,7 +227,8 @@ STEPS = {
     "repairs (queries, answers, windows)": ("state_info", "PointIndex", "answer_queries",
                                             "repair"),
     "owned stars and thresholds (patches)": ("make_patch",),
-    "boundary at mu": ("patch_boundary", "patch_uncovered_in", "patch_critical"),
+    "boundary at mu": ("patch_boundary", "patch_uncovered_in", "patch_critical",
+                       "patch_kept_areas", "n_owned_vertices"),
     "per-part count pass": ("patch_part_counts",),
 }
 
@@ -347,7 +357,7 @@ def cpu(n, data):
 
 
 def run(n, data, workers, memory, progress, tiled, spill=None):
-    path = Path(data) / (f"tiles_{n:.0e}.parquet" if tiled else f"points_{n:.0e}.parquet")
+    path = Path(data) / (f"mtiles_{n:.0e}.parquet" if tiled else f"points_{n:.0e}.parquet")
     rows = []
     for w in workers:
         cluster, client = _cluster(w, memory)
@@ -356,7 +366,8 @@ def run(n, data, workers, memory, progress, tiled, spill=None):
             load = _load()
             got = _dask_run(client, path, progress=progress, spill=spill)
         row = _row(*got, workers=w, kind="run")
-        row.update(load_before=load, memory_limit=memory, spill=spill is not None)
+        row.update(load_before=load, memory_limit=memory, spill=spill is not None,
+                   data=path.name.replace(".parquet", ""))
         _log(row, data)
         rows.append(row)
     return rows
@@ -427,7 +438,7 @@ def markdown(data, target):
         latest[r["n"]] = r
     big = {}
     for r in runs:
-        big[(r["n"], r["workers"])] = r
+        big[(r["n"], r["workers"], bool(r.get("spill")), r.get("data", ""))] = r
     out = [SECTION, "",
            "`soid_geo.dask.outline(folder, mu=1.0)` on a GeoParquet folder (maximal Poisson-disk "
            "sample of a 100 km square with three holes, UTM metres, ~1M-row files; made by "
@@ -453,15 +464,26 @@ def markdown(data, target):
                    f"{rep.get('rounds', 0)} / {rep.get('added_points', 0):,} | "
                    f"{', '.join(str(x) for x in r['load_before'])} |")
     if big:
-        out += ["", "Layers the accessor cannot hold, `python benchmarks/scale_dask.py run` "
-                "(tiles of the 1M sample written file by file by `... tiles`; the dask path "
-                "alone, each worker's resident memory sampled twice a second):", "",
-                "| points | workers | memory limit | seconds | µs / point | worker peak (MB) | "
-                "load |", "| ---: | ---: | --- | ---: | ---: | ---: | ---: |"]
-        for (n, w), r in sorted(big.items()):
+        out += ["", "The dask path alone, `python benchmarks/scale_dask.py run` (`--tiled`: "
+                "tiles of the 1M sample written file by file by `... tiles`, `mtiles` every "
+                "other one mirrored; `--spill DIR`: out of core, `spill_dir=`), each worker's "
+                "resident memory (peak) and the bytes of results it held (`kept`, dask's "
+                "`sizeof`, peak) sampled twice a second; `stored`: bytes the run wrote to its "
+                "spill directory, per point:", "",
+                "| points | data | workers | out of core | memory limit | seconds | µs / point | "
+                "worker peak (MB) | kept (MB) | stored (B / point) | load |",
+                "| ---: | --- | ---: | --- | --- | ---: | ---: | ---: | ---: | ---: | ---: |"]
+        for (n, w, spill, _), r in sorted(big.items()):
             peak = " / ".join(str(p) for p in r.get("worker_peak_mb", []))
-            out.append(f"| {n:,} | {w} | {r.get('memory_limit')} | {r['seconds']:.1f} | "
-                       f"{r['us_per_point']:.2f} | {peak} | {r['load_before']} |")
+            rep = r.get("report", {})
+            kept = " / ".join(str(p) for p in rep.get("worker_kept_mb", [])) or "–"
+            stored = f"{rep['stored_bytes'] / n:.0f}" if rep.get("stored_bytes") else "–"
+            waves = f"yes ({rep.get('waves')} waves)" if spill else "no"
+            data = r.get("data") or (f"tiles_{n:.0e}" if n > 15e6 else f"points_{n:.0e}")
+            out.append(f"| {n:,} | {data} | {w} | {waves} | "
+                       f"{r.get('memory_limit')} | {r['seconds']:.1f} | "
+                       f"{r['us_per_point']:.2f} | {peak} | {kept} | {stored} | "
+                       f"{r['load_before']} |")
     phases = ["seconds_read", "seconds_frame", "seconds_spatial", "seconds_proofs",
               "seconds_mu", "seconds_output"]
     out += ["", "Where the dask run's time goes (seconds, same runs): reading the chunks' "
@@ -558,7 +580,7 @@ def main(argv=None):
     ap.add_argument("--repeat", type=int, default=2)
     ap.add_argument("--memory", default="8GiB", help="memory limit per worker")
     ap.add_argument("--progress", action="store_true", help="dask's progress bar")
-    ap.add_argument("--tiled", action="store_true", help="run: the tiles_<n> dataset")
+    ap.add_argument("--tiled", action="store_true", help="run: the mtiles_<n> dataset (tiles)")
     ap.add_argument("--markdown", default=None, help="file whose section to rewrite")
     ap.add_argument("--spill", default=None, help="run: out of core, spill_dir= of the run")
     a = ap.parse_args(argv)

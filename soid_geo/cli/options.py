@@ -71,6 +71,7 @@ __all__ = [
     "append_opt",
     "scheduler_opt",
     "workers_opt",
+    "spill_opt",
 ]
 
 
@@ -428,6 +429,12 @@ scheduler_opt = click.option(
 workers_opt = click.option(
     "--workers", "workers", type=click.IntRange(min=1), metavar="N",
     help="Outline on a local dask cluster of N single-threaded worker processes.",
+)
+spill_opt = click.option(
+    "--spill", "spill_dir", metavar="DIR",
+    help="With --scheduler/--workers, one layer and a numeric --mu: out of core, the "
+         "partitions and proved patches in files under DIR (every worker must see it), "
+         "a few partitions in memory at a time.",
 )
 
 

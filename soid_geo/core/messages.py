@@ -94,6 +94,7 @@ PARAMETERS = {
     "on_group_error": ("on_group_error", "-strict", "'Stop on a group that fails'"),
     "source_crs": ("crs= of read_layer (or gdf.set_crs)", "-s_srs", "the layer's CRS"),
     "target_crs": ("to_crs()", "-t_srs", "the output CRS"),
+    "spill_dir": ("spill_dir", "--spill", "the spill directory"),
 }
 
 #: Advice -> its wording in each shell (python, cli, qgis).

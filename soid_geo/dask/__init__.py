@@ -169,15 +169,13 @@ def _check_spill_dir(spill_dir):
 
     try:
         os.makedirs(spill_dir, exist_ok=True)
-        ok = os.access(spill_dir, os.W_OK | os.X_OK)
+        why = None if os.access(spill_dir, os.W_OK | os.X_OK) else "permission denied"
     except (OSError, TypeError) as err:
-        raise InvalidParameterError(
-            f"spill_dir={spill_dir!r} is not a directory soid_geo.dask can write in: "
-            f"{getattr(err, 'strerror', None) or err}") from None
-    if not ok:
-        raise InvalidParameterError(
-            f"spill_dir={spill_dir!r} is not a directory soid_geo.dask can write in: "
-            "permission denied")
+        why = getattr(err, "strerror", None) or str(err)
+    if why is not None:
+        raise InvalidParameterError.words(
+            "{p:spill_dir} {path} is not a directory soid_geo.dask can write in: {why}",
+            path=repr(str(spill_dir)), why=why)
 
 
 def _outline(ddf, source, geometry, layer_crs, is_series, by, mu, options, npartitions,

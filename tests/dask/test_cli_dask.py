@@ -78,3 +78,28 @@ def test_dask_flags_errors(layer_files, tmp_path):
     assert res.exit_code == 1 and "cannot reach a dask scheduler" in res.output
     assert "Traceback" not in res.output
     assert not (tmp_path / "o.gpkg").exists()
+
+
+def test_spill_out_of_core(client, layer_files, tmp_path):
+    folder, _, gdf = layer_files
+    out, spill = tmp_path / "o.gpkg", tmp_path / "spill"
+    res = CliRunner().invoke(cli, ["outline", str(folder), str(out), "--mu", "1",
+                                   "--scheduler", client.scheduler.address,
+                                   "--spill", str(spill)])
+    assert res.exit_code == 0, res.output
+    _check(out, gdf, mu=1.0)
+    assert spill.is_dir() and list(spill.iterdir()) == []  # the run's files are gone
+
+
+def test_spill_errors(layer_files, tmp_path):
+    folder, _, _ = layer_files
+    run = CliRunner().invoke
+    res = run(cli, ["outline", str(folder), str(tmp_path / "o.gpkg"), "--spill",
+                    str(tmp_path)])
+    assert res.exit_code == 2 and "--spill needs --scheduler or --workers" in res.output
+    (tmp_path / "f").write_text("x")
+    res = run(cli, ["outline", str(folder), str(tmp_path / "o.gpkg"), "--workers", "1",
+                    "--spill", str(tmp_path / "f")])
+    assert res.exit_code == 2, res.output
+    assert "--spill '" in res.output and "is not a directory" in res.output
+    assert "Traceback" not in res.output and not (tmp_path / "o.gpkg").exists()

@@ -65,5 +65,5 @@ def test_spilled_parquet_in_process(tmp_path, blobs, waves, settings):
 def test_spill_dir_errors(tmp_path, blobs):
     ddf = dask_geopandas.from_geopandas(blobs, npartitions=2)
     (tmp_path / "file").write_text("x")
-    with pytest.raises(InvalidParameterError, match=r"^spill_dir='.*file' is not a directory"):
+    with pytest.raises(InvalidParameterError, match=r"^spill_dir '.*file' is not a directory"):
         soid_geo.dask.outline(ddf, mu=1.0, spill_dir=str(tmp_path / "file"))

@@ -43,6 +43,7 @@ from ..options import (
     scheduler_opt,
     smooth_opt,
     snap_opt,
+    spill_opt,
     strict_opt,
     t_srs_opt,
     workers_opt,
@@ -232,6 +233,7 @@ def _concat(frames, mus):
               help="Also write the free edges, non-manifold vertices and uncovered points.")
 @scheduler_opt
 @workers_opt
+@spill_opt
 @run_opts
 @click.pass_context
 @handle_errors
@@ -239,7 +241,8 @@ def outline(ctx, input_path, output, mu, by, min_hole, min_part, snap, outlier_f
             explode, grow, smooth, ranges, aoo_cell, aoo_grid, strict, layer, geometry, where,
             sql, open_options, s_srs, driver, layer_name, t_srs,
             layer_options, dataset_options, overwrite, append, labels_path, diagram_path,
-            irregularities_path, engine, progress, scheduler, workers, verbose, quiet):
+            irregularities_path, engine, progress, scheduler, workers, spill_dir, verbose,
+            quiet):
     """Read the point layer INPUT and write its outline layer to OUTPUT.
 
     One row per mu (and per --by group) in the output schema shared with
@@ -276,6 +279,9 @@ def outline(ctx, input_path, output, mu, by, min_hole, min_part, snap, outlier_f
                               source=input_path, source_layer=layer,
                               layer_options=layer_options)
         bar(0.02)
+        if spill_dir is not None and scheduler is None and workers is None:
+            raise CliError("--spill needs --scheduler or --workers (it is where the dask "
+                           "workers write)", 2, soid_path(ctx))
         if scheduler is not None or workers is not None:
             extras = [f"--{n}" for n, v in (("grow", grow), ("smooth", smooth),
                                              ("ranges", ranges and explode)) if v]
@@ -293,7 +299,8 @@ def outline(ctx, input_path, output, mu, by, min_hole, min_part, snap, outlier_f
                 ctx, input_path, scheduler, workers, aux, by=by, layer=layer, where=where,
                 sql=sql, engine=engine, s_srs=s_srs, open_options=open_options, mu=mu,
                 min_hole=min_hole, min_part=min_part, snap=snap, crs=crs, explode=explode,
-                outlier_factor=outlier_factor, progress=progress and not quiet, **carto)
+                outlier_factor=outlier_factor, progress=progress and not quiet,
+                spill_dir=spill_dir, **carto)
             if t_srs is not None:
                 if frame.crs is None:
                     raise CliError("-t_srs needs an input CRS; assign one with -s_srs",
