@@ -60,10 +60,6 @@ class Store:
         self._n += 1
         return os.path.join(self.root, f"{name}-{self._n}")
 
-    def size(self):
-        """Bytes in the directory now."""
-        return sum(e.stat().st_size for e in os.scandir(self.root) if e.is_file())
-
     def close(self):
         """Remove the run's directory and everything in it."""
         shutil.rmtree(self.root, ignore_errors=True)

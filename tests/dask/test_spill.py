@@ -38,11 +38,11 @@ def _spilled(tmp_path, source, **kw):
     return out, rep
 
 
-@pytest.mark.parametrize("mu", [1.0, [0.6, 1.2]])
-def test_spilled_waves_match_accessor(client, tmp_path, blobs, waves, mu):
+@pytest.mark.parametrize("mu, snap", [(1.0, 0.0), ([0.6, 1.2], 0.0), (1.4, 1.02)])
+def test_spilled_waves_match_accessor(client, tmp_path, blobs, waves, mu, snap):
     ddf = dask_geopandas.from_geopandas(blobs, npartitions=3)
-    out, rep = _spilled(tmp_path, ddf, mu=mu, npartitions=7)
-    assert_same_outline(out, blobs.soid.outline(mu=mu))
+    out, rep = _spilled(tmp_path, ddf, mu=mu, snap=snap, npartitions=7)
+    assert_same_outline(out, blobs.soid.outline(mu=mu, snap=snap))
     assert rep["waves"] == 4 and rep["partitions"] == 7
     # every partition and patch went to a file (a few hundred bytes a point)
     assert rep["stored_bytes"] > 50 * len(blobs)
