@@ -135,6 +135,9 @@ def _register_sizes():
         sizeof.register(cls)(_nbytes)
 
 
+#: What a stored patch's reference carries (the client reads these without the file).
+PATCH_META = ("stats", "n_owned_points", "n_owned_vertices", "critical")
+
 _register_sizes()  # every worker imports this module with its first task (_bucket, _extract)
 
 
@@ -495,7 +498,7 @@ def _outline_layer(ddf, geometry, crs, mu, options, npartitions, progress, carto
         records[-1]["mu_rule"] = "regular" if auto else "given"
         if records[-1]["rings"].n_parts:
             if n_distinct is None:
-                n_distinct = sum(_each(_n_owned_vertices, full))
+                n_distinct = sum(_each_meta("n_owned_vertices", _n_owned_vertices, full))
             records[-1]["status"], warns = _status(records[-1], view, n_points, n_distinct,
                                                    hull_area)
             if warns:  # the accessor's warning for a region that is there but not sound
@@ -723,6 +726,13 @@ def _each(fn, objs, *args):
     return dask.compute(*[_on(fn, p, *args) for p in objs])
 
 
+def _each_meta(name, fn, objs):
+    """:func:`_each`, or (stored patches) the value each reference already carries."""
+    if objs and all(isinstance(p, store.Stored) and name in p.meta for p in objs):
+        return [p.meta[name] for p in objs]
+    return _each(fn, objs)
+
+
 def _attr(obj, name):
     if isinstance(obj, store.Stored) and name in obj.meta:
         return obj.meta[name]
@@ -931,7 +941,7 @@ class _Run:
             made = [dask.delayed(make_patch)(s) for s in states.values()]
         else:
             made = [_stored(self.spill.path(f"patch{k}"), make_patch, s,
-                            meta=("stats", "n_owned_points"))
+                            meta=PATCH_META)
                     for k, s in states.items()]
         patches = persist(*made, label=f"owned stars and thresholds{tag}")
         _wait(patches)
@@ -980,7 +990,7 @@ class _Run:
             flagged = now
         if len(flagged) == 0:
             return full
-        n_distinct = sum(_each(_n_owned_vertices, full))
+        n_distinct = sum(_each_meta("n_owned_vertices", _n_owned_vertices, full))
         if n_distinct - len(flagged) < 3:
             return full
         self.log["outliers"] = int(len(flagged))
@@ -1029,7 +1039,7 @@ def _max_abs(frame, grid, exclude):
 
 
 def _n_owned_vertices(p):
-    return int(np.count_nonzero(p.owned))
+    return p.n_owned_vertices
 
 
 def _repair(st, got, region, occ, hull, grid, home_of):
@@ -1110,7 +1120,7 @@ def _auto_mu(patches, mu_min):
 
 
 def _critical(patches):
-    got = _each(patch_critical, patches)
+    got = _each_meta("critical", patch_critical, patches)
     vals = [g for g in got if np.isfinite(g)]
     return float(max(vals)) if vals else float("nan")
 

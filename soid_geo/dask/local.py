@@ -1013,6 +1013,16 @@ class Patch:
     n_owned_points: int
     stats: dict
 
+    @property
+    def n_owned_vertices(self):
+        """Distinct points this partition owns."""
+        return int(np.count_nonzero(self.owned))
+
+    @property
+    def critical(self):
+        """:func:`patch_critical` (kept with a stored patch's reference: no mu reads it)."""
+        return patch_critical(self)
+
 
 def _block_twins(tri, nb, fin):
     """Twin half-edges among the faces ``fin`` of one triangulation; -2 where not among them.
