@@ -167,6 +167,30 @@ def _untune_worker(undo, dask_worker=None):
         libc.malloc_trim(0)  # and the run's free heap memory back to the system
 
 
+def _trim_worker(dask_worker=None):
+    libc = _glibc()
+    if libc is not None:
+        libc.malloc_trim(0)
+
+
+def trim_workers():
+    """Give the workers' free heap memory back to the system (glibc ``malloc_trim``).
+
+    Out of core, between waves and before the mu step: with the run's heap
+    allocations (:class:`tuned_workers`) a wave's freed states stay in the
+    workers' heaps, in pieces, and dask counts them as unmanaged memory (the
+    first 100M run's workers were paused at 80 % of their limit by it).
+    """
+    try:
+        import distributed
+
+        client = distributed.get_client()
+    except (ImportError, ValueError):  # dask's local schedulers: this process
+        _trim_worker()
+        return
+    client.run(_trim_worker)
+
+
 class tuned_workers:
     """Context: the workers of the active client set up for the run, then restored.
 

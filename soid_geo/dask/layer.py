@@ -44,7 +44,7 @@ from ..core.projection import conformal_proj_string_at
 from ..core.tuning import AUTO_MIN_HOLE, AUTO_MIN_PART, AUTO_MU_MIN, first_regular_mu
 from ..geo.frames import check_mus, provenance_attrs
 from . import store
-from .common import capture, outline_params, rewarn
+from .common import capture, outline_params, rewarn, trim_workers
 from .local import (
     Grid,
     Patch,
@@ -875,6 +875,7 @@ class _Run:
                 self.index = [None] * self.n
                 for k in wave:
                     self.regions[k] = None
+                trim_workers()
         # the answering indexes are done with: freed before the first mu
         self.index = [None] * self.n
         stats = dask.compute(*[dask.delayed(_attr)(p, "stats") for p in patches])
