@@ -721,6 +721,15 @@ def _stored(path, fn, *args, meta=None):
                                       dask_key_name=f"{fn.__name__}-{uuid4().hex}")
 
 
+def _once(value):
+    """A large argument of many tasks as one node of the graph.
+
+    Sent once per worker, not once per task: the parts' polygons of a big layer
+    are the size of its boundary.
+    """
+    return dask.delayed(value, traverse=False)
+
+
 def _each(fn, objs, *args):
     """``fn(obj, *args)`` for every partition or patch (stored or not), computed."""
     return dask.compute(*[_on(fn, p, *args) for p in objs])
@@ -1131,7 +1140,7 @@ def _at_mu(patches, mu, min_hole, min_part, n_points, explode=False, left_out=No
     rings = assemble(recs, min_hole, min_part)
     n_uncov = sum(r["n_uncov"] for r in recs)
     if rings.closed_holes and n_uncov:
-        n_uncov -= sum(_each(patch_uncovered_in, patches, mu, rings.closed_holes))
+        n_uncov -= sum(_each(patch_uncovered_in, patches, mu, _once(rings.closed_holes)))
     counts = None
     n_labelled = 0
     if rings.n_parts and not explode and left_out is None and rings.n_dropped == 0:
@@ -1146,7 +1155,7 @@ def _at_mu(patches, mu, min_hole, min_part, n_points, explode=False, left_out=No
         from ..core.geometry import rings_to_polygons
 
         polys = rings_to_polygons(rings.parts, rings.xy)
-        got = _each(patch_part_counts, patches, polys)
+        got = _each(patch_part_counts, patches, _once(polys))
         counts = np.sum(got, axis=0)
         if left_out is not None and len(left_out[0]):
             # points left out as outliers that fall inside (or within the duplicate
