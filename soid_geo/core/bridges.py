@@ -91,18 +91,20 @@ def _levels_ascending(cx, mu, n_levels, step, vf):
     k = np.flatnonzero(entry == 0)
     # The lowest level: one pass of the boundary's components kernel on the
     # neighbour table (a face not joined to a neighbour points at itself).
-    nb = np.empty((cx.m, 3), dtype=cx.twin.dtype)
-    np.floor_divide(cx.twin.reshape(-1, 3), 3, out=nb)
-    join = (entry == 0)[:, None] & (entry_x[nb] == 0)
-    np.copyto(nb, np.arange(cx.m, dtype=nb.dtype)[:, None], where=~join)
+    join = (entry == 0)[:, None] & (entry_x[nbr] == 0)
+    nb = np.where(join, nbr, np.arange(cx.m, dtype=nbr.dtype)[:, None])
+    del join
     indptr = np.arange(0, 3 * cx.m + 1, 3, dtype=nb.dtype)
-    _, comp = _symmetric_components(nb.ravel(), indptr, cx.m)
-    del nb, join
-    # Ids: the lowest level's components, then the faces entering above, in order.
-    uniq, first = np.unique(comp[k], return_inverse=True)
+    n_comp, comp = _symmetric_components(nb.ravel(), indptr, cx.m)
+    del nb
+    # Ids: the lowest level's components (numbered in order), then the faces
+    # entering above, in order.
+    seen = np.zeros(n_comp, dtype=bool)
+    seen[comp[k]] = True
+    rank = np.cumsum(seen) - 1
     face_id = np.full(cx.m, -1, dtype=np.int64)
-    face_id[k] = first.ravel()
-    n_cur = len(uniq)
+    face_id[k] = rank[comp[k]]
+    n_cur = int(seen.sum())
     cur = np.arange(n_cur, dtype=np.int64)  # id -> component at the current level
     v_entry = np.where(vf >= 0, entry[np.maximum(vf, 0)], n_levels + 1)
     v_face = np.maximum(vf, 0)
