@@ -101,9 +101,9 @@ def _case(process: str, n: int) -> dict:
         t0, c0 = time.perf_counter(), time.process_time()
         r = d.reconstruct(mu)
         r.geometry  # noqa: B018
-        t1 = time.perf_counter()
+        t1, c1 = time.perf_counter(), time.process_time()
         r.status, r.labels  # noqa: B018 - read on first use: the label pass, irregularities
-        new.append((t1 - t0, mu, r.n_parts, time.process_time() - c0, time.perf_counter() - t0))
+        new.append((t1 - t0, mu, r.n_parts, c1 - c0, time.perf_counter() - t0))
     (out["new_mu"], out["new_mu_at"], out["new_mu_parts"], out["new_mu_cpu"],
      out["new_mu_full"]) = max(new)
     del d, r
