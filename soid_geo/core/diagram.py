@@ -397,6 +397,10 @@ class Reconstruction:
     n_outliers : int
         Input points left out as outliers (for ``mu="auto"``: gross outliers
         and the points of parts too small to count), see :attr:`outliers`.
+    n_bridges : int
+        Bridges across long gaps cut by ``mu="auto"`` (two parts the chosen
+        mu joins by a few long faces; ``Diagram.reconstruct(bridges=)``), 0
+        for a numeric mu.
     status : str
         ``"ok"`` when the region is sound, else why not
         (:data:`soid_geo.core.robust.STATUSES`); :attr:`warnings` says more.
@@ -459,6 +463,11 @@ class Reconstruction:
     def n_outliers(self):
         """Number of input points left out as outliers."""
         return len(self.outliers)
+
+    @property
+    def n_bridges(self):
+        """Number of bridges across long gaps cut (``mu="auto"`` only; 0 otherwise)."""
+        return int(self.parameters.get("bridges_cut", 0))
 
     @property
     def status(self):

@@ -29,6 +29,9 @@ column        dtype      meaning
                          decided (:data:`MU_RULES`)
 ``covered``   float64    share of the group's points inside the region
 ``n_outliers`` int64     points left out as outliers (``mu="auto"``)
+``n_bridges`` int64      bridges across long gaps that ``mu="auto"`` cut (two
+                         parts the chosen mu joined by a few long faces;
+                         0 for a numeric mu)
 ``status``    str        ``"ok"``, a :data:`STATUSES` word when the automatic
                          choice degenerates, or ``"empty: ..."`` (why the
                          geometry is empty)
@@ -47,7 +50,8 @@ Examples
 --------
 >>> [name for name, _ in outline_columns(["species"])]  # doctest: +NORMALIZE_WHITESPACE
 ['species', 'mu', 'n_points', 'n_skipped', 'n_parts', 'n_holes', 'area_m2', 'perim_m',
- 'n_free', 'n_nonman', 'n_uncov', 'mu_rule', 'covered', 'n_outliers', 'status']
+ 'n_free', 'n_nonman', 'n_uncov', 'mu_rule', 'covered', 'n_outliers', 'n_bridges',
+ 'status']
 >>> max(len(name) for name, _ in outline_columns(planar=True, explode=True))
 10
 """
@@ -101,7 +105,9 @@ AUTO_MU_RULE = (
     "growing by 3 % a step, on the paper's radius (mu_rule 'settled'); otherwise mu on a "
     "5th-neighbour scale (gross outliers, 8x the median scale, left out), from 1.26 stepped up "
     "while the area still grows by 3 % a step (mu_rule 'stable', 'filled' or 'capped'), parts "
-    "of fewer than 10 points left out as outliers; then holes smaller than min_hole * r^2 are "
+    "of fewer than 10 points left out as outliers, and two parts that mu joins across a long "
+    "gap by a few long faces cut apart (column n_bridges); then holes smaller than "
+    "min_hole * r^2 are "
     f"closed (default {AUTO_MIN_HOLE:g}, r the mean radius on the hole's ring) and parts "
     f"smaller than min_part * r^2 dropped (default {AUTO_MIN_PART:g}); see docs/method.md"
 )
@@ -114,7 +120,7 @@ _PLANAR = [("area", "float64"), ("perim", "float64")]
 _RANGES = [("eoo_km2", "float64"), ("aoo_km2", "float64")]
 _TAIL = [("n_free", "int64"), ("n_nonman", "int64"), ("n_uncov", "int64"),
          ("mu_rule", "object"), ("covered", "float64"), ("n_outliers", "int64"),
-         ("status", "object")]
+         ("n_bridges", "int64"), ("status", "object")]
 
 #: ``kind`` values of :func:`irregularity_columns` rows.
 IRREGULARITY_KINDS = ("free_edge", "nonmanifold", "uncovered", "outlier")

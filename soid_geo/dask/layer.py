@@ -1221,7 +1221,7 @@ def _frame(records, mus, critical, n_points, n_skipped, crs, working, options):
                 "mu_rule": rec.get("mu_rule", "given"),
                 # the core's share of points labelled with a kept part
                 "covered": float(rec["n_labelled"]) / n_points if n_points else 0.0,
-                "n_outliers": 0}
+                "n_outliers": 0, "n_bridges": 0}  # a numeric mu: no bridge is cut
         if rings.n_parts == 0:
             reason = (f"no face kept at mu={rec['mu']:.4g} (every point is covered from "
                       f"mu={critical:.4g})")

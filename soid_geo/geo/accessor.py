@@ -882,10 +882,11 @@ def _outline_rows(inp, grp, mu_in, r, planar, explode, carto=None):
     base["n_skipped"] = grp.n_skipped
     irr = r.irregularities if r is not None else {}
     tail = {k: int(irr.get(k, 0)) for k in ("n_free", "n_nonman", "n_uncov")}
-    # What the result says of itself (mu_rule, covered, n_outliers, status).
+    # What the result says of itself (mu_rule, covered, n_outliers, n_bridges, status).
     tail.update(mu_rule=getattr(r, "mu_rule", "auto" if mu_in == "auto" else "given"),
                 covered=float(getattr(r, "covered", 0.0)),
-                n_outliers=int(getattr(r, "n_outliers", 0)))
+                n_outliers=int(getattr(r, "n_outliers", 0)),
+                n_bridges=int(getattr(r, "n_bridges", 0)))
     status_ok = getattr(r, "status", schema.STATUS_OK)
     if r is None or r.n_parts == 0:
         reason = grp.error or (

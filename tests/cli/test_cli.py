@@ -571,3 +571,22 @@ def test_copying_input_folder_untouched(tmp_path, frame, outdir):
 def test_sample_frame_is_what_tests_assume():
     f = sample_frame()
     assert len(f) == 344 and f.crs == "EPSG:3857"
+
+
+def test_bridges_cut_are_said_in_the_file(tmp_path, outdir):
+    # Two strips 3 spacings apart: mu="auto" cuts the bridge across the gap
+    # and the row says how many (n_bridges, the core's count); a numeric mu
+    # cuts none.
+    from soid_geo import Diagram
+
+    from ..core.test_auto_parts import _strips
+
+    pts = _strips(3.0, 0)
+    want = Diagram(pts).reconstruct().n_bridges
+    frame = gpd.GeoDataFrame(geometry=gpd.points_from_xy(*pts.T), crs="EPSG:3857")
+    src = write_frame(frame, tmp_path / "strips.gpkg", layer="pts")
+    assert run("outline", src, outdir / "a.gpkg").exit_code == 0
+    row = read_out(outdir / "a.gpkg").iloc[0]
+    assert want >= 1 and int(row["n_bridges"]) == want and row["n_parts"] == 2
+    assert run("outline", src, outdir / "one.gpkg", "--mu", "1").exit_code == 0
+    assert int(read_out(outdir / "one.gpkg")["n_bridges"].iloc[0]) == 0

@@ -62,7 +62,7 @@ def test_strips_a_long_narrow_gap_apart_are_two_parts(seed):
     d = Diagram(pts)
     r = d.reconstruct()
     check_reconstruction(d, r, pts)
-    assert r.parameters["bridges_cut"] >= 1
+    assert r.n_bridges == r.parameters["bridges_cut"] >= 1
     assert r.n_parts == 2 and r.status == "ok" and r.covered >= 0.95
     lab = r.labels
     assert len(set(lab[:800][lab[:800] >= 0])) == 1 and len(set(lab[800:][lab[800:] >= 0])) == 1
@@ -102,7 +102,8 @@ def test_bridges_are_off_for_a_numeric_mu_and_checked():
     d = Diagram(_strips(3.0, 0))
     r = d.reconstruct()
     plain = d.reconstruct(r.mu, scale="knn", min_hole=8, min_points=10)
-    assert plain.parameters["bridges"] is False and plain.n_parts == 1
+    assert plain.parameters["bridges"] is False and plain.n_parts == 1 and plain.n_bridges == 0
+    assert d.reconstruct(1.0).n_bridges == 0
     again = d.reconstruct(r.mu, scale="knn", min_hole=8, min_points=10, bridges=True)
     assert shapely.equals_exact(r.geometry, again.geometry, 0.0)
     with pytest.raises(InvalidParameterError, match="bridges=True needs scale='knn'"):
@@ -151,3 +152,17 @@ def test_two_clusters_bridged_by_a_few_points_stay_two(k):
     # the disks' points are covered; the bridge's few points are not a part
     assert shapely.covers(r.geometry, shapely.points(pts[:1600])).mean() >= 0.95
     assert r.labels[0] != r.labels[800]
+
+
+def test_the_accessor_says_the_bridges_cut():
+    # The same count in the accessor's row as in the core's result (one
+    # schema: core.schema's n_bridges); 0 for a numeric mu.  The CLI's and
+    # QGIS's rows: tests/cli/test_cli.py, tests/qgis/test_outline.py.
+    import geopandas as gpd
+
+    pts = _strips(3.0, 0)
+    want = Diagram(pts).reconstruct().n_bridges
+    assert want >= 1
+    gdf = gpd.GeoDataFrame(geometry=gpd.points_from_xy(*pts.T), crs=None)
+    assert int(gdf.soid.outline().n_bridges.iloc[0]) == want
+    assert int(gdf.soid.outline(mu=1.0).n_bridges.iloc[0]) == 0

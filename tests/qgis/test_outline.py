@@ -323,3 +323,26 @@ def test_progress_is_reported_up_to_100(run, make_layer, utm_points):
         feedback=fb)  # fmt: skip
     assert seen and seen[-1] == pytest.approx(100.0)
     assert seen == sorted(seen) and len(set(seen)) >= 3
+
+
+def test_bridges_cut_are_said_as_the_core_says(run, make_layer, tmp_path):
+    # Two strips of uniform random points 3 spacings apart: mu="auto" cuts the
+    # bridge the chosen mu makes across the gap; the feature's n_bridges is
+    # the core's count (one schema), and a numeric mu cuts none.
+    rng = np.random.default_rng(0)  # as tests/core/test_auto_parts.py's _strips(3.0, 0)
+    off = 10 + 3 * np.sqrt(2 * 40 * 10 / 1600)
+    a = rng.uniform([0, 0], [40, 10], (800, 2))
+    b = rng.uniform([0, off], [40, off + 10], (800, 2))
+    xy = np.concatenate([a, b]) * 100.0 + ORIGIN
+    exp = core().Diagram(xy).reconstruct("auto")
+    assert exp.n_bridges >= 1 and exp.n_parts == 2
+    layer = make_layer(xy, tmp_path / "strips.gpkg")
+    res, _ = run("soid:outline", {"INPUT": layer.source(), "AUTO_MU": True,
+                                  "OUTPUT": "TEMPORARY_OUTPUT"})  # fmt: skip
+    (feat,) = features(res["OUTPUT"])
+    assert feat["n_bridges"] == exp.n_bridges and feat["n_parts"] == 2
+    assert "n_bridges" in schema_names()
+    res, _ = run("soid:outline", {"INPUT": layer.source(), "AUTO_MU": False, "MU": 1.0,
+                                  "OUTPUT": "TEMPORARY_OUTPUT"})  # fmt: skip
+    (feat,) = features(res["OUTPUT"])
+    assert feat["n_bridges"] == 0

@@ -67,10 +67,11 @@ samples (the smallest mu &ge; 1 with every point covered, no free edge and no
 non-manifold vertex, where that comes early); on clustered, duplicated or noisy
 points it works on a 5th-neighbour scale, leaves gross outliers out (also records
 on other continents of a lon/lat layer), steps mu up while the area still grows,
-keeps a part only with 10 points or more and closes holes smaller than
+keeps a part only with 10 points or more, cuts two parts apart that mu joins across
+a long gap by a few long faces and closes holes smaller than
 8 r&sup2;. The columns <code>mu_rule</code> (which rule decided),
-<code>covered</code>, <code>n_outliers</code> and <code>status</code> say what was
-chosen and whether the region is sound.</p>
+<code>covered</code>, <code>n_outliers</code>, <code>n_bridges</code> (bridges cut) and
+<code>status</code> say what was chosen and whether the region is sound.</p>
 <p>Lon/lat layers are worked in an oblique stereographic projection centred on the
 points (conformal, so mu keeps its meaning); the output keeps the layer's CRS and
 its vertices are the input coordinates, never reprojected. Areas and perimeters
@@ -497,7 +498,7 @@ class _Run:
             )[:STATUS_LEN]
             self.feedback.pushWarning(alg.tr(f"{label}: {status}"))
         irr = dict(irr, mu_rule=result.mu_rule, covered=result.covered,
-                   n_outliers=result.n_outliers)
+                   n_outliers=result.n_outliers, n_bridges=result.n_bridges)
         self._outline_row(prefix, float(result.mu), len(idx), skipped, result.n_parts,
                           result.n_holes, geom, measures, irr, status, ranges)  # fmt: skip
         self.mus.append(float(result.mu))
@@ -521,7 +522,7 @@ class _Run:
                      irr, status, ranges):  # fmt: skip
         values = dict(measures, mu=mu, n_points=n_points, n_skipped=skipped, n_parts=n_parts,
                       n_holes=n_holes, status=status, **ranges)  # fmt: skip
-        for name in ("n_free", "n_nonman", "n_uncov", "n_outliers"):
+        for name in ("n_free", "n_nonman", "n_uncov", "n_outliers", "n_bridges"):
             values[name] = int(irr.get(name, 0))
         values["covered"] = float(irr.get("covered", 0.0))
         values["mu_rule"] = irr.get("mu_rule", "given" if mu is not None else "auto")
