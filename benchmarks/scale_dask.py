@@ -490,11 +490,11 @@ def markdown(data, target):
             "summaries, the working frame and offset, reading again and sorting along the "
             "Hilbert curve (with the partition summaries and the occupancy pyramid), the local "
             "triangulations with their proofs and repairs, the boundary at mu, the output frame.",
-            "", "| points | workers | read | frame | spatial | proofs | mu | output |",
-            "| ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
+            "", "| points | workers | out of core | read | frame | spatial | proofs | mu | "
+            "output |", "| ---: | ---: | --- | ---: | ---: | ---: | ---: | ---: | ---: |"]
     for r in sorted(list(latest.values()) + list(big.values()), key=lambda r: r["n"]):
         rep = r["report"]
-        out.append(f"| {r['n']:,} | {r['workers']} | "
+        out.append(f"| {r['n']:,} | {r['workers']} | {'yes' if r.get('spill') else 'no'} | "
                    + " | ".join(f"{rep.get(p, 0):.1f}" for p in phases) + " |")
     cpus = {}
     for r in lines:
@@ -513,8 +513,10 @@ def markdown(data, target):
             same = "yes" if r["symdiff_rel"] <= 1e-9 else f"no ({r['symdiff_rel']:.1e})"
             out.append(f"| {n:,} | {r['dask_cpu']:.1f} | {r['accessor_cpu']:.1f} | "
                        f"**{r['ratio']:.2f}** | {same} | {r['load_before']} |")
+    # (the first out-of-core runs' tasks were all named "on" / "stored": left out here)
     rows = [r for r in sorted(list(latest.values()) + list(big.values()), key=lambda r: r["n"])
-            if r.get("stream", {}).get("tasks")]
+            if r.get("stream", {}).get("tasks")
+            and not {"on", "stored"} & set(r["stream"]["tasks"])]
     if rows:
         steps = list(breakdown(rows[0]))
         out += ["", "Where the workers' time goes (compute seconds summed over the workers, "
@@ -522,7 +524,9 @@ def markdown(data, target):
                 "workers spent fetching other workers' results: serialisation and the "
                 "socket; the client's own time is the wall time the table above gives "
                 "minus the workers' span):", "",
-                "| step | " + " | ".join(f"{r['n']:,} ({r['workers']} w)" for r in rows) + " |",
+                "| step | " + " | ".join(f"{r['n']:,} ({r['workers']} w"
+                                        + (", out of core)" if r.get("spill") else ")")
+                                        for r in rows) + " |",
                 "| --- | " + " | ".join("---:" for _ in rows) + " |"]
         got = [breakdown(r) for r in rows]
         for step in steps:
