@@ -141,37 +141,26 @@ PATCH_META = ("stats", "n_owned_points", "n_owned_vertices", "critical")
 _register_sizes()  # every worker imports this module with its first task (_bucket, _extract)
 
 
-def _client():
-    """The active ``distributed`` client, or None (dask's local schedulers)."""
-    try:
-        import distributed
-
-        return distributed.get_client()
-    except (ImportError, ValueError):
-        return None
-
-
-def persist(*objs, label=None, priority=0):
+def persist(*objs, label=None):
     """``dask.persist``, with dask's own progress bar on a long step when asked.
 
     On a ``distributed`` client the bar is :func:`distributed.progress` over
     the persisted futures; on dask's local schedulers it is
-    :class:`dask.diagnostics.ProgressBar`.  ``priority``: the scheduler's
-    (distributed only; lower runs after the work already submitted).
+    :class:`dask.diagnostics.ProgressBar`.
     """
-    client = _client()
-    kw = {"priority": priority} if priority and client is not None else {}
     if not (Settings.progress and label):
-        return dask.persist(*objs, **kw)
-    if client is None:
+        return dask.persist(*objs)
+    try:
+        import distributed
+
+        distributed.get_client()
+    except (ImportError, ValueError):
         from dask.diagnostics import ProgressBar
 
         print(f"soid_geo.dask: {label}", flush=True)
         with ProgressBar():
             return dask.persist(*objs)
-    import distributed
-
-    out = dask.persist(*objs, **kw)
+    out = dask.persist(*objs)
     print(f"soid_geo.dask: {label}", flush=True)
     distributed.progress(*out)
     print(flush=True)
@@ -850,9 +839,13 @@ class _Run:
             return self.n
         if Settings.wave_partitions:
             return int(Settings.wave_partitions)
-        client = _client()
-        threads = (sum(client.nthreads().values()) if client is not None
-                   else os.cpu_count() or 1)
+        try:
+            import distributed
+
+            threads = sum(w["nthreads"] for w in
+                          distributed.get_client().scheduler_info()["workers"].values())
+        except (ImportError, ValueError):
+            threads = os.cpu_count() or 1
         return max(8, 4 * threads)
 
     def patches(self, exclude, merge):
@@ -869,17 +862,10 @@ class _Run:
         size = self._wave()
         waves = [list(range(w, min(w + size, self.n))) for w in range(0, self.n, size)]
         self.log["waves"] = len(waves)
-        patches, ahead = [], None
+        patches = []
         for i, wave in enumerate(waves):
             tag = f" (wave {i + 1} of {len(waves)})" if len(waves) > 1 else ""
-            states = ahead or self._start(wave, exclude, merge,
-                                          f"triangulate {len(wave)} partitions{tag}")
-            # the next wave's local phases start now, behind this wave's rounds
-            # (lower priority): they fill the workers while the client waits
-            # between rounds; two waves' states at most are alive
-            ahead = (self._start(waves[i + 1], exclude, merge, None, priority=-1)
-                     if i + 1 < len(waves) else None)
-            patches += self._resolve(wave, states, exclude, merge, tag, laps)
+            patches += self._resolve(wave, exclude, merge, tag, laps)
             if self.spill is not None:  # the next wave builds its own
                 self.index = [None] * self.n
                 for k in wave:
@@ -903,14 +889,11 @@ class _Run:
                                            + sum(p.nbytes for p in self.parts))
         return patches
 
-    def _start(self, wave, exclude, merge, label, priority=0):
-        """The local phases of the partitions ``wave``, persisted: ``{k: state}``."""
-        return dict(zip(wave, persist(*[self._local(k, exclude, merge) for k in wave],
-                                      label=label, priority=priority)))
-
-    def _resolve(self, wave, states, exclude, merge, tag, laps):
+    def _resolve(self, wave, exclude, merge, tag, laps):
         """The patches of the partitions ``wave`` (proved to the end, then let go)."""
         t0 = time.perf_counter()
+        states = dict(zip(wave, persist(*[self._local(k, exclude, merge) for k in wave],
+                                        label=f"triangulate {len(wave)} partitions{tag}")))
         rounds = 0
         for _ in range(MAX_ROUNDS):
             info = dict(zip(states, dask.compute(*[dask.delayed(_state_info)(s)
