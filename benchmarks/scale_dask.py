@@ -166,7 +166,7 @@ class _MemorySampler:
         import threading
 
         self.client, self.peak, self.stop = client, {}, threading.Event()
-        self.kept = {}
+        self.kept, self.timeline, self.t0 = {}, [], time.perf_counter()
         self.thread = threading.Thread(target=self._loop, daemon=True)
 
     def _loop(self):
@@ -178,6 +178,10 @@ class _MemorySampler:
             for k, (v, kept) in got.items():
                 self.peak[k] = max(self.peak.get(k, 0), v)
                 self.kept[k] = max(self.kept.get(k, 0), kept)
+            # (seconds, largest resident MB, largest kept MB): when the peaks come
+            self.timeline.append((round(time.perf_counter() - self.t0, 1),
+                                  round(max(v for v, _ in got.values()) / 1e6),
+                                  round(max(c for _, c in got.values()) / 1e6)))
 
     def __enter__(self):
         self.thread.start()
@@ -266,7 +270,8 @@ def _dask_run(client, path, progress=False, spill=None):
         out = soid_geo.dask.outline(str(path), mu=1.0, progress=progress, spill_dir=spill)
         wall = time.perf_counter() - t
     cpu1 = client.run(_cpu)
-    rep = dict(layer.LAST_REPORT, worker_kept_mb=sorted(round(v / 1e6) for v in mem.kept.values()))
+    rep = dict(layer.LAST_REPORT, worker_kept_mb=sorted(round(v / 1e6) for v in mem.kept.values()),
+               memory_timeline=mem.timeline[::4])
     return out, wall, rep, sorted(round(cpu1[k] - cpu0[k], 1) for k in cpu1), ts.data, mem.peak
 
 
@@ -479,7 +484,9 @@ def markdown(data, target):
             kept = " / ".join(str(p) for p in rep.get("worker_kept_mb", [])) or "–"
             stored = f"{rep['stored_bytes'] / n:.0f}" if rep.get("stored_bytes") else "–"
             waves = f"yes ({rep.get('waves')} waves)" if spill else "no"
-            data = r.get("data") or (f"tiles_{n:.0e}" if n > 15e6 else f"points_{n:.0e}")
+            # rows before the data was recorded: tiles, mirrored from 18:25 on
+            tiles = "mtiles" if r.get("when", "") >= "2026-12-17 18:25" else "tiles"
+            data = r.get("data") or (f"{tiles}_{n:.0e}" if n > 15e6 else f"points_{n:.0e}")
             out.append(f"| {n:,} | {data} | {w} | {waves} | "
                        f"{r.get('memory_limit')} | {r['seconds']:.1f} | "
                        f"{r['us_per_point']:.2f} | {peak} | {kept} | {stored} | "
