@@ -10,8 +10,6 @@ this script: one set of options for every region and process.
 
 from __future__ import annotations
 
-import numpy as np
-
 from soid_geo.core import bridges as core_bridges
 
 
@@ -37,14 +35,11 @@ def outline(xy, cut=True, **params):
     return rec.geometry, {**info, "n_cuts": n_cuts}
 
 
-def _strips(gap, seed, n=1600, length=40.0, width=10.0):
-    """Two strips of uniform random points ``gap`` spacings apart (tests/core/test_auto_parts)."""
-    rng = np.random.default_rng(seed)
-    spacing = np.sqrt(2 * length * width / n)
-    off = width + gap * spacing
-    a = rng.uniform([0, 0], [length, width], (n // 2, 2))
-    b = rng.uniform([0, off], [length, off + width], (n // 2, 2))
-    return np.concatenate([a, b])
+def _strips(gap, seed):
+    """Two strips of uniform random points ``gap`` spacings apart, as the tests make them."""
+    from tests.core.test_auto_parts import _strips as strips
+
+    return strips(gap, seed)
 
 
 def figure(path):
@@ -88,15 +83,11 @@ def figure(path):
 def main(argv=None):
     import argparse
 
-    from .harness import DEFAULT_SEEDS, DEFAULT_SIZES, run, summary
+    from .harness import add_subset_arguments, run, summary
 
     ap = argparse.ArgumentParser(prog="python -m benchmarks.quality.bridges",
                                  description=__doc__.splitlines()[0])
-    ap.add_argument("--sizes", nargs="+", type=int, default=list(DEFAULT_SIZES))
-    ap.add_argument("--seeds", nargs="+", type=int, default=list(DEFAULT_SEEDS))
-    ap.add_argument("--regions", nargs="+", default=None)
-    ap.add_argument("--processes", nargs="+", default=None)
-    ap.add_argument("--jobs", type=int, default=1)
+    add_subset_arguments(ap)
     ap.add_argument("--gap", type=float, default=core_bridges.BRIDGE_GAP)
     ap.add_argument("--min-open", type=int, default=core_bridges.BRIDGE_MIN_OPEN)
     ap.add_argument("--long", type=float, default=core_bridges.BRIDGE_LONG)

@@ -33,6 +33,15 @@ class _Points(dict):
     __hash__ = object.__hash__
 
 
+def add_subset_arguments(ap):
+    """``--sizes --seeds --regions --processes --jobs``: a subset of the runs (study scripts)."""
+    ap.add_argument("--sizes", nargs="+", type=int, default=list(DEFAULT_SIZES))
+    ap.add_argument("--seeds", nargs="+", type=int, default=list(DEFAULT_SEEDS))
+    ap.add_argument("--regions", nargs="+", default=None)
+    ap.add_argument("--processes", nargs="+", default=None)
+    ap.add_argument("--jobs", type=int, default=1)
+
+
 def _resolve(methods):
     """``{name: Method}`` from names, a dict of callables/Methods, or None."""
     if methods is None:

@@ -319,15 +319,11 @@ def auto_no_edge(xy):
 def main(argv=None):
     import argparse
 
-    from .harness import DEFAULT_SEEDS, DEFAULT_SIZES, run, summary
+    from .harness import add_subset_arguments, run, summary
 
     ap = argparse.ArgumentParser(prog="python -m benchmarks.quality.merge_tree",
                                  description=__doc__.splitlines()[0])
-    ap.add_argument("--sizes", nargs="+", type=int, default=list(DEFAULT_SIZES))
-    ap.add_argument("--seeds", nargs="+", type=int, default=list(DEFAULT_SEEDS))
-    ap.add_argument("--regions", nargs="+", default=None)
-    ap.add_argument("--processes", nargs="+", default=None)
-    ap.add_argument("--jobs", type=int, default=1)
+    add_subset_arguments(ap)
     ap.add_argument("--whole", type=float, default=SPLIT_WHOLE,
                     help="factor of mu each side stays whole over (default sqrt(2))")
     ap.add_argument("--min-points", type=int, default=SPLIT_MIN_POINTS)

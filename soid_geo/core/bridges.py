@@ -44,6 +44,7 @@ from scipy.sparse import coo_matrix, csr_matrix
 from scipy.sparse.csgraph import connected_components, dijkstra
 
 from .boundary import _symmetric_components
+from .robust import AUTO_MIN_POINTS, AUTO_STEP
 
 __all__ = [
     "BRIDGE_STEP",
@@ -57,11 +58,11 @@ __all__ = [
 ]
 
 #: Ratio between successive mus of the grid below the chosen mu (2 ** (1/6)).
-BRIDGE_STEP = 2.0 ** (1.0 / 6.0)
+BRIDGE_STEP = AUTO_STEP
 #: Levels of the grid below the chosen mu (6: down to half of it).
 BRIDGE_LEVELS = 6
-#: Points each side of a bridge needs (a part's own minimum, AUTO_MIN_POINTS).
-BRIDGE_MIN_POINTS = 10
+#: Points each side of a bridge needs (a part's own minimum).
+BRIDGE_MIN_POINTS = AUTO_MIN_POINTS
 #: Crossing edges up to this factor of mu are the gap's.
 BRIDGE_GAP = 3.0
 #: Crossing edges of the gap still open at mu for a bridge to be cut (its length).
