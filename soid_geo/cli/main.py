@@ -51,7 +51,20 @@ def _one_line_usage(err):
     ctx = err.ctx
     path = soid_path(ctx)
     hint = f" (see '{path} --help')" if ctx is not None else ""
-    return CliError(f"{err.format_message()}{hint}", err.exit_code, path)
+    message = err.format_message()
+    if isinstance(err, click.NoSuchOption) and _is_number(err.option_name):
+        # click reads '--grow=-3' as --grow then an option '-3' (optional-value flags)
+        message = ("a negative number is no value here: --grow takes a distance >= 0, "
+                   "--smooth a width > 0, the other flags say their range in --help")
+    return CliError(f"{message}{hint}", err.exit_code, path)
+
+
+def _is_number(text):
+    try:
+        float(text)
+    except (TypeError, ValueError):
+        return False
+    return True
 
 
 class SoidGroup(click.Group):

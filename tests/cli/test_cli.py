@@ -90,9 +90,21 @@ def test_version_and_help():
         r = run(cmd, "--help")
         assert r.exit_code == 0 and "Examples:" in r.stdout and "sample_data/" in r.stdout
     r = run("outline", "-h")
+    # --help names every column of the shared schema (one home: core/schema.py)
+    flat = " ".join(r.stdout.split())
+    for name, _ in schema.outline_columns(planar=True):
+        assert name in flat, f"outline --help does not name the column {name!r}"
     for opt in ("-nln", "-t_srs", "-s_srs", "-where", "-lco", "-overwrite", "-append",
                 "-progress", "--labels", "--diagram", "--irregularities", "--engine"):
         assert opt in r.stdout
+
+
+@pytest.mark.parametrize("args", [["--grow=-3"], ["--smooth", "-0.5"]])
+def test_negative_optional_value_says_so(tmp_path, gpkg, args):
+    """click reads '--grow=-3' as a flag and an option '-3': the error says what is wrong."""
+    r = run("outline", gpkg, tmp_path / "o.gpkg", *args)
+    one_line_error(r, 2, "negative number", "--grow", "--smooth")
+    assert "No such option" not in r.stderr and not (tmp_path / "o.gpkg").exists()
 
 
 # --------------------------------------------------------------------------

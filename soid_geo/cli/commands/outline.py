@@ -248,7 +248,10 @@ def outline(ctx, input_path, output, mu, by, min_hole, min_part, snap, outlier_f
     One row per mu (and per --by group) in the output schema shared with
     the Python accessor and QGIS: the group key, mu, n_points, n_skipped,
     n_parts, n_holes, area_m2, perim_m (geodesic; planar area/perim in layer
-    units for a layer without CRS), n_free, n_nonman, n_uncov, status.
+    units for a layer without CRS), n_free, n_nonman, n_uncov, mu_rule (why
+    this mu), covered (share of points in the region), n_outliers,
+    n_bridges (bridges across long gaps cut by --mu auto) and status ('ok'
+    only when the region is sound).
     Formats: any GDAL vector driver (ESRI Shapefile, GPKG, GeoJSON,
     FlatGeobuf, ...) and GeoParquet.
 
