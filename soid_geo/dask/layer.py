@@ -41,7 +41,6 @@ import pyproj
 
 from ..core.errors import CRSError, InvalidPointsError
 from ..core.projection import conformal_proj_string_at
-from ..core.tuning import AUTO_MIN_HOLE, AUTO_MIN_PART, AUTO_MU_MIN, first_regular_mu
 from ..geo.frames import check_mus, provenance_attrs
 from . import store
 from .common import capture, outline_params, rewarn, trim_workers
@@ -58,9 +57,7 @@ from .local import (
     part_summary,
     patch_boundary,
     patch_critical,
-    patch_intervals,
     patch_kept_areas,
-    patch_outliers,
     patch_part_counts,
     patch_uncovered_in,
     repair,
@@ -451,44 +448,26 @@ def _outline_layer(ddf, geometry, crs, mu, options, npartitions, progress, carto
     merge = run.snap_merge(float(options["snap"])) if float(options["snap"]) > 0 else None
     if merge is not None:  # the core's unit is taken over the points kept
         run.renorm(merge[0])
-    full = run.patches(exclude=None, merge=merge)
+    full = run.patches(merge=merge)
     clock("seconds_proofs")
 
     # 6. per mu
-    records, auto_cache = [], {}
-    view_cache = {}
+    # (numeric mus only: "auto" was outlined on the client above)
+    records = []
     n_distinct = None
     from ..core.geometry import flat_rings_area
 
     hull_area = flat_rings_area(np.arange(len(hull[1])), [len(hull[1])], hull[1])
+    min_hole = float(options["min_hole"] or 0.0)
+    min_part = float(options["min_part"] or 0.0)
     for mu_in in mus:
-        auto = mu_in == "auto"
-        min_hole = options["min_hole"]
-        min_part = options["min_part"]
-        if min_hole is None:
-            min_hole = AUTO_MIN_HOLE if auto else 0.0
-        if min_part is None:
-            min_part = AUTO_MIN_PART if auto else 0.0
-        if auto:
-            if "view" not in view_cache:
-                view_cache["view"] = run.inlier_patches(full, options["outlier_factor"], merge)
-            view = view_cache["view"]
-            if "mu" not in auto_cache:
-                auto_cache["mu"] = _auto_mu(view, AUTO_MU_MIN)
-            mu_val = auto_cache["mu"]
-        else:
-            view, mu_val = full, float(mu_in)
-        left_out = getattr(run, "outlier_points", None) if view is not full else None
-        records.append(_at_mu(view, mu_val, float(min_hole), float(min_part), n_points,
-                              explode=bool(options["explode"]), left_out=left_out,
-                              tol=grid.dup_unit))
-        # The distributed layer keeps the paper's rule for "auto" (the core's
-        # k-th-neighbour scale needs neighbours across partitions).
-        records[-1]["mu_rule"] = "regular" if auto else "given"
+        records.append(_at_mu(full, float(mu_in), min_hole, min_part, n_points,
+                              explode=bool(options["explode"])))
+        records[-1]["mu_rule"] = "given"
         if records[-1]["rings"].n_parts:
             if n_distinct is None:
                 n_distinct = sum(_each_meta("n_owned_vertices", _n_owned_vertices, full))
-            records[-1]["status"], warns = _status(records[-1], view, n_points, n_distinct,
+            records[-1]["status"], warns = _status(records[-1], full, n_points, n_distinct,
                                                    hull_area)
             if warns:  # the accessor's warning for a region that is there but not sound
                 log.warning("1 of 1 outline row(s) are not sound (see their status), first "
@@ -800,12 +779,12 @@ class _Run:
         box = _cell_box(self.summaries[k], self.grid, self.h[k])
         return [j for j in range(self.n) if j != k and _meets(box, self.boxes[j])]
 
-    def _local(self, k, exclude, merge):
+    def _local(self, k, merge):
         region = self._region(k)
         halos = [self.on(select_halo, j, region, self.grid, j)
                  for j in self._neighbours(k)]
         return self.on(local_phase, k, halos, k, self.h[k], region, self.occ,
-                                         self.hull, self.grid, exclude, merge)
+                   self.hull, self.grid, merge)
 
     def snap_merge(self, snap):
         """``snap=``: the core's merging (components of pairs within ``snap``), globally."""
@@ -848,7 +827,7 @@ class _Run:
             threads = os.cpu_count() or 1
         return max(8, 4 * threads)
 
-    def patches(self, exclude, merge):
+    def patches(self, merge):
         """Resolve every partition (rounds of queries) and return persisted patches.
 
         Out of core, the partitions go in waves along the curve: a wave's states
@@ -865,7 +844,7 @@ class _Run:
         patches = []
         for i, wave in enumerate(waves):
             tag = f" (wave {i + 1} of {len(waves)})" if len(waves) > 1 else ""
-            patches += self._resolve(wave, exclude, merge, tag, laps)
+            patches += self._resolve(wave, merge, tag, laps)
             if self.spill is not None:  # the next wave builds its own
                 self.index = [None] * self.n
                 for k in wave:
@@ -889,10 +868,10 @@ class _Run:
                                            + sum(p.nbytes for p in self.parts))
         return patches
 
-    def _resolve(self, wave, exclude, merge, tag, laps):
+    def _resolve(self, wave, merge, tag, laps):
         """The patches of the partitions ``wave`` (proved to the end, then let go)."""
         t0 = time.perf_counter()
-        states = dict(zip(wave, persist(*[self._local(k, exclude, merge) for k in wave],
+        states = dict(zip(wave, persist(*[self._local(k, merge) for k in wave],
                                         label=f"triangulate {len(wave)} partitions{tag}")))
         rounds = 0
         for _ in range(MAX_ROUNDS):
@@ -910,7 +889,7 @@ class _Run:
                 self.log["grown"] += 1
                 self.h[k] = self.h[k] * 2 + 1
                 self.regions[k] = None
-                states[k] = self._local(k, exclude, merge)
+                states[k] = self._local(k, merge)
             if asking:
                 self.log["repaired_partitions"] += len(asking)
                 # per round: partitions asking, and their disk / hull-edge / radius queries
@@ -922,7 +901,7 @@ class _Run:
                 if len(got) < rounds:
                     got.append([0, 0, 0, 0])
                 got[rounds - 1] = [a + b for a, b in zip(got[rounds - 1], q)]
-                states = self._round(states, asking, exclude)
+                states = self._round(states, asking)
             states = dict(zip(states, dask.persist(*states.values())))
         else:  # pragma: no cover - each round adds points, so this is a guard
             raise RuntimeError("soid_geo.dask: the halo repairs did not settle; please report")
@@ -944,7 +923,7 @@ class _Run:
         laps["patches"] += time.perf_counter() - t0
         return list(patches)
 
-    def _round(self, states, asking, exclude):
+    def _round(self, states, asking):
         routes = {j: {} for j in range(self.n)}
         for k, i in asking.items():
             q = dict(i["queries"])
@@ -962,40 +941,13 @@ class _Run:
             if qs:
                 regions = {k: self._region(k) for k in qs}
                 answers[j] = dask.delayed(answer_queries)(self._index(j), self.grid, qs,
-                                                          regions, exclude)
+                                                          regions)
         home_of = {j: j for j in range(self.n)}
         for k in asking:
             got = [(j, dask.delayed(_get)(answers[j], k)) for j in answers if k in routes[j]]
             states[k] = dask.delayed(_repair)(states[k], got, self._region(k), self.occ,
                                               self.hull, self.grid, home_of)
         return states
-
-    def inlier_patches(self, full, factor, merge):
-        """Patches of the outlier-free view of ``mu="auto"`` (the core's policy)."""
-        if factor is None:
-            return full
-        flagged = np.zeros(0, np.int64)
-        while True:
-            got = _each(patch_outliers, full, flagged, factor)
-            now = np.sort(np.concatenate(got)) if got else np.zeros(0, np.int64)
-            if np.array_equal(now, flagged):
-                break
-            flagged = now
-        if len(flagged) == 0:
-            return full
-        n_distinct = sum(_each_meta("n_owned_vertices", _n_owned_vertices, full))
-        if n_distinct - len(flagged) < 3:
-            return full
-        self.log["outliers"] = int(len(flagged))
-        got = _each(_owned_points, full, flagged)
-        self.outlier_points = (np.vstack([g[0] for g in got]), np.concatenate([g[1] for g in got]))
-        full_grid = self.grid
-        drop = flagged if merge is None else np.union1d(flagged, merge[0])
-        self.renorm(drop)
-        try:
-            return self.patches(exclude=flagged, merge=merge)
-        finally:
-            self.grid = full_grid
 
     def report(self):
         """What the run did: rounds, repairs, halo sizes (for benchmarks and docs)."""
@@ -1011,13 +963,6 @@ def _wait(objs):
     futures = distributed.futures_of(list(objs))
     if futures:
         distributed.wait(futures)
-
-
-def _owned_points(p, gids):
-    """Offset coordinates and multiplicities of the owned vertices with these ids."""
-    pos = np.minimum(np.searchsorted(gids, p.gid), max(len(gids) - 1, 0))
-    hit = p.owned & (gids[pos] == p.gid) if len(gids) else np.zeros(len(p.gid), bool)
-    return p.xy[hit], p.mult[hit]
 
 
 def _max_abs(frame, grid, exclude):
@@ -1105,20 +1050,13 @@ def _snap_pairs(own, halos, k, grid, snap):
     return g[home[low] == k]
 
 
-def _auto_mu(patches, mu_min):
-    got = _each(patch_intervals, patches, mu_min)
-    s = np.concatenate([g[0] for g in got])
-    e = np.concatenate([g[1] for g in got])
-    return first_regular_mu(s, e, mu_min)
-
-
 def _critical(patches):
     got = _each_meta("critical", patch_critical, patches)
     vals = [g for g in got if np.isfinite(g)]
     return float(max(vals)) if vals else float("nan")
 
 
-def _at_mu(patches, mu, min_hole, min_part, n_points, explode=False, left_out=None, tol=0.0):
+def _at_mu(patches, mu, min_hole, min_part, n_points, explode=False):
     recs = _each(patch_boundary, patches, mu)
     rings = assemble(recs, min_hole, min_part)
     n_uncov = sum(r["n_uncov"] for r in recs)
@@ -1126,7 +1064,7 @@ def _at_mu(patches, mu, min_hole, min_part, n_points, explode=False, left_out=No
         n_uncov -= sum(_each(patch_uncovered_in, patches, mu, _once(rings.closed_holes)))
     counts = None
     n_labelled = 0
-    if rings.n_parts and not explode and left_out is None and rings.n_dropped == 0:
+    if rings.n_parts and not explode and rings.n_dropped == 0:
         # no part dropped: every input point is labelled with a part or uncovered
         # (the core's labels >= 0 or uncovered), so no per-point pass is needed,
         # unless the status needs the points per part (the core's judge: a median
@@ -1140,17 +1078,6 @@ def _at_mu(patches, mu, min_hole, min_part, n_points, explode=False, left_out=No
         polys = rings_to_polygons(rings.parts, rings.xy)
         got = _each(patch_part_counts, patches, _once(polys))
         counts = np.sum(got, axis=0)
-        if left_out is not None and len(left_out[0]):
-            # points left out as outliers that fall inside (or within the duplicate
-            # tolerance of) a part belong to it, the lowest id winning, as in the core
-            import shapely
-
-            tree = shapely.STRtree(shapely.points(left_out[0]))  # parts prepared once
-            gi, pi = tree.query(polys, predicate="dwithin", distance=max(tol, 0.0))
-            lab = np.full(len(left_out[0]), len(polys), dtype=np.int64)
-            np.minimum.at(lab, pi, gi)
-            ok = lab < len(polys)
-            np.add.at(counts, lab[ok], left_out[1][ok])
         n_labelled = int(np.sum(counts))
     return {"mu": mu, "rings": rings, "n_free": sum(r["n_free"] for r in recs),
             "n_nonman": sum(r["n_nonman"] for r in recs), "n_uncov": int(n_uncov),

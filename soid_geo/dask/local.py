@@ -36,15 +36,14 @@ import numpy as np
 import pandas as pd
 
 from ..core.boundary import points_in_ring
-from ..core.complex import distance, fan_count_intervals, group_median
+from ..core.complex import distance
 from ..core.triangulation import triangulate
 from .grid import Region, cell_index
 from .ties import canonical_ties, incircle_sign
 
 __all__ = ["Grid", "Patch", "local_phase", "repair", "make_patch", "select_halo",
            "answer_queries", "PointIndex", "part_summary", "part_cells", "make_region",
-           "patch_boundary", "patch_intervals", "patch_critical",
-           "patch_outliers", "patch_uncovered_in", "patch_part_counts"]
+           "patch_boundary", "patch_critical", "patch_uncovered_in", "patch_part_counts"]
 
 # Relative inflation of every disk tested against the grid or asked for, so
 # rounding in a circumcentre never turns a met cell into a missed one.
@@ -332,7 +331,7 @@ class State:
         return int(np.count_nonzero(self.home == self.k))
 
 
-def _vertices(own, halos, k, grid, exclude, merge):
+def _vertices(own, halos, k, grid, merge):
     frames = [own.assign(home=np.int64(k))] + [h for h in halos if len(h)]
     pts = pd.concat(frames, ignore_index=True) if len(frames) > 1 else frames[0]
     gid = pts["gid"].to_numpy(dtype=np.int64)
@@ -364,9 +363,6 @@ def _vertices(own, halos, k, grid, exclude, merge):
             new[1:] = (s[1:] != s[:-1]).any(axis=1)
         keep = order[new]
         mult = np.diff(np.append(np.flatnonzero(new), n)).astype(np.int64)
-    if exclude is not None and len(exclude):
-        alive = ~_in_sorted(gid[keep], exclude)
-        keep, mult = keep[alive], mult[alive]
     return gid[keep], _rows(xy, keep), _rows(src, keep), home[keep], mult
 
 
@@ -377,8 +373,7 @@ def _dup_key(xy, grid):
     return xy
 
 
-def local_phase(own, halos, k, h, region, occ, hull, grid, exclude=None, merge=None,
-                backend="auto"):
+def local_phase(own, halos, k, h, region, occ, hull, grid, merge=None, backend="auto"):
     """Triangulate a partition with its halo and certify what it can.
 
     Parameters
@@ -394,8 +389,6 @@ def local_phase(own, halos, k, h, region, occ, hull, grid, exclude=None, merge=N
     hull : (ndarray, ndarray)
         Global ids and offset coordinates of the global convex hull's vertices.
     grid : Grid
-    exclude : sorted int64 array, optional
-        Global ids left out (outliers of ``mu="auto"``).
     merge : tuple, optional
         ``snap=`` merging: ids merged away, kept ids and how many merged into each.
 
@@ -403,7 +396,7 @@ def local_phase(own, halos, k, h, region, occ, hull, grid, exclude=None, merge=N
     -------
     State
     """
-    gid, xy, src, home, mult = _vertices(own, halos, k, grid, exclude, merge)
+    gid, xy, src, home, mult = _vertices(own, halos, k, grid, merge)
     st = State(k=k, h=h, gid=gid, xy=xy, src=src, home=home, mult=mult)
     st.grid = grid
     st.n_halo = int(np.count_nonzero(home != k))
@@ -641,14 +634,14 @@ class _Outside:
     points, once per asker, were most of the answering time.
     """
 
-    def __init__(self, alive, region, ix, iy, gid, x_gid):
-        self.alive, self.region, self.ix, self.iy, self.gid = alive, region, ix, iy, gid
+    def __init__(self, region, ix, iy, gid, x_gid):
+        self.region, self.ix, self.iy, self.gid = region, ix, iy, gid
         self.x_gid = np.sort(np.asarray(x_gid, dtype=np.int64))
 
     def __getitem__(self, idx):
         idx = np.asarray(idx, dtype=np.int64)
         flat = idx.ravel()
-        ok = self.alive[flat] & ~self.region.contains(self.ix[flat], self.iy[flat])
+        ok = ~self.region.contains(self.ix[flat], self.iy[flat])
         if len(self.x_gid):
             ok &= ~_in_sorted(self.gid[flat], self.x_gid)
         return ok.reshape(idx.shape)
@@ -658,7 +651,7 @@ class _Outside:
         return self[np.arange(len(self.gid))]
 
 
-def answer_queries(index, grid, queries, regions, exclude=None):
+def answer_queries(index, grid, queries, regions):
     """Answer other partitions' queries from this partition's points.
 
     Parameters
@@ -671,8 +664,6 @@ def answer_queries(index, grid, queries, regions, exclude=None):
         the points the asker already added).
     regions : dict
         ``asker -> Region``: points in it are the asker's already.
-    exclude : sorted int64 array, optional
-        Global ids left out of the layer (outliers).
 
     Returns
     -------
@@ -685,9 +676,8 @@ def answer_queries(index, grid, queries, regions, exclude=None):
     if len(frame) == 0:
         return {k: _empty_answer() for k in queries}
     xy, gid, ix, iy, tree = index.xy, index.gid, index.ix, index.iy, index.tree
-    alive = np.ones(len(gid), dtype=bool) if exclude is None else ~_in_sorted(gid, exclude)
     for asker, q in queries.items():
-        mine = _Outside(alive, regions[asker], ix, iy, gid, q.get("x_gid", ()))
+        mine = _Outside(regions[asker], ix, iy, gid, q.get("x_gid", ()))
         found = []
         ans = {"nn_gid": np.zeros(0, np.int64), "nn_dist": np.zeros(0)}
         if "disk" in q:
@@ -718,8 +708,8 @@ def answer_queries(index, grid, queries, regions, exclude=None):
                     found.append(cand[inside])
                     conflict[rows[inside]] = True
                     np.add.at(hits, np.searchsorted(fin, rows[inside]), 1)
-                # every nearest point inside the disk but left out (the asker's own, or
-                # outliers): look further, or a conflict behind them would be missed
+                # every nearest point inside the disk but the asker's own already:
+                # look further, or a conflict behind them would be missed
                 full = within.all(axis=1) & (hits < _ANSWERS) & (kk < len(gid))
                 fin = fin[full]
                 kk = min(kk * 4, len(gid))
@@ -1248,70 +1238,6 @@ def patch_kept_areas(p, mu):
     return 0.5 * np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
 
 
-def _merge_intervals(starts, ends):
-    keep = ends > starts
-    s, e = starts[keep], ends[keep]
-    if len(s) == 0:
-        return s, e
-    order = np.argsort(s, kind="stable")
-    s, e = s[order], e[order]
-    reach = np.maximum.accumulate(e)
-    # a new run starts where an interval begins after everything before has ended
-    new = np.concatenate([[True], s[1:] > reach[:-1]])
-    idx = np.flatnonzero(new)
-    run_end = np.maximum.reduceat(e, idx)
-    return s[idx], run_end
-
-
-def patch_intervals(p, mu_min):
-    """Irregularity intervals of mu this partition owns, merged; and its critical mu.
-
-    Uncovered points on ``[0, cover)``, free edges from their threshold to their
-    first face's, non-manifold vertices while their kept faces form two fans or
-    more (the core's rules, on the owned stars).  Returns ``(starts, ends,
-    critical)``, the intervals merged (only their union matters to
-    :func:`soid_geo.core.tuning.first_regular_mu`).
-    """
-    m = len(p.tri)
-    t = p.face_mu
-    cover = np.full(len(p.gid), np.inf)
-    if m:
-        np.minimum.at(cover, p.tri.ravel(), np.repeat(t, 3))
-    oc = cover[p.owned]
-    critical = float(oc[np.isfinite(oc)].max()) if np.isfinite(oc).any() else -np.inf
-    starts = [np.zeros(np.count_nonzero(np.isfinite(oc)))]
-    ends = [oc[np.isfinite(oc)]]
-    ce = _canonical_edges(p)
-    tw = p.twin[ce]
-    left = t[ce // 3]
-    right = np.where(tw >= 0, t[np.maximum(tw, 0) // 3], np.inf)
-    starts.append(p.edge_mu[ce])
-    ends.append(np.minimum(left, right))
-    if m:
-        f = np.repeat(np.arange(m), 3)
-        k = np.tile(np.arange(3), m)
-        v = p.tri.ravel()
-        sel = p.owned[v]
-        f, k, v = f[sel], k[sel], v[sel]
-        g1 = p.nb[f, k]
-        g2 = p.nb[f, (k + 2) % 3]
-        # ties broken by global face key, the same everywhere
-        fk = _face_order(p)
-
-        def earlier(g):
-            gg = np.maximum(g, 0)
-            return (g >= 0) & ((t[gg] < t[f]) | ((t[gg] == t[f]) & (fk[gg] < fk[f])))
-
-        delta = 1 - earlier(g1).astype(np.int8) - earlier(g2).astype(np.int8)
-        order = np.lexsort((fk[f], t[f], v))
-        start, end, _ = fan_count_intervals(v[order], t[f][order], delta[order])
-        starts.append(start)
-        ends.append(end)
-    s, e = _merge_intervals(np.concatenate(starts), np.concatenate(ends))
-    keep = e >= mu_min
-    return s[keep], e[keep], critical
-
-
 def patch_critical(p):
     """Largest cover mu of the owned vertices (the core's critical mu is the maximum)."""
     cover = np.full(len(p.gid), np.inf)
@@ -1321,39 +1247,3 @@ def patch_critical(p):
     oc = oc[np.isfinite(oc)]
     return float(oc.max()) if len(oc) else -np.inf
 
-
-def _face_order(p):
-    """Rank of each face by its sorted global ids (a tie order all partitions share)."""
-    if len(p.tri) == 0:
-        return np.zeros(0, np.int64)
-    g = np.sort(p.gid[p.tri], axis=1)
-    order = np.lexsort((g[:, 2], g[:, 1], g[:, 0]))
-    rank = np.empty(len(g), dtype=np.int64)
-    rank[order] = np.arange(len(g))
-    return rank
-
-
-def patch_outliers(p, flagged, factor):
-    """One round of the core's outlier fixpoint for the owned vertices.
-
-    ``flagged``: sorted global ids flagged in the previous round.  A vertex is
-    flagged when its radius exceeds ``factor`` times the median radius of its
-    unflagged Delaunay neighbours (each face around it contributing its two
-    other corners, as in :meth:`soid_geo.core.complex.SoidComplex.isolated_points`),
-    or when it has no unflagged neighbour.  Returns the owned flagged ids.
-    """
-    if len(p.tri) == 0:
-        return np.zeros(0, np.int64)
-    org = p.tri.ravel()
-    dst = p.tri[:, _NEXT].ravel()
-    src = np.concatenate([org, dst])
-    nbr = np.concatenate([dst, org])
-    sel = p.owned[src]
-    src, nbr = src[sel], nbr[sel]
-    fl = _in_sorted(p.gid, flagged)
-    use = ~fl[nbr]
-    ref = group_median(src[use], p.r[nbr[use]], len(p.gid))
-    finite = np.isfinite(p.r)
-    with np.errstate(invalid="ignore"):
-        now = finite & ~(p.r <= factor * ref) & p.owned
-    return np.sort(p.gid[now])
