@@ -748,6 +748,7 @@ class _Run:
         self.regions = [None] * self.n
         self.index = [None] * self.n
         self.log = {"partitions": self.n, "rounds": 0, "repaired_partitions": 0, "grown": 0}
+        self._asked = set()  # the partitions that answered in the current wave
 
     def on(self, fn, j, *args):
         """A task ``fn(partition j, *args)``.
@@ -772,7 +773,9 @@ class _Run:
 
     def _index(self, j):
         if self.index[j] is None:
+            self.log["index_builds"] = self.log.get("index_builds", 0) + 1
             self.index[j] = dask.persist(self.on(PointIndex, j, self.grid))[0]
+        self._asked.add(j)
         return self.index[j]
 
     def _neighbours(self, k):
@@ -844,9 +847,17 @@ class _Run:
         patches = []
         for i, wave in enumerate(waves):
             tag = f" (wave {i + 1} of {len(waves)})" if len(waves) > 1 else ""
+            self._asked = set()
             patches += self._resolve(wave, merge, tag, laps)
-            if self.spill is not None:  # the next wave builds its own
-                self.index = [None] * self.n
+            self.log["wave_answerers"] = self.log.get("wave_answerers", 0) + len(self._asked)
+            if self.spill is not None:
+                # the answering indexes the next wave's partitions are likely to ask
+                # (their neighbours') stay, the others go: the waves follow the curve,
+                # so consecutive waves share most answerers (rebuilt every wave, they
+                # were 836 kd-tree builds at 50M for 201 partitions)
+                nxt = waves[i + 1] if i + 1 < len(waves) else []
+                near = set(nxt).union(*(self._neighbours(k) for k in nxt))
+                self.index = [ix if j in near else None for j, ix in enumerate(self.index)]
                 for k in wave:
                     self.regions[k] = None
                 trim_workers()

@@ -60,6 +60,8 @@ def test_spilled_parquet_in_process(tmp_path, blobs, waves, settings):
         out, rep = _spilled(tmp_path, str(folder), mu=1.0, npartitions=5)
     assert_same_outline(out, gpd.read_parquet(folder).soid.outline(mu=1.0))
     assert rep["waves"] == 3 and rep["added_points"] > 0
+    # the answering indexes a wave's neighbours share are built once, not per wave
+    assert 0 < rep["index_builds"] < rep["wave_answerers"], rep
 
 
 def test_spill_dir_errors(tmp_path, blobs):
