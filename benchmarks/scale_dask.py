@@ -6,6 +6,7 @@ Usage::
     python benchmarks/scale_dask.py ratio --n 2e6 1e7 --data /tmp/soid_scale --repeat 2
     python benchmarks/scale_dask.py cpu   --n 2e6 --data /tmp/soid_scale   # CPU s, one process
     python benchmarks/scale_dask.py tiles --n 1e8 --data /tmp/soid_scale   # out of core
+    python benchmarks/scale_dask.py seamless --n 1e8 --data /tmp/soid_scale  # no seams
     python benchmarks/scale_dask.py run   --n 1e8 --data /tmp/soid_scale --workers 2 \
         --memory 2GB --check-up-to 0 --progress
     python benchmarks/scale_dask.py markdown --data /tmp/soid_scale --markdown docs/benchmarks.md
@@ -15,7 +16,10 @@ square with three round holes, in UTM metres, as a GeoParquet dataset of
 ~1M-row files.  ``tiles`` writes a layer too big to build in memory: copies
 of the 1M-point sample side by side (a square of tiles, every other one
 mirrored so that neighbours meet as mirror images), file by file, never
-more than one tile in memory.
+more than one tile in memory; their seams shatter the region (1,474 parts
+at 20M).  ``seamless`` writes copies of a *periodic* maximal Poisson-disk
+tile instead, with three holes cut from the whole layer: one continuous
+sample, one part (the fair large layer; ``run --seamless``).
 
 ``ratio`` is the issue's measure: the best of ``--repeat`` runs of each, read to
 returned frame, on the same folder: the accessor in this process
@@ -134,6 +138,138 @@ def tiles(n, data, base=1_000_000):
         pq.write_table(table, out / f"part.{i:04d}.parquet")
     print(f"{k * len(xy)} points in {k} tiles -> {out} in {time.perf_counter() - t:.1f} s")
     return out
+
+
+def periodic_tile(n, seed=1):
+    """A maximal Poisson-disk sample of the unit *torus* with about ``n`` points.
+
+    The sampler's maximal sample of the unit square, made periodic: points
+    closer than ``r`` to another's periodic image are dropped (the later one of
+    each pair), then every empty circle wider than ``r`` whose centre lies in
+    the square (the largest ones: Delaunay circumcircles of the sample with
+    its images in a band ``3 r`` wide around the square) gets a point at its
+    centre, the widest first and no two closer than ``r`` (toroidal distance),
+    until none is left.  Then all distances, images included, are at least
+    ``r`` and every point of the torus is within ``r`` of a sample: copies of
+    the tile side by side are one maximal sample of the plane, with no seam.
+    """
+    from scipy.spatial import Delaunay, cKDTree
+
+    from soid_geo.sampling import SATURATION_DENSITY, poisson_disk
+
+    r = float(np.sqrt(SATURATION_DENSITY / n))
+    p = np.mod(poisson_disk(r, bounds=(0, 0, 1, 1), seed=seed), 1.0)
+    shifts = np.array([(dx, dy) for dx in (-1, 0, 1) for dy in (-1, 0, 1) if dx or dy], float)
+
+    def torus_pairs(xy, dist):
+        pairs = cKDTree(xy, boxsize=1.0).query_pairs(dist, output_type="ndarray")
+        d = np.abs(xy[pairs[:, 0]] - xy[pairs[:, 1]])
+        d = np.minimum(d, 1.0 - d)
+        return pairs[np.hypot(d[:, 0], d[:, 1]) < dist]
+
+    pairs = torus_pairs(p, r)
+    p = np.delete(p, np.unique(pairs.max(axis=1)), axis=0)
+    for _ in range(50):
+        band = [p + sh for sh in shifts]
+        band = np.vstack([b[(b > -3 * r).all(axis=1) & (b < 1 + 3 * r).all(axis=1)]
+                          for b in band])
+        ext = np.vstack([p, band])
+        tri = Delaunay(ext).simplices
+        a, b, c = ext[tri[:, 0]], ext[tri[:, 1]], ext[tri[:, 2]]
+        bx, by, cx, cy = b[:, 0] - a[:, 0], b[:, 1] - a[:, 1], c[:, 0] - a[:, 0], c[:, 1] - a[:, 1]
+        d = 2.0 * (bx * cy - by * cx)
+        ux = (cy * (bx * bx + by * by) - by * (cx * cx + cy * cy)) / d
+        uy = (bx * (cx * cx + cy * cy) - cx * (bx * bx + by * by)) / d
+        rad = np.hypot(ux, uy)
+        cen = np.column_stack([ux, uy]) + a
+        gap = np.flatnonzero((rad > r * (1 + 1e-9)) & (cen >= 0).all(axis=1)
+                             & (cen < 1).all(axis=1))
+        if len(gap) == 0:
+            break
+        assert rad[gap].max() < 3 * r, "a gap wider than the band"
+        cen, rad = cen[gap], rad[gap]
+        # the widest gaps first; a candidate within r of a wider one waits a round
+        pairs = torus_pairs(cen, r)
+        lose = np.where(rad[pairs[:, 0]] >= rad[pairs[:, 1]], pairs[:, 1], pairs[:, 0])
+        p = np.vstack([p, np.delete(cen, np.unique(lose), axis=0)])
+    else:  # pragma: no cover
+        raise RuntimeError("the periodic fill did not settle")
+    assert len(torus_pairs(p, r)) == 0
+    return p, r
+
+
+#: Round holes of the seamless layer: centre and radius as shares of its sides
+#: (the radius of the shorter), as in the 1M sample's square.
+HOLES = [(0.3, 0.3, 0.08), (0.7, 0.65, 0.12), (0.25, 0.75, 0.05)]
+
+
+def seamless(n, data, base=1_000_000):
+    """``n`` points of one maximal Poisson-disk sample, without seams, file by file.
+
+    Copies of a periodic 1M-point tile (:func:`periodic_tile`, 100 km square,
+    made once and kept in ``<data>``) on a grid of ``cols x rows`` tiles, the
+    most nearly square with ``cols * rows`` tiles, and three round holes cut
+    from the whole layer: one region, one part and three holes at every size,
+    of the density of the other layers.  Unlike ``tiles`` (whose seams shatter
+    the region: 1,474 parts at 20M), the sample is one continuous process
+    (periodic, of period 100 km); unlike one ``poisson_disk`` call over the
+    whole extent (45 min at 10M), it takes a minute or two.
+    """
+    k = int(round(n / base))
+    cols = next(c for c in range(int(np.ceil(np.sqrt(k))), k + 1) if k % c == 0)
+    rows = k // cols
+    out = Path(data) / f"seamless_{n:.0e}.parquet"
+    if out.exists() and len(list(out.glob("*.parquet"))) == k:
+        print(f"{out} exists")
+        return out
+    cache = Path(data) / f"periodic_{base:.0e}.npy"
+    t = time.perf_counter()
+    if cache.exists():
+        unit = np.load(cache)
+    else:
+        unit, _ = periodic_tile(base)
+        np.save(cache, unit)
+        print(f"periodic tile of {len(unit)} points in {time.perf_counter() - t:.1f} s")
+    out.mkdir(parents=True, exist_ok=True)
+    size, origin = 100_000.0, np.array([400_000.0, 6_000_000.0])
+    width, height = cols * size, rows * size
+    total = 0
+    for i in range(k):
+        cx, cy = i % cols, i // cols
+        tile = unit * size + [cx * size, cy * size]
+        keep = np.ones(len(tile), dtype=bool)
+        for hx, hy, hr in HOLES:
+            rad = hr * min(width, height)
+            keep &= np.hypot(tile[:, 0] - hx * width, tile[:, 1] - hy * height) > rad
+        tile = np.ascontiguousarray(tile[keep] + origin)
+        total += len(tile)
+        _write_points(out / f"part.{i:04d}.parquet", tile)
+    print(f"{total} points in {k} tiles ({cols} x {rows}) -> {out} "
+          f"in {time.perf_counter() - t:.1f} s")
+    return out
+
+
+def _write_points(path, xy, crs="EPSG:32633"):
+    """2-D points as a GeoParquet file of WKB, written from the coordinates' bytes."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+    import pyproj
+
+    wkb = np.empty((len(xy), 21), dtype=np.uint8)  # little-endian 2-D WKB points
+    wkb[:, 0] = 1
+    wkb[:, 1:5] = np.frombuffer(np.uint32(1).tobytes(), np.uint8)
+    wkb[:, 5:] = xy.view(np.uint8).reshape(len(xy), 16)
+    offsets = pa.array(np.arange(0, 21 * len(xy) + 1, 21, dtype=np.int32))
+    col = pa.BinaryArray.from_buffers(pa.binary(), len(xy),
+                                      [None, offsets.buffers()[1], pa.py_buffer(wkb)])
+    geo = {"version": "1.0.0", "primary_column": "geometry",
+           "columns": {"geometry": {"encoding": "WKB", "geometry_types": ["Point"],
+                                    "crs": pyproj.CRS(crs).to_json_dict(),
+                                    "bbox": [float(v) for v in (*xy.min(axis=0),
+                                                                *xy.max(axis=0))]}}}
+    table = pa.table({"geometry": col}).replace_schema_metadata(
+        {b"geo": json.dumps(geo).encode()})
+    pq.write_table(table, path)
 
 
 def _read_xy(path):
@@ -361,8 +497,8 @@ def cpu(n, data):
     return row
 
 
-def run(n, data, workers, memory, progress, tiled, spill=None):
-    path = Path(data) / (f"mtiles_{n:.0e}.parquet" if tiled else f"points_{n:.0e}.parquet")
+def run(n, data, workers, memory, progress, layer="points", spill=None):
+    path = Path(data) / f"{layer}_{n:.0e}.parquet"
     rows = []
     for w in workers:
         cluster, client = _cluster(w, memory)
@@ -583,7 +719,8 @@ def markdown(data, target):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("what", choices=["make", "tiles", "ratio", "cpu", "run", "markdown"])
+    ap.add_argument("what", choices=["make", "tiles", "seamless", "ratio", "cpu", "run",
+                                     "markdown"])
     ap.add_argument("--n", type=float, nargs="+", default=[2e6])
     ap.add_argument("--data", default=os.path.join(os.environ.get("TMPDIR", "/tmp"),
                                                    "soid_scale"))
@@ -592,6 +729,8 @@ def main(argv=None):
     ap.add_argument("--memory", default="8GiB", help="memory limit per worker")
     ap.add_argument("--progress", action="store_true", help="dask's progress bar")
     ap.add_argument("--tiled", action="store_true", help="run: the mtiles_<n> dataset (tiles)")
+    ap.add_argument("--seamless", action="store_true",
+                    help="run: the seamless_<n> dataset (periodic tiles, no seams)")
     ap.add_argument("--markdown", default=None, help="file whose section to rewrite")
     ap.add_argument("--spill", default=None, help="run: out of core, spill_dir= of the run")
     a = ap.parse_args(argv)
@@ -602,6 +741,9 @@ def main(argv=None):
     elif a.what == "tiles":
         for n in a.n:
             tiles(int(n), a.data)
+    elif a.what == "seamless":
+        for n in a.n:
+            seamless(int(n), a.data)
     elif a.what == "ratio":
         for n in a.n:
             ratio(int(n), a.data, a.workers[0], a.repeat, a.memory)
@@ -610,7 +752,8 @@ def main(argv=None):
             cpu(int(n), a.data)
     elif a.what == "run":
         for n in a.n:
-            run(int(n), a.data, a.workers, a.memory, a.progress, a.tiled, a.spill)
+            layer = "seamless" if a.seamless else "mtiles" if a.tiled else "points"
+            run(int(n), a.data, a.workers, a.memory, a.progress, layer, a.spill)
     if a.markdown and a.what in ("ratio", "run", "markdown"):
         markdown(a.data, a.markdown)
 
