@@ -43,6 +43,7 @@ import numpy as np
 from scipy.sparse import coo_matrix, csr_matrix
 from scipy.sparse.csgraph import connected_components, dijkstra
 
+from .arrays import run_blocks
 from .boundary import _symmetric_components
 from .robust import AUTO_MIN_POINTS, AUTO_STEP
 
@@ -151,41 +152,68 @@ def _group_median(inv, values, n):
     return med
 
 
-def _kept_edges(cx, keep):
-    """The kept faces' edges ``(u, v, length)``, each once."""
-    h = np.flatnonzero(np.repeat(keep, 3))
-    t = cx.twin[h]
-    h = h[(t < 0) | (h < t) | ~np.append(keep, False)[t // 3]]
-    u, v = cx.he_org[h], cx.dst_of(h)
-    d = cx.xy[u] - cx.xy[v]
-    w = np.maximum(np.hypot(d[:, 0], d[:, 1]), np.finfo(float).tiny)  # 0: no edge to scipy
-    return u, v, w
+def _edge_table(cx):
+    """Each Delaunay edge once ``(h, u, v)``: its lower half-edge (or its only one) and ends."""
+    h = np.flatnonzero((cx.twin > np.arange(3 * cx.m)) | (cx.twin < 0))
+    return h, cx.he_org[h], cx.dst_of(h)
 
 
-def _nearest_seed(edges, seed):
-    """The seed of the nearest seeded vertex along ``edges`` (-1: none reachable).
+def _kept_graph(cx, keep, table):
+    """The kept faces' edges as a sorted CSR graph on the vertices, weights their lengths.
+
+    Each edge once, from a kept face's half-edge (the lower one when both of
+    its faces are kept), read off the edge table.  Returns ``(graph, row)``,
+    ``row`` the start vertex of each stored entry.
+    """
+    h, eu, ev = table
+    kl = keep[h // 3]
+    kh = np.append(keep, False)[cx.twin[h] // 3]  # -1 // 3 = -1: no twin, not kept
+    sel = kl | kh
+    kl, eu, ev = kl[sel], eu[sel], ev[sel]
+    u, v = np.where(kl, eu, ev), np.where(kl, ev, eu)
+    w = np.empty(len(u))
+
+    def lengths(f, _, acc):  # hypot (the slow part) in blocks on all cores
+        d = cx.xy[u[f]] - cx.xy[v[f]]
+        np.maximum(np.hypot(d[:, 0], d[:, 1]), np.finfo(float).tiny, out=w[f])  # 0: no edge
+
+    run_blocks(lengths, len(u), 1 << 16)
+    g = csr_matrix((w, (u, v)), shape=(cx.n, cx.n))  # rows sorted, whatever the input order
+    return g, np.repeat(np.arange(cx.n, dtype=g.indices.dtype), np.diff(g.indptr))
+
+
+def _nearest_seed(kept, seed):
+    """The seed of the nearest seeded vertex along the kept edges (-1: none reachable).
 
     Only the edges at an unseeded vertex matter (a path to it from its
     nearest seeded vertex passes no other seeded one): one Dijkstra from
-    the seeded vertices at their edge over that subgraph.
+    the seeded vertices at their edge over that subgraph.  The subgraph is
+    cut out of the sorted graph ``kept`` (:func:`_kept_graph`) on all the
+    vertices: those it does not touch are isolated, so the search runs as on
+    the subgraph's own vertices (numbered in the same order).
     """
-    u, v, w = edges
+    g, row = kept
     free = seed < 0
-    sel = free[u] | free[v]
-    u, v, w = u[sel], v[sel], w[sel]
+    col = g.indices
+    on = free[row] | free[col]
     owner = seed.copy()
-    if not len(u):
+    if not on.any():
         return owner
-    nodes, loc = np.unique(np.concatenate([u, v]), return_inverse=True)
-    k = len(nodes)
-    g = csr_matrix((w, (loc[:len(u)], loc[len(u):])), shape=(k, k))
-    src = np.flatnonzero(~free[nodes])
+    r, c = row[on], col[on]
+    n = len(seed)
+    touched = np.zeros(n, dtype=bool)
+    touched[r] = True
+    touched[c] = True
+    src = np.flatnonzero(touched & ~free)
     if not len(src):
         return owner
-    _, _, sources = dijkstra(g, directed=False, indices=src, min_only=True,
+    indptr = np.zeros(n + 1, dtype=g.indptr.dtype)
+    np.cumsum(np.bincount(r, minlength=n), out=indptr[1:])
+    sub = csr_matrix((g.data[on], c, indptr), shape=(n, n))
+    _, _, sources = dijkstra(sub, directed=False, indices=src, min_only=True,
                              return_predecessors=True)
     hit = sources >= 0
-    owner[nodes[hit]] = seed[nodes[sources[hit]]]
+    owner[hit] = seed[sources[hit]]
     return owner
 
 
@@ -236,8 +264,8 @@ def bridge_faces(cx, mu, *, min_points=BRIDGE_MIN_POINTS, gap=BRIDGE_GAP,
     lowest = vls[0]
     # The Delaunay edges (each once) that can cross between two components at
     # some level: ends apart at the lowest level, threshold within the gap.
-    h = np.flatnonzero((cx.twin > np.arange(3 * cx.m)) | (cx.twin < 0))
-    eu, ev = cx.he_org[h], cx.dst_of(h)
+    table = _edge_table(cx)
+    h, eu, ev = table
     apart = (lowest[eu] != lowest[ev]) | (lowest[eu] < 0)
     h, eu, ev = h[apart], eu[apart], ev[apart]
     emu = cx.edge_mu(h)
@@ -274,7 +302,7 @@ def bridge_faces(cx, mu, *, min_points=BRIDGE_MIN_POINTS, gap=BRIDGE_GAP,
         for kk in key[first]:  # a loop over candidate merges, not points
             sx, sy = int(kk // n_lab), int(kk % n_lab)
             if edges is None:
-                edges = _kept_edges(cx, keep)
+                edges = _kept_graph(cx, keep, table)
             two = np.full(cx.n, -1, dtype=np.int64)
             two[vl == sx] = 0
             two[vl == sy] = 1

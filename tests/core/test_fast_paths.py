@@ -283,3 +283,81 @@ def test_next_and_previous_half_edge_are_the_table_lookups():
         for got, table in ((SoidComplex.next_he(h), _NEXT), (SoidComplex.prev_he(h), _PREV)):
             want = h - h % 3 + table[h % 3]
             assert np.array_equal(got, want) and got.dtype == want.dtype
+
+
+def _plain_kept_edges(cx, keep):
+    """The kept faces' edges ``(u, v, length)``, each once, from the half-edges."""
+    h = np.flatnonzero(np.repeat(keep, 3))
+    t = cx.twin[h]
+    h = h[(t < 0) | (h < t) | ~np.append(keep, False)[t // 3]]
+    u, v = cx.he_org[h], cx.dst_of(h)
+    d = cx.xy[u] - cx.xy[v]
+    return u, v, np.maximum(np.hypot(d[:, 0], d[:, 1]), np.finfo(float).tiny)
+
+
+def _plain_nearest_seed(edges, seed):
+    """One Dijkstra over the edges at an unseeded vertex, on its own vertices."""
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import dijkstra
+
+    u, v, w = edges
+    free = seed < 0
+    sel = free[u] | free[v]
+    u, v, w = u[sel], v[sel], w[sel]
+    owner = seed.copy()
+    if not len(u):
+        return owner
+    nodes, loc = np.unique(np.concatenate([u, v]), return_inverse=True)
+    g = csr_matrix((w, (loc[:len(u)], loc[len(u):])), shape=(len(nodes), len(nodes)))
+    src = np.flatnonzero(~free[nodes])
+    if not len(src):
+        return owner
+    _, _, sources = dijkstra(g, directed=False, indices=src, min_only=True,
+                             return_predecessors=True)
+    hit = sources >= 0
+    owner[nodes[hit]] = seed[nodes[sources[hit]]]
+    return owner
+
+
+def _bridge_layers():
+    from .helpers import lattice
+    from .test_auto_parts import _strips
+
+    rng = np.random.default_rng(5)
+    uniform = rng.random((3000, 2)) * 40
+    geocoded = np.round(rng.random((3000, 2)) * 40)  # a street grid: ties everywhere
+    geocoded[:900] = geocoded[900:1800]  # 30 % stacked
+    gradient = rng.random((3000, 2)) ** [1.0, 3.0] * 40
+    outliers = np.vstack([uniform[:2970], rng.random((30, 2)) * 4000 - 2000])
+    ij = np.indices((50, 60)).reshape(2, -1).T
+    return {"uniform": uniform, "thomas": _thomas(rng), "gradient": gradient,
+            "geocoded": geocoded, "outliers": outliers, "strips": _strips(3.0, 0),
+            "lattice": lattice(ij), "square": ij.astype(float)}
+
+
+@pytest.mark.parametrize("kind", sorted(_bridge_layers()))
+def test_bridge_sides_on_the_sorted_kept_graph_are_the_plain_search(kind, monkeypatch):
+    # core.bridges grows sides over a CSR graph of the kept edges cut out per
+    # search (not the edges' own subgraph): the same owner for every vertex
+    # under any seeds (ties on lattices and grids included), the same cut.
+    from soid_geo import Diagram
+    from soid_geo.core import bridges
+
+    d = Diagram(_bridge_layers()[kind])
+    mu = d.auto()[0]
+    cx = d._robust_view().cx
+    keep = cx.face_mu <= mu
+    fast = bridges._kept_graph(cx, keep, bridges._edge_table(cx))
+    plain = _plain_kept_edges(cx, keep)
+    rng = np.random.default_rng(1)
+    for n_seeds, n_sides in [(2, 2), (40, 2), (300, 5), (cx.n // 2, 3), (cx.n, 1)]:
+        seed = np.full(cx.n, -1)
+        seed[rng.choice(cx.n, n_seeds, replace=False)] = rng.integers(0, n_sides, n_seeds)
+        assert np.array_equal(bridges._nearest_seed(fast, seed), _plain_nearest_seed(plain, seed))
+    got = bridges.bridge_faces(cx, mu)
+    monkeypatch.setattr(bridges, "_kept_graph", lambda cx, keep, _: _plain_kept_edges(cx, keep))
+    monkeypatch.setattr(bridges, "_nearest_seed", _plain_nearest_seed)
+    want = bridges.bridge_faces(cx, mu)
+    assert got[1] == want[1] and np.array_equal(got[0], want[0])
+    if kind == "strips":
+        assert got[1] >= 1

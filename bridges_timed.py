@@ -1,0 +1,361 @@
+import time as _t
+T={}
+def _ck(k, t0):
+    T[k]=T.get(k,0)+_t.perf_counter()-t0
+    return _t.perf_counter()
+"""Bridges across long gaps: two parts joined by a few long faces are cut apart (issue #12).
+
+One global mu cannot keep a long, narrow gap open: the first face across it
+enters where the gap is narrowest, with the faces the parts need to fill in,
+so ``mu="auto"`` (the area-stability rule on the k-th-neighbour scale) joins
+two parts that a strip of empty space separates along most of their facing
+shores.  A strip w x L empty under the points' density rho has probability
+about exp(-rho w L): far from chance once it is long, whatever mu says.
+
+:func:`bridge_faces` finds such bridges below the chosen mu and returns the
+faces to bar:
+
+1. **Merges of big components.**  On a grid of mus from the chosen mu down
+   to half of it (:data:`BRIDGE_STEP`), the components of kept faces; each
+   merge of two components of :data:`BRIDGE_MIN_POINTS` points or more, from
+   one level to the next, is a candidate.  Its *crossing edges* are the
+   Delaunay edges from one side's points to the other's with threshold up to
+   :data:`BRIDGE_GAP` times mu: *closed* where the threshold is at most mu,
+   *open* above.
+2. **The whole of each side.**  The two sides of a candidate are grown over
+   the chosen mu's part (every point to the nearer side along the part's
+   kept edges: one multi-source Dijkstra), and their crossing edges counted
+   again.  A bridge is cut when at least :data:`BRIDGE_MIN_OPEN` of them are
+   still open (the gap is long) and the median threshold of the closed ones
+   is at least :data:`BRIDGE_LONG` times mu: a bridge's own edges span the
+   gap, so they are long for the points they join, while a part that falls
+   apart below mu (a uniform blob, the arms of a bay) comes apart along
+   edges of ordinary length (median 0.46 of mu on the benchmark's candidates
+   of one true part, against 0.62 across true gaps).
+3. **The cut.**  Every side cut off is a seed (a deeper one replaces the
+   side it lies in); the other points of the part go to the nearest seed
+   along the kept edges, and the kept faces whose corners go to different
+   seeds are barred.  What is left of the part splits along the gap; the
+   pieces keep or lose their place by their points, as any part.
+
+All of it is a count or a ratio of thresholds: invariant under translation,
+rotation and scale.  Nothing loops per point, edge or face: one components
+pass per grid level (7 of them), then a loop over the candidate merges,
+which a cheap test on the two sides' own crossing edges keeps to a handful.
+"""
+
+import numpy as np
+from scipy.sparse import coo_matrix, csr_matrix
+from scipy.sparse.csgraph import connected_components, dijkstra
+
+from .arrays import run_blocks
+from soid_geo.core.boundary import _symmetric_components
+from soid_geo.core.robust import AUTO_MIN_POINTS, AUTO_STEP
+
+__all__ = [
+    "BRIDGE_STEP",
+    "BRIDGE_LEVELS",
+    "BRIDGE_MIN_POINTS",
+    "BRIDGE_GAP",
+    "BRIDGE_MIN_OPEN",
+    "BRIDGE_LONG",
+    "bridge_faces",
+    "barred",
+]
+
+#: Ratio between successive mus of the grid below the chosen mu (2 ** (1/6)).
+BRIDGE_STEP = AUTO_STEP
+#: Levels of the grid below the chosen mu (6: down to half of it).
+BRIDGE_LEVELS = 6
+#: Points each side of a bridge needs (a part's own minimum).
+BRIDGE_MIN_POINTS = AUTO_MIN_POINTS
+#: Crossing edges up to this factor of mu are the gap's.
+BRIDGE_GAP = 3.0
+#: Crossing edges of the gap still open at mu for a bridge to be cut (its length).
+BRIDGE_MIN_OPEN = 12
+#: Median threshold of a bridge's closed crossing edges, as a share of mu (at least).
+BRIDGE_LONG = 0.75
+#: The cheap test on the merging components themselves, before growing the sides:
+#: at least this many open crossing edges, at most this share of them closed.
+_FIRST_OPEN = 6
+_FIRST_SHARE = 0.8
+
+
+def _levels_ascending(cx, mu, n_levels, step, vf):
+    """Component of each vertex at each grid mu, lowest first (-1: on no kept face).
+
+    ``vf`` is a face of least threshold at each vertex: a vertex enters with
+    it and stays in its component (components only merge as mu grows).  The
+    lowest level gets a full components pass; each level above joins only
+    the faces that entered since to their kept neighbours, on the
+    components' labels (a gather over the labels, not over the faces).
+    """
+    levels = mu * step ** -np.arange(n_levels, -1, -1, dtype=float)
+    fmu = cx.face_mu
+    entry = np.searchsorted(levels, fmu)  # level at which each face enters (n_levels + 1: never)
+    entry_x = np.append(entry, n_levels + 1)  # [-1]: no neighbour
+    nbr = cx.twin.reshape(-1, 3) // 3  # -1 // 3 = -1: no neighbour
+    k = np.flatnonzero(entry == 0)
+    # The lowest level: one pass of the boundary's components kernel on the
+    # neighbour table (a face not joined to a neighbour points at itself).
+    join = (entry == 0)[:, None] & (entry_x[nbr] == 0)
+    nb = np.where(join, nbr, np.arange(cx.m, dtype=nbr.dtype)[:, None])
+    del join
+    indptr = np.arange(0, 3 * cx.m + 1, 3, dtype=nb.dtype)
+    n_comp, comp = _symmetric_components(nb.ravel(), indptr, cx.m)
+    del nb
+    # Ids: the lowest level's components (numbered in order), then the faces
+    # entering above, in order.
+    seen = np.zeros(n_comp, dtype=bool)
+    seen[comp[k]] = True
+    rank = np.cumsum(seen) - 1
+    face_id = np.full(cx.m, -1, dtype=np.int64)
+    face_id[k] = rank[comp[k]]
+    n_cur = int(seen.sum())
+    cur = np.arange(n_cur, dtype=np.int64)  # id -> component at the current level
+    v_entry = np.where(vf >= 0, entry[np.maximum(vf, 0)], n_levels + 1)
+    v_face = np.maximum(vf, 0)
+    out = [np.where(v_entry <= 0, cur[np.maximum(face_id[v_face], 0)], -1)]
+    for i in range(1, n_levels + 1):
+        new = np.flatnonzero(entry == i)
+        face_id[new] = len(cur) + np.arange(len(new))
+        nb = nbr[new]
+        ok = entry_x[nb] <= i
+        cur = np.concatenate([cur, n_cur + np.arange(len(new))])
+        a = cur[np.repeat(face_id[new], 3).reshape(-1, 3)[ok]]
+        b = cur[face_id[nb[ok]]]
+        nn = n_cur + len(new)
+        g = coo_matrix((np.ones(len(a), dtype=np.int8), (a, b)), shape=(nn, nn))
+        n_cur, relab = connected_components(g, directed=False)
+        cur = relab[cur]
+        out.append(np.where(v_entry <= i, cur[np.maximum(face_id[v_face], 0)], -1))
+    return levels, out
+
+
+def _first_faces(cx):
+    """A face of least threshold at each vertex (-1 where none): where it enters."""
+    vf = np.full(cx.n, -1, dtype=np.int64)
+    cover = cx.cover_mu
+    for k in range(3):  # column passes: a face attaining its corner's cover mu
+        v = cx.tri[:, k]
+        hit = np.flatnonzero(cx.face_mu == cover[v])
+        vf[v[hit]] = hit
+    return vf
+
+
+def _group_median(inv, values, n):
+    """Median of ``values`` per group ``inv`` (0..n-1; groups with none give nan)."""
+    o = np.lexsort((values, inv))
+    cnt = np.bincount(inv, minlength=n)
+    start = np.concatenate([[0], np.cumsum(cnt)[:-1]])
+    lo = start + (cnt - 1) // 2
+    hi = start + cnt // 2
+    s = values[o]
+    med = np.full(n, np.nan)
+    has = cnt > 0
+    med[has] = 0.5 * (s[lo[has]] + s[hi[has]])
+    return med
+
+
+def _edge_table(cx):
+    """Each Delaunay edge once ``(h, u, v)``: its lower half-edge (or its only one) and ends."""
+    h = np.flatnonzero((cx.twin > np.arange(3 * cx.m)) | (cx.twin < 0))
+    return h, cx.he_org[h], cx.dst_of(h)
+
+
+def _kept_graph(cx, keep, table):
+    """The kept faces' edges as a sorted CSR graph on the vertices, weights their lengths.
+
+    Each edge once, from a kept face's half-edge (the lower one when both of
+    its faces are kept), read off the edge table.  Returns ``(graph, row)``,
+    ``row`` the start vertex of each stored entry.
+    """
+    h, eu, ev = table
+    kl = keep[h // 3]
+    kh = np.append(keep, False)[cx.twin[h] // 3]  # -1 // 3 = -1: no twin, not kept
+    sel = kl | kh
+    kl, eu, ev = kl[sel], eu[sel], ev[sel]
+    u, v = np.where(kl, eu, ev), np.where(kl, ev, eu)
+    w = np.empty(len(u))
+
+    def lengths(f, _, acc):  # hypot (the slow part) in blocks on all cores
+        d = cx.xy[u[f]] - cx.xy[v[f]]
+        np.maximum(np.hypot(d[:, 0], d[:, 1]), np.finfo(float).tiny, out=w[f])  # 0: no edge
+
+    run_blocks(lengths, len(u), 1 << 16)
+    g = csr_matrix((w, (u, v)), shape=(cx.n, cx.n))  # rows sorted, whatever the input order
+    return g, np.repeat(np.arange(cx.n, dtype=g.indices.dtype), np.diff(g.indptr))
+
+
+def _nearest_seed(kept, seed):
+    """The seed of the nearest seeded vertex along the kept edges (-1: none reachable).
+
+    Only the edges at an unseeded vertex matter (a path to it from its
+    nearest seeded vertex passes no other seeded one): one Dijkstra from
+    the seeded vertices at their edge over that subgraph.  The subgraph is
+    cut out of the sorted graph ``kept`` (:func:`_kept_graph`) on all the
+    vertices: those it does not touch are isolated, so the search runs as on
+    the subgraph's own vertices (numbered in the same order).
+    """
+    g, row = kept
+    free = seed < 0
+    col = g.indices
+    on = free[row] | free[col]
+    owner = seed.copy()
+    if not on.any():
+        return owner
+    r, c = row[on], col[on]
+    n = len(seed)
+    touched = np.zeros(n, dtype=bool)
+    touched[r] = True
+    touched[c] = True
+    src = np.flatnonzero(touched & ~free)
+    if not len(src):
+        return owner
+    indptr = np.zeros(n + 1, dtype=g.indptr.dtype)
+    np.cumsum(np.bincount(r, minlength=n), out=indptr[1:])
+    sub = csr_matrix((g.data[on], c, indptr), shape=(n, n))
+    _, _, sources = dijkstra(sub, directed=False, indices=src, min_only=True,
+                             return_predecessors=True)
+    hit = sources >= 0
+    owner[hit] = seed[sources[hit]]
+    return owner
+
+
+def bridge_faces(cx, mu, *, min_points=BRIDGE_MIN_POINTS, gap=BRIDGE_GAP,
+                 min_open=BRIDGE_MIN_OPEN, long=BRIDGE_LONG, n_levels=BRIDGE_LEVELS,
+                 step=BRIDGE_STEP):
+    """The faces kept at ``mu`` to bar so that parts bridged across a long gap come apart.
+
+    Parameters
+    ----------
+    cx : SoidComplex
+        The complex whose thresholds ``mu`` was chosen on (the k-th-neighbour
+        scale of ``mu="auto"``).
+    mu : float
+        The chosen mu.
+    min_points, gap, min_open, long, n_levels, step
+        See the module's constants.
+
+    Returns
+    -------
+    faces : (k,) int array
+        Faces kept at ``mu`` to bar (empty when nothing is cut).
+    n_cuts : int
+        Bridges cut.
+
+    Examples
+    --------
+    Two strips of uniform random points 3 point spacings apart: the chosen
+    mu bridges them, the bridge is cut.
+
+    >>> import numpy as np
+    >>> from soid_geo import Diagram
+    >>> rng = np.random.default_rng(0)
+    >>> s = np.sqrt(2 * 40 * 10 / 1600)
+    >>> a = rng.uniform([0, 0], [40, 10], (800, 2))
+    >>> b = rng.uniform([0, 10 + 3 * s], [40, 20 + 3 * s], (800, 2))
+    >>> d = Diagram(np.concatenate([a, b]))
+    >>> mu, rule, scale = d.auto()
+    >>> faces, n_cuts = bridge_faces(d._robust_view().cx, mu)
+    >>> n_cuts, len(faces) > 0
+    (1, True)
+    """
+    none = np.zeros(0, dtype=np.int64), 0
+    if cx.m == 0 or not np.isfinite(mu):
+        return none
+    t0=_t.perf_counter()
+    vf = _first_faces(cx)
+    t0=_ck('first_faces',t0)
+    levels, vls = _levels_ascending(cx, float(mu), n_levels, step, vf)
+    lowest = vls[0]
+    t0=_ck('levels',t0)
+    # The Delaunay edges (each once) that can cross between two components at
+    # some level: ends apart at the lowest level, threshold within the gap.
+    table = _edge_table(cx)
+    h, eu, ev = table
+    apart = (lowest[eu] != lowest[ev]) | (lowest[eu] < 0)
+    h, eu, ev = h[apart], eu[apart], ev[apart]
+    emu = cx.edge_mu(h)
+    near = emu <= gap * mu
+    eu, ev, emu = eu[near], ev[near], emu[near]
+    closed = emu <= mu
+    t0=_ck('gapedges',t0)
+    if not len(eu):
+        return none
+    top = levels[-1]
+    keep = cx.face_mu <= top
+    edges = None
+    seed = np.full(cx.n, -1, dtype=np.int64)
+    n_cuts = next_id = 0
+    # From just below mu down: a shallower cut's seeds are replaced by deeper ones.
+    for i in range(n_levels, 0, -1):
+        vl, up = vls[i - 1], vls[i]
+        cnt = np.bincount(vl[vl >= 0], minlength=1)
+        a, b = vl[eu], vl[ev]
+        big_a = (a >= 0) & (cnt[np.maximum(a, 0)] >= min_points)
+        big_b = (b >= 0) & (cnt[np.maximum(b, 0)] >= min_points)
+        ok = big_a & big_b & (a != b) & (up[eu] == up[ev])
+        if not ok.any():
+            continue
+        x, y = np.minimum(a[ok], b[ok]), np.maximum(a[ok], b[ok])
+        n_lab = int(cnt.size)
+        key, inv = np.unique(x * n_lab + y, return_inverse=True)
+        inv = inv.ravel()
+        n_gap = np.bincount(inv, minlength=len(key))
+        n_closed = np.bincount(inv, closed[ok], minlength=len(key))
+        med = _group_median(inv[closed[ok]], emu[ok][closed[ok]], len(key))
+        first = ((n_gap - n_closed >= _FIRST_OPEN) & (n_closed <= _FIRST_SHARE * n_gap)
+                 & ~(med < long * mu))  # nan (none closed) passes
+        t0=_ck('levelloop',t0)
+        cut = []
+        for kk in key[first]:  # a loop over candidate merges, not points
+            sx, sy = int(kk // n_lab), int(kk % n_lab)
+            if edges is None:
+                edges = _kept_graph(cx, keep, table)
+                t0=_ck('kept',t0)
+            two = np.full(cx.n, -1, dtype=np.int64)
+            two[vl == sx] = 0
+            two[vl == sy] = 1
+            own = _nearest_seed(edges, two)
+            t0=_ck('dijkstra',t0)
+            oa, ob = own[eu], own[ev]
+            cross = (oa >= 0) & (ob >= 0) & (oa != ob)
+            n_open = int((cross & ~closed).sum())
+            c = cross & closed
+            if n_open >= min_open and c.any() and np.median(emu[c]) >= long * mu:
+                cut.append((sx, sy))
+        t0=_ck('candtest',t0)
+        if not cut:
+            continue
+        n_cuts += len(cut)
+        sides = np.unique(np.array(cut).ravel())
+        parents = np.unique(up[np.isin(vl, sides)])
+        seed[np.isin(up, parents)] = -1  # a deeper cut replaces the seed it lies in
+        on = np.isin(vl, sides)
+        seed[on] = next_id + vl[on]
+        next_id += n_lab
+    if n_cuts == 0:
+        return none
+    own = _nearest_seed(edges, seed)
+    kf = np.flatnonzero(keep)
+    o = own[cx.tri[kf]]
+    mixed = (o >= 0).all(axis=1) & ((o[:, 0] != o[:, 1]) | (o[:, 1] != o[:, 2]))
+    return kf[mixed], n_cuts
+
+
+def barred(cx, faces):
+    """A shallow copy of complex ``cx`` in which ``faces`` never enter (threshold inf).
+
+    The triangulation and scale are shared; the caches that depend on the
+    thresholds are not.
+    """
+    import copy
+
+    out = copy.copy(cx)
+    for key in ("_free_table", "_parts_below", "_cover_mu", "cover_mu"):
+        out.__dict__.pop(key, None)
+    face_mu = cx.face_mu.copy()
+    face_mu[faces] = np.inf
+    out.face_mu = face_mu
+    return out
