@@ -2,6 +2,7 @@
 
     python -m benchmarks.quality.bridges                    # all runs: the rule on and off
     python -m benchmarks.quality.bridges --min-open 8 --long 0.7 --regions philippines
+    python -m benchmarks.quality.bridges --touch 0          # the pieces not checked (before)
     python -m benchmarks.quality.bridges --figure docs/img/bridges.png   # the figure only
 
 The rule's evidence in docs/method.md ("Bridges across long gaps") comes from
@@ -93,6 +94,9 @@ def main(argv=None):
     ap.add_argument("--long", type=float, default=core_bridges.BRIDGE_LONG)
     ap.add_argument("--levels", type=int, default=core_bridges.BRIDGE_LEVELS)
     ap.add_argument("--step", type=float, default=core_bridges.BRIDGE_STEP)
+    ap.add_argument("--touch", type=float, default=core_bridges.BRIDGE_TOUCH,
+                    help="pieces meeting along closed edges of median threshold under this "
+                         "share of mu are joined again (0: never)")
     ap.add_argument("--csv", default=None)
     ap.add_argument("--figure", default=None, help="write the before/after figure here and stop")
     a = ap.parse_args(argv)
@@ -100,7 +104,7 @@ def main(argv=None):
         figure(a.figure)
         return None
     params = {"gap": a.gap, "min_open": a.min_open, "long": a.long, "n_levels": a.levels,
-              "step": a.step}
+              "step": a.step, "touch": a.touch}
     df = run({"no_bridges": lambda xy: outline(xy, cut=False),
               "bridges": lambda xy: outline(xy, **params)},
              a.processes, a.sizes, a.seeds, a.regions, progress=False, jobs=a.jobs)

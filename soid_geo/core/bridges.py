@@ -32,6 +32,10 @@ faces to bar:
    along the kept edges, and the kept faces whose corners go to different
    seeds are barred.  What is left of the part splits along the gap; the
    pieces keep or lose their place by their points, as any part.
+4. **The pieces checked.**  Two pieces whose closed crossing edges have a
+   median threshold under :data:`BRIDGE_TOUCH` times mu meet along ordinary
+   edges (a deeper cut replaced a side, and the nearest-seed step drew the
+   line through the part's inside): they are one piece again.
 
 All of it is a count or a ratio of thresholds: invariant under translation,
 rotation and scale.  Nothing loops per point, edge or face: one components
@@ -54,6 +58,7 @@ __all__ = [
     "BRIDGE_GAP",
     "BRIDGE_MIN_OPEN",
     "BRIDGE_LONG",
+    "BRIDGE_TOUCH",
     "bridge_faces",
     "barred",
 ]
@@ -70,6 +75,9 @@ BRIDGE_GAP = 3.0
 BRIDGE_MIN_OPEN = 12
 #: Median threshold of a bridge's closed crossing edges, as a share of mu (at least).
 BRIDGE_LONG = 0.75
+#: Two pieces of a cut part whose closed crossing edges have a median threshold
+#: under this share of mu touch along ordinary edges: they are one piece again.
+BRIDGE_TOUCH = 0.6
 #: The cheap test on the merging components themselves, before growing the sides:
 #: at least this many open crossing edges, at most this share of them closed.
 _FIRST_OPEN = 6
@@ -217,9 +225,49 @@ def _nearest_seed(kept, seed):
     return owner
 
 
+def _rejoin(cx, mu, own, edges, touch):
+    """Join again the pieces of ``own`` that touch along ordinary edges: ``(own, joins)``.
+
+    The sides are tested as the levels find them, and the pieces are what the
+    nearest-seed step makes of them; where a deeper cut replaced a side, two
+    final pieces can meet inside a part, along many crossing edges of ordinary
+    length (median threshold under ``touch * mu``, where a bridge's are long).
+    Those are one piece again; ``joins`` is how many cuts that undoes.  Only
+    pieces of one part (joined by kept ``edges``) are joined.
+    """
+    h = np.flatnonzero((cx.twin > np.arange(3 * cx.m)) | (cx.twin < 0))
+    oa, ob = own[cx.he_org[h]], own[cx.dst_of(h)]
+    sel = (oa >= 0) & (ob >= 0) & (oa != ob)
+    h, oa, ob = h[sel], oa[sel], ob[sel]
+    emu = cx.edge_mu(h)
+    closed = emu <= mu  # the closed crossing edges decide, as for a bridge
+    oa, ob, emu = oa[closed], ob[closed], emu[closed]
+    if not len(oa):
+        return own, 0
+    m = own >= 0
+    ids = np.unique(own[m])
+    k = len(ids)
+    x, y = np.searchsorted(ids, oa), np.searchsorted(ids, ob)
+    key, pinv = np.unique(np.minimum(x, y) * k + np.maximum(x, y), return_inverse=True)
+    med = _group_median(pinv.ravel(), emu, len(key))
+    ku, kv = own[edges[0]], own[edges[1]]
+    ks = (ku >= 0) & (kv >= 0) & (ku != kv)
+    ku, kv = np.searchsorted(ids, ku[ks]), np.searchsorted(ids, kv[ks])
+    one_part = np.isin(key, np.minimum(ku, kv) * k + np.maximum(ku, kv))
+    join = (med < touch * mu) & one_part
+    if not join.any():
+        return own, 0
+    g = coo_matrix((np.ones(int(join.sum()), dtype=np.int8),
+                    (key[join] // k, key[join] % k)), shape=(k, k))
+    n_pieces, piece = connected_components(g, directed=False)
+    out = own.copy()
+    out[m] = piece[np.searchsorted(ids, own[m])]
+    return out, k - n_pieces
+
+
 def bridge_faces(cx, mu, *, min_points=BRIDGE_MIN_POINTS, gap=BRIDGE_GAP,
                  min_open=BRIDGE_MIN_OPEN, long=BRIDGE_LONG, n_levels=BRIDGE_LEVELS,
-                 step=BRIDGE_STEP):
+                 step=BRIDGE_STEP, touch=BRIDGE_TOUCH):
     """The faces kept at ``mu`` to bar so that parts bridged across a long gap come apart.
 
     Parameters
@@ -229,7 +277,7 @@ def bridge_faces(cx, mu, *, min_points=BRIDGE_MIN_POINTS, gap=BRIDGE_GAP,
         scale of ``mu="auto"``).
     mu : float
         The chosen mu.
-    min_points, gap, min_open, long, n_levels, step
+    min_points, gap, min_open, long, n_levels, step, touch
         See the module's constants.
 
     Returns
@@ -325,6 +373,10 @@ def bridge_faces(cx, mu, *, min_points=BRIDGE_MIN_POINTS, gap=BRIDGE_GAP,
     if n_cuts == 0:
         return none
     own = _nearest_seed(edges, seed)
+    own, undone = _rejoin(cx, mu, own, edges, touch)
+    n_cuts -= undone
+    if n_cuts <= 0:
+        return none
     kf = np.flatnonzero(keep)
     o = own[cx.tri[kf]]
     mixed = (o >= 0).all(axis=1) & ((o[:, 0] != o[:, 1]) | (o[:, 1] != o[:, 2]))

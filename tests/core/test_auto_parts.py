@@ -166,3 +166,28 @@ def test_the_accessor_says_the_bridges_cut():
     gdf = gpd.GeoDataFrame(geometry=gpd.points_from_xy(*pts.T), crs=None)
     assert int(gdf.soid.outline().n_bridges.iloc[0]) == want
     assert int(gdf.soid.outline(mu=1.0).n_bridges.iloc[0]) == 0
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_pieces_that_touch_along_ordinary_edges_are_joined_again(seed):
+    # A cut's pieces are checked once more (core.bridges._rejoin): two halves
+    # of one uniform blob meet along edges of ordinary length and are one
+    # piece again; the two strips a bridge joined meet along long ones only.
+    from soid_geo.core.bridges import BRIDGE_TOUCH, _kept_edges, _rejoin
+
+    rng = np.random.default_rng(seed)
+    blob = Diagram(rng.uniform(0, 40, (2000, 2)))
+    strips = Diagram(_strips(3.0, 0))
+    for d, joins in ((blob, 1), (strips, 0)):
+        mu, _, _ = d.auto()
+        cx = d._robust_view().cx
+        edges = _kept_edges(cx, cx.face_mu <= mu)
+        # the halves: below / above the middle of the points' y range
+        y = cx.xy[:, 1]
+        own = np.where(y < 0.5 * (y.min() + y.max()), 0, 1)
+        out, n = _rejoin(cx, mu, own, edges, BRIDGE_TOUCH)
+        assert n == joins
+        if joins:
+            assert len(np.unique(out)) == 1
+        else:
+            assert (out == own).all()
