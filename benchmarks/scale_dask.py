@@ -207,19 +207,21 @@ def seamless(n, data, base=1_000_000):
     """``n`` points of one maximal Poisson-disk sample, without seams, file by file.
 
     Copies of a periodic 1M-point tile (:func:`periodic_tile`, 100 km square,
-    made once and kept in ``<data>``) on a grid of ``cols x rows`` tiles, the
-    most nearly square with ``cols * rows`` tiles, and three round holes cut
+    made once and kept in ``<data>``) on a nearly square grid of ``cols x rows``
+    tiles, enough for ``n`` points or a few more, and three round holes cut
     from the whole layer: one region, one part and three holes at every size,
     of the density of the other layers.  Unlike ``tiles`` (whose seams shatter
     the region: 1,474 parts at 20M), the sample is one continuous process
     (periodic, of period 100 km); unlike one ``poisson_disk`` call over the
     whole extent (45 min at 10M), it takes a minute or two.
     """
-    k = int(round(n / base))
-    cols = next(c for c in range(int(np.ceil(np.sqrt(k))), k + 1) if k % c == 0)
-    rows = k // cols
+    # enough tiles for n points once the holes (7 % of a square) are cut
+    need = n / (base * (1.0 - np.pi * sum(h[2] ** 2 for h in HOLES)))
+    rows = max(1, int(round(np.sqrt(need))))
+    cols = max(1, int(np.ceil(need / rows - 1e-9)))
+    k = cols * rows
     out = Path(data) / f"seamless_{n:.0e}.parquet"
-    if out.exists() and len(list(out.glob("*.parquet"))) == k:
+    if (out / "done").exists():
         print(f"{out} exists")
         return out
     cache = Path(data) / f"periodic_{base:.0e}.npy"
@@ -242,8 +244,11 @@ def seamless(n, data, base=1_000_000):
             rad = hr * min(width, height)
             keep &= np.hypot(tile[:, 0] - hx * width, tile[:, 1] - hy * height) > rad
         tile = np.ascontiguousarray(tile[keep] + origin)
+        if len(tile) == 0:  # a tile inside a hole (the holes grow with the layer)
+            continue
         total += len(tile)
         _write_points(out / f"part.{i:04d}.parquet", tile)
+    (out / "done").write_text(f"{total}\n")
     print(f"{total} points in {k} tiles ({cols} x {rows}) -> {out} "
           f"in {time.perf_counter() - t:.1f} s")
     return out
