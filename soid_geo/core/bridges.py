@@ -225,7 +225,7 @@ def _nearest_seed(kept, seed):
     return owner
 
 
-def _rejoin(cx, mu, own, edges, touch):
+def _rejoin(cx, mu, own, table, keep, touch):
     """Join again the pieces of ``own`` that touch along ordinary edges: ``(own, joins)``.
 
     The sides are tested as the levels find them, and the pieces are what the
@@ -233,10 +233,11 @@ def _rejoin(cx, mu, own, edges, touch):
     final pieces can meet inside a part, along many crossing edges of ordinary
     length (median threshold under ``touch * mu``, where a bridge's are long).
     Those are one piece again; ``joins`` is how many cuts that undoes.  Only
-    pieces of one part (joined by kept ``edges``) are joined.
+    pieces of one part (corners of one kept face, ``keep``) are joined;
+    ``table`` is :func:`_edge_table`'s.
     """
-    h = np.flatnonzero((cx.twin > np.arange(3 * cx.m)) | (cx.twin < 0))
-    oa, ob = own[cx.he_org[h]], own[cx.dst_of(h)]
+    h, eu, ev = table
+    oa, ob = own[eu], own[ev]
     sel = (oa >= 0) & (ob >= 0) & (oa != ob)
     h, oa, ob = h[sel], oa[sel], ob[sel]
     emu = cx.edge_mu(h)
@@ -250,16 +251,17 @@ def _rejoin(cx, mu, own, edges, touch):
     x, y = np.searchsorted(ids, oa), np.searchsorted(ids, ob)
     key, pinv = np.unique(np.minimum(x, y) * k + np.maximum(x, y), return_inverse=True)
     med = _group_median(pinv.ravel(), emu, len(key))
-    ku, kv = own[edges[0]], own[edges[1]]
+    o = own[cx.tri[keep]]
+    ku, kv = o.ravel(), np.roll(o, 1, axis=1).ravel()  # each kept face's three sides
     ks = (ku >= 0) & (kv >= 0) & (ku != kv)
     ku, kv = np.searchsorted(ids, ku[ks]), np.searchsorted(ids, kv[ks])
     one_part = np.isin(key, np.minimum(ku, kv) * k + np.maximum(ku, kv))
     join = (med < touch * mu) & one_part
     if not join.any():
         return own, 0
-    g = coo_matrix((np.ones(int(join.sum()), dtype=np.int8),
-                    (key[join] // k, key[join] % k)), shape=(k, k))
-    n_pieces, piece = connected_components(g, directed=False)
+    pairs = coo_matrix((np.ones(int(join.sum()), dtype=np.int8),
+                        (key[join] // k, key[join] % k)), shape=(k, k))
+    n_pieces, piece = connected_components(pairs, directed=False)
     out = own.copy()
     out[m] = piece[np.searchsorted(ids, own[m])]
     return out, k - n_pieces
@@ -373,7 +375,7 @@ def bridge_faces(cx, mu, *, min_points=BRIDGE_MIN_POINTS, gap=BRIDGE_GAP,
     if n_cuts == 0:
         return none
     own = _nearest_seed(edges, seed)
-    own, undone = _rejoin(cx, mu, own, edges, touch)
+    own, undone = _rejoin(cx, mu, own, table, keep, touch)
     n_cuts -= undone
     if n_cuts <= 0:
         return none

@@ -173,7 +173,7 @@ def test_pieces_that_touch_along_ordinary_edges_are_joined_again(seed):
     # A cut's pieces are checked once more (core.bridges._rejoin): two halves
     # of one uniform blob meet along edges of ordinary length and are one
     # piece again; the two strips a bridge joined meet along long ones only.
-    from soid_geo.core.bridges import BRIDGE_TOUCH, _kept_edges, _rejoin
+    from soid_geo.core.bridges import BRIDGE_TOUCH, _edge_table, _rejoin
 
     rng = np.random.default_rng(seed)
     blob = Diagram(rng.uniform(0, 40, (2000, 2)))
@@ -181,11 +181,11 @@ def test_pieces_that_touch_along_ordinary_edges_are_joined_again(seed):
     for d, joins in ((blob, 1), (strips, 0)):
         mu, _, _ = d.auto()
         cx = d._robust_view().cx
-        edges = _kept_edges(cx, cx.face_mu <= mu)
+        table = _edge_table(cx)
         # the halves: below / above the middle of the points' y range
         y = cx.xy[:, 1]
         own = np.where(y < 0.5 * (y.min() + y.max()), 0, 1)
-        out, n = _rejoin(cx, mu, own, edges, BRIDGE_TOUCH)
+        out, n = _rejoin(cx, mu, own, table, cx.face_mu <= mu, BRIDGE_TOUCH)
         assert n == joins
         if joins:
             assert len(np.unique(out)) == 1
