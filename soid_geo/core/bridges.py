@@ -38,9 +38,12 @@ faces to bar:
    line through the part's inside): they are one piece again.
 
 All of it is a count or a ratio of thresholds: invariant under translation,
-rotation and scale.  Nothing loops per point, edge or face: one components
-pass per grid level (7 of them), then a loop over the candidate merges,
-which a cheap test on the two sides' own crossing edges keeps to a handful.
+rotation and scale.  Nothing loops per point, edge or face: one full
+components pass at the lowest level and small passes on its labels above,
+then a loop over the candidate merges, which a cheap test on the two sides'
+own crossing edges keeps to a handful (the few open edges find the pairs
+that may pass it); the Dijkstras run on one sorted graph of the kept edges,
+built only when a candidate passes.
 """
 
 import numpy as np
@@ -92,46 +95,51 @@ def _levels_ascending(cx, mu, n_levels, step, vf):
     lowest level gets a full components pass; each level above joins only
     the faces that entered since to their kept neighbours, on the
     components' labels (a gather over the labels, not over the faces).
+    Labels are int32 (cheaper gathers); their numbering is free.
     """
     levels = mu * step ** -np.arange(n_levels, -1, -1, dtype=float)
-    fmu = cx.face_mu
-    entry = np.searchsorted(levels, fmu)  # level at which each face enters (n_levels + 1: never)
-    entry_x = np.append(entry, n_levels + 1)  # [-1]: no neighbour
+    # level at which each face enters (n_levels + 1: never), small ints
+    entry = np.searchsorted(levels, cx.face_mu).astype(np.int8)
+    entry_x = np.append(entry, np.int8(n_levels + 1))  # [-1]: no neighbour
     nbr = cx.twin.reshape(-1, 3) // 3  # -1 // 3 = -1: no neighbour
-    k = np.flatnonzero(entry == 0)
+    low = entry == 0
+    k = np.flatnonzero(low)
     # The lowest level: one pass of the boundary's components kernel on the
     # neighbour table (a face not joined to a neighbour points at itself).
-    join = (entry == 0)[:, None] & (entry_x[nbr] == 0)
-    nb = np.where(join, nbr, np.arange(cx.m, dtype=nbr.dtype)[:, None])
-    del join
+    nb = np.where(low[:, None] & np.append(low, False)[nbr], nbr,
+                  np.arange(cx.m, dtype=nbr.dtype)[:, None])
     indptr = np.arange(0, 3 * cx.m + 1, 3, dtype=nb.dtype)
     n_comp, comp = _symmetric_components(nb.ravel(), indptr, cx.m)
     del nb
     # Ids: the lowest level's components (numbered in order), then the faces
     # entering above, in order.
     seen = np.zeros(n_comp, dtype=bool)
-    seen[comp[k]] = True
-    rank = np.cumsum(seen) - 1
-    face_id = np.full(cx.m, -1, dtype=np.int64)
-    face_id[k] = rank[comp[k]]
-    n_cur = int(seen.sum())
-    cur = np.arange(n_cur, dtype=np.int64)  # id -> component at the current level
-    v_entry = np.where(vf >= 0, entry[np.maximum(vf, 0)], n_levels + 1)
-    v_face = np.maximum(vf, 0)
-    out = [np.where(v_entry <= 0, cur[np.maximum(face_id[v_face], 0)], -1)]
+    ck = comp[k]
+    seen[ck] = True
+    rank = (np.cumsum(seen) - 1).astype(np.int32)
+    face_id = np.full(cx.m, -1, dtype=np.int32)
+    face_id[k] = rank[ck]
+    n_cur = int(rank[-1]) + 1 if len(rank) else 0
+    cur = np.arange(n_cur, dtype=np.int32)  # id -> component at the current level
+    steps = [cur]
     for i in range(1, n_levels + 1):
         new = np.flatnonzero(entry == i)
-        face_id[new] = len(cur) + np.arange(len(new))
+        face_id[new] = len(cur) + np.arange(len(new), dtype=np.int32)
         nb = nbr[new]
         ok = entry_x[nb] <= i
-        cur = np.concatenate([cur, n_cur + np.arange(len(new))])
+        cur = np.concatenate([cur, np.arange(n_cur, n_cur + len(new), dtype=np.int32)])
         a = cur[np.repeat(face_id[new], 3).reshape(-1, 3)[ok]]
         b = cur[face_id[nb[ok]]]
         nn = n_cur + len(new)
         g = coo_matrix((np.ones(len(a), dtype=np.int8), (a, b)), shape=(nn, nn))
         n_cur, relab = connected_components(g, directed=False)
-        cur = relab[cur]
-        out.append(np.where(v_entry <= i, cur[np.maximum(face_id[v_face], 0)], -1))
+        cur = relab[cur].astype(np.int32, copy=False)
+        steps.append(cur)
+    # Each vertex's id (its first face's; -1: none, or a face never kept),
+    # then its label at every level: ids that enter later read -1.
+    vid = np.where(vf >= 0, face_id[np.maximum(vf, 0)], -1)
+    minus = np.full(len(cur) + 1, -1, dtype=np.int32)
+    out = [np.concatenate([c, minus[len(c):]])[vid] for c in steps]
     return levels, out
 
 
@@ -330,17 +338,28 @@ def bridge_faces(cx, mu, *, min_points=BRIDGE_MIN_POINTS, gap=BRIDGE_GAP,
     seed = np.full(cx.n, -1, dtype=np.int64)
     n_cuts = next_id = 0
     # From just below mu down: a shallower cut's seeds are replaced by deeper ones.
+    ou, ov = eu[~closed], ev[~closed]
     for i in range(n_levels, 0, -1):
         vl, up = vls[i - 1], vls[i]
+        # The cheap test first needs _FIRST_OPEN open edges between the two
+        # sides: the (few) open edges find the pairs that may pass it.
+        a, b = vl[ou], vl[ov]
+        ok = (a >= 0) & (b >= 0) & (a != b) & (up[ou] == up[ov])
+        if not ok.any():
+            continue
         cnt = np.bincount(vl[vl >= 0], minlength=1)
+        n_lab = int(cnt.size)
+        ok &= (cnt[np.maximum(a, 0)] >= min_points) & (cnt[np.maximum(b, 0)] >= min_points)
+        x, y = np.minimum(a[ok], b[ok]).astype(np.int64), np.maximum(a[ok], b[ok])
+        pk, n_pk = np.unique(x * n_lab + y, return_counts=True)  # int64: no overflow
+        pk = pk[n_pk >= _FIRST_OPEN]
+        if not len(pk):
+            continue
         a, b = vl[eu], vl[ev]
         big_a = (a >= 0) & (cnt[np.maximum(a, 0)] >= min_points)
         big_b = (b >= 0) & (cnt[np.maximum(b, 0)] >= min_points)
         ok = big_a & big_b & (a != b) & (up[eu] == up[ev])
-        if not ok.any():
-            continue
-        x, y = np.minimum(a[ok], b[ok]), np.maximum(a[ok], b[ok])
-        n_lab = int(cnt.size)
+        x, y = np.minimum(a[ok], b[ok]).astype(np.int64), np.maximum(a[ok], b[ok])
         key, inv = np.unique(x * n_lab + y, return_inverse=True)
         inv = inv.ravel()
         n_gap = np.bincount(inv, minlength=len(key))
@@ -370,7 +389,7 @@ def bridge_faces(cx, mu, *, min_points=BRIDGE_MIN_POINTS, gap=BRIDGE_GAP,
         parents = np.unique(up[np.isin(vl, sides)])
         seed[np.isin(up, parents)] = -1  # a deeper cut replaces the seed it lies in
         on = np.isin(vl, sides)
-        seed[on] = next_id + vl[on]
+        seed[on] = next_id + vl[on].astype(np.int64)
         next_id += n_lab
     if n_cuts == 0:
         return none

@@ -361,3 +361,33 @@ def test_bridge_sides_on_the_sorted_kept_graph_are_the_plain_search(kind, monkey
     assert got[1] == want[1] and np.array_equal(got[0], want[0])
     if kind == "strips":
         assert got[1] >= 1
+
+
+@pytest.mark.parametrize("kind", ["thomas", "uniform", "gradient", "outliers", "lattice"])
+def test_bridge_levels_are_each_levels_own_components(kind):
+    # core.bridges' grid levels come from one components pass at the lowest
+    # level and small passes on the labels above: the same partition of the
+    # vertices as a components pass over each level's kept faces on its own.
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    from soid_geo import Diagram
+    from soid_geo.core import bridges
+
+    d = Diagram(_bridge_layers()[kind])
+    mu = d.auto()[0]
+    cx = d._robust_view().cx
+    vf = bridges._first_faces(cx)
+    levels, got = bridges._levels_ascending(cx, mu, 6, bridges.BRIDGE_STEP, vf)
+    nbr = cx.twin.reshape(-1, 3) // 3
+    f = np.repeat(np.arange(cx.m), 3)
+    for level, labels in zip(levels, got):
+        keep = cx.face_mu <= level
+        j = (nbr.ravel() >= 0) & keep[f] & keep[np.maximum(nbr.ravel(), 0)]
+        g = coo_matrix((np.ones(j.sum()), (f[j], nbr.ravel()[j])), shape=(cx.m, cx.m))
+        comp = connected_components(g, directed=False)[1]
+        want = np.where((vf >= 0) & keep[np.maximum(vf, 0)], comp[np.maximum(vf, 0)], -1)
+        assert np.array_equal(labels < 0, want < 0)
+        pairs = np.unique(np.column_stack([labels, want]), axis=0)
+        assert len(pairs) == len(np.unique(labels)) == len(np.unique(want))
+    assert len(np.unique(got[0])) > len(np.unique(got[-1]))  # components merged on the way
