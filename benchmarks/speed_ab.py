@@ -8,8 +8,10 @@ points of ``benchmarks/patterns.py``: a built diagram, ``reconstruct(1.0)``
 and its status first (untimed: the diagram's one-off free-edge table), then a
 new mu's polygons (``reconstruct(mu).geometry`` at 1.2 and 1.5), then the
 same with its status and labels read; and ``mu="auto"`` on a freshly built
-diagram (``reconstruct().geometry`` after the build).  Wall and CPU seconds,
-one run each: run it under the benchmark lock, trees back to back.
+diagram (``reconstruct().geometry`` after the build), and of that the bridge
+cut's search (``core.bridges.bridge_faces`` on the same complex and mu, run
+again: trees that have it).  Wall and CPU seconds, one run each: run it under
+the benchmark lock, trees back to back.
 """
 
 from __future__ import annotations
@@ -54,6 +56,13 @@ def _case(tree: str, processes: list) -> dict:
         r = d.reconstruct()
         r.geometry  # noqa: B018
         out[proc] = {"new_mu": new, "auto": [time.perf_counter() - t0, time.process_time() - c0]}
+        try:  # the bridge cut's own search again, on the same complex and mu (not cached)
+            from soid_geo.core.bridges import bridge_faces
+        except ImportError:  # a tree from before the cut
+            continue
+        t0, c0 = time.perf_counter(), time.process_time()
+        _, n_cuts = bridge_faces(d._robust_view().cx, r.mu)
+        out[proc]["bridges"] = [time.perf_counter() - t0, time.process_time() - c0, n_cuts]
     return out
 
 
@@ -67,16 +76,18 @@ def main(argv=None):
         print(json.dumps(_case(args.case, args.only)))
         return
     print("| tree | process | new mu (polygons), wall / CPU | with status, labels "
-          "| mu='auto' after the build, wall / CPU |")
-    print("| --- | --- | ---: | ---: | ---: |")
+          "| mu='auto' after the build, wall / CPU | of it the bridge search (cuts) |")
+    print("| --- | --- | ---: | ---: | ---: | ---: |")
     for tree in args.trees:
         res = subprocess.run([sys.executable, __file__, "--case", tree, "--only", *args.only],
                              capture_output=True, text=True, check=True)
         for proc, r in json.loads(res.stdout.strip().splitlines()[-1]).items():
             slow = max(r["new_mu"], key=lambda x: x[1])
+            b = r.get("bridges")
+            bridges = f"{b[0]:.2f} / {b[1]:.2f} s ({b[2]})" if b else "-"
             print(f"| {tree} | {proc} | {slow[1]:.2f} / {slow[2]:.2f} s at {slow[0]} "
                   f"({slow[5]:,} parts) | {slow[3]:.2f} / {slow[4]:.2f} s "
-                  f"| {r['auto'][0]:.2f} / {r['auto'][1]:.2f} s |")
+                  f"| {r['auto'][0]:.2f} / {r['auto'][1]:.2f} s | {bridges} |")
 
 
 if __name__ == "__main__":
