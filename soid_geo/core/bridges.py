@@ -99,8 +99,9 @@ def _levels_ascending(cx, mu, n_levels, step, vf):
     """
     levels = mu * step ** -np.arange(n_levels, -1, -1, dtype=float)
     # level at which each face enters (n_levels + 1: never), small ints
-    entry = np.searchsorted(levels, cx.face_mu).astype(np.int8)
-    entry_x = np.append(entry, np.int8(n_levels + 1))  # [-1]: no neighbour
+    small = np.int8 if n_levels < 126 else np.int32
+    entry = np.searchsorted(levels, cx.face_mu).astype(small)
+    entry_x = np.append(entry, small(n_levels + 1))  # [-1]: no neighbour
     nbr = cx.twin.reshape(-1, 3) // 3  # -1 // 3 = -1: no neighbour
     low = entry == 0
     k = np.flatnonzero(low)
