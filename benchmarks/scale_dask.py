@@ -373,7 +373,8 @@ STEPS = {
                                             "repair"),
     "owned stars and thresholds (patches)": ("make_patch",),
     "boundary at mu": ("patch_boundary", "patch_uncovered_in", "patch_critical",
-                       "patch_kept_areas", "n_owned_vertices"),
+                       "patch_kept_areas", "patch_area_buckets", "patch_areas_in",
+                       "n_owned_vertices"),
     "per-part count pass": ("patch_part_counts",),
 }
 

@@ -45,19 +45,22 @@ from ..geo.frames import check_mus, provenance_attrs
 from . import store
 from .common import capture, outline_params, rewarn, trim_workers
 from .local import (
+    AREA_SHIFT,
     Grid,
     Patch,
     PointIndex,
     State,
     answer_queries,
+    area_keys,
     local_phase,
     make_patch,
     make_region,
     part_cells,
     part_summary,
+    patch_area_buckets,
+    patch_areas_in,
     patch_boundary,
     patch_critical,
-    patch_kept_areas,
     patch_part_counts,
     patch_uncovered_in,
     repair,
@@ -1111,14 +1114,70 @@ def _status(rec, patches, n_points, n_distinct, hull_area):
         else 0.0
     gaps = None
     if wants_gap_share(area, hull_area):
-        a = np.concatenate(_each(patch_kept_areas, patches, rec["mu"]))
-        tot = a.sum()
-        gaps = float(a[a > AUTO_GAP_FACE * np.median(a)].sum() / tot) if tot > 0 else 0.0
+        mu = rec["mu"]
+        gaps = gap_share(_each(patch_area_buckets, patches, mu),
+                         lambda keys: _each(patch_areas_in, patches, mu, keys), AUTO_GAP_FACE)
     sizes = rec["counts"] if rec["counts"] is not None else np.full(rings.n_parts, n_points)
     status, warns = judge(n_distinct=n_distinct, covered=rec["n_labelled"] / n_points,
                           part_sizes=sizes, area=area, hull_area=hull_area,
                           mu_rule="given", mu=rec["mu"], gaps=gaps)
     return status, warns
+
+
+def gap_share(buckets, fetch, factor):
+    """``core.robust``'s gap share of all kept faces' areas, without gathering them.
+
+    The share of the total area in faces of over ``factor`` times the median
+    face.  ``buckets``: per partition, its areas' bucket keys, counts and sums
+    (:func:`~soid_geo.dask.local.patch_area_buckets`); ``fetch(keys)``: per
+    partition, its areas in those buckets.  The median's bucket comes from the
+    counts, then only the areas in it and in the buckets the threshold can fall
+    in are fetched: the median is the exact one (``np.median`` of the two middle
+    values), the share the same sums taken bucket by bucket.  Gathering every
+    area instead held 16 bytes a point on the workers and on the client (1.6 GB
+    at 100M points).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from soid_geo.dask.local import area_keys
+    >>> a = np.random.default_rng(0).exponential(size=1001) ** 3
+    >>> parts = np.array_split(a, 4)
+    >>> def buckets(x):
+    ...     k, inv = np.unique(area_keys(x), return_inverse=True)
+    ...     return k, np.bincount(inv), np.bincount(inv, weights=x)
+    >>> got = gap_share([buckets(x) for x in parts],
+    ...                 lambda keys: [x[np.isin(area_keys(x), keys)] for x in parts], 20.0)
+    >>> bool(np.isclose(got, a[a > 20 * np.median(a)].sum() / a.sum(), rtol=1e-12))
+    True
+    """
+    keys = np.concatenate([b[0] for b in buckets])
+    uk, inv = np.unique(keys, return_inverse=True)
+    cnt = np.zeros(len(uk), np.int64)
+    np.add.at(cnt, inv, np.concatenate([b[1] for b in buckets]).astype(np.int64))
+    sums = np.bincount(inv, weights=np.concatenate([b[2] for b in buckets]),
+                       minlength=len(uk))
+    n, tot = int(cnt.sum()), float(sums.sum())
+    if n == 0 or not tot > 0:
+        return 0.0
+    cum = np.cumsum(cnt)
+    ranks = np.array([(n - 1) // 2, n // 2])  # the middle one, or the middle two
+    mb = np.searchsorted(cum, ranks, side="right")  # their buckets
+    # the threshold factor * median lies between factor times the median buckets' edges
+    edge = np.array([uk[mb[0]], uk[mb[1]] + 1], np.int64) << AREA_SHIFT
+    lo, hi = area_keys(factor * edge.view(np.float64))
+    want = np.union1d(uk[mb], uk[(uk >= lo) & (uk <= hi)])
+    vals = np.sort(np.concatenate(fetch(want)))
+    vk = area_keys(vals)
+    mid = []
+    for r, b in zip(ranks, mb):
+        below = int(cum[b - 1]) if b else 0
+        mid.append(vals[vk == uk[b]][r - below])
+    med = float(np.median(np.array(mid)))
+    t = factor * med
+    kt = int(area_keys(t))
+    big = float(sums[uk > kt].sum()) + float(vals[(vk == kt) & (vals > t)].sum())
+    return big / tot
 
 
 def _frame(records, mus, critical, n_points, n_skipped, crs, working, options):

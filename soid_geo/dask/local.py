@@ -43,7 +43,8 @@ from .ties import canonical_ties, incircle_sign
 
 __all__ = ["Grid", "Patch", "local_phase", "repair", "make_patch", "select_halo",
            "answer_queries", "PointIndex", "part_summary", "part_cells", "make_region",
-           "patch_boundary", "patch_critical", "patch_uncovered_in", "patch_part_counts"]
+           "patch_boundary", "patch_critical", "patch_uncovered_in", "patch_part_counts",
+           "patch_area_buckets", "patch_areas_in"]
 
 # Relative inflation of every disk tested against the grid or asked for, so
 # rounding in a circumcentre never turns a met cell into a missed one.
@@ -1236,6 +1237,30 @@ def patch_kept_areas(p, mu):
     t = _rows(p.xy, _rows(p.tri, keep))
     e1, e2 = t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]
     return 0.5 * np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
+
+
+#: Kept faces' areas are bucketed by the top bits of their float64 pattern
+#: (for floats >= 0 the bits order as the values): 256 buckets an octave.
+AREA_SHIFT = 44
+
+
+def area_keys(a):
+    """The bucket of each area (``a >= 0``): its float64 bits shifted right."""
+    return np.abs(np.asarray(a, dtype=np.float64)).view(np.int64) >> AREA_SHIFT
+
+
+def patch_area_buckets(p, mu):
+    """Buckets of this partition's kept faces' areas at ``mu``: keys, counts, sums."""
+    a = patch_kept_areas(p, mu)
+    keys, inv = np.unique(area_keys(a), return_inverse=True)
+    return (keys, np.bincount(inv, minlength=len(keys)).astype(np.int64),
+            np.bincount(inv, weights=a, minlength=len(keys)))
+
+
+def patch_areas_in(p, mu, keys):
+    """The kept faces' areas at ``mu`` of this partition in the buckets ``keys`` (sorted)."""
+    a = patch_kept_areas(p, mu)
+    return a[_in_sorted(area_keys(a), keys)]
 
 
 def patch_critical(p):
