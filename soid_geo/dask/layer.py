@@ -607,8 +607,14 @@ def _bucket_to(path, frame, working, keep_source, bounds, splitters):
 
 
 def _gather_from(k, *pieces):
-    """:func:`_gather` of partition ``k``'s slices of chunks written by :func:`_bucket_to`."""
-    return _gather(*[store.chunk_slice(p, k) for p in pieces])
+    """:func:`_gather` of partition ``k``'s slices of chunks written by :func:`_bucket_to`.
+
+    Only the chunks with rows in the partition are opened: a chunk that is
+    compact in space has none in most partitions, and opening every chunk for
+    every partition (45,000 slices at 100M points) grew as their product.
+    """
+    full = [p for p in pieces if p[1][k + 1] > p[1][k]] or list(pieces[:1])
+    return _gather(*[store.chunk_slice(p, k) for p in full])
 
 
 def _gather(*pieces):

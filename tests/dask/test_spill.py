@@ -48,12 +48,15 @@ def test_spilled_waves_match_accessor(client, tmp_path, blobs, waves, mu, snap):
     assert rep["stored_bytes"] > 50 * len(blobs)
 
 
-def test_spilled_parquet_in_process(tmp_path, blobs, waves, settings):
+@pytest.mark.parametrize("by_x", [False, True])
+def test_spilled_parquet_in_process(tmp_path, blobs, waves, settings, by_x):
     # the shuffle through files (chunks sorted to .npy, read back by slices), on
-    # dask's synchronous scheduler so that coverage sees store.py run
+    # dask's synchronous scheduler so that coverage sees store.py run; files in
+    # strips along x have no rows in most partitions (their slices are skipped)
     folder = tmp_path / "pts"
     folder.mkdir()
-    for i, idx in enumerate(np.array_split(np.arange(len(blobs)), 3)):
+    rows = np.argsort(blobs.geometry.x.to_numpy()) if by_x else np.arange(len(blobs))
+    for i, idx in enumerate(np.array_split(rows, 3)):
         blobs.iloc[idx].to_parquet(folder / f"part.{i}.parquet")
     settings.halo_factor, settings.cell_factor = 0.5, 0.5  # repairs across waves
     with dask.config.set(scheduler="synchronous"):
