@@ -1252,9 +1252,15 @@ def area_keys(a):
 def patch_area_buckets(p, mu):
     """Buckets of this partition's kept faces' areas at ``mu``: keys, counts, sums."""
     a = patch_kept_areas(p, mu)
-    keys, inv = np.unique(area_keys(a), return_inverse=True)
-    return (keys, np.bincount(inv, minlength=len(keys)).astype(np.int64),
-            np.bincount(inv, weights=a, minlength=len(keys)))
+    if len(a) == 0:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0)
+    k = area_keys(a)
+    k0 = int(k.min())
+    # a few octaves of 256 buckets: counting beats sorting (np.unique)
+    cnt = np.bincount(k - k0)
+    sums = np.bincount(k - k0, weights=a)
+    nz = np.flatnonzero(cnt)
+    return nz + k0, cnt[nz].astype(np.int64), sums[nz]
 
 
 def patch_areas_in(p, mu, keys):
