@@ -1146,13 +1146,10 @@ def gap_share(buckets, fetch, factor):
     Examples
     --------
     >>> import numpy as np
-    >>> from soid_geo.dask.local import area_keys
+    >>> from soid_geo.dask.local import area_buckets, area_keys
     >>> a = np.random.default_rng(0).exponential(size=1001) ** 3
     >>> parts = np.array_split(a, 4)
-    >>> def buckets(x):
-    ...     k, inv = np.unique(area_keys(x), return_inverse=True)
-    ...     return k, np.bincount(inv), np.bincount(inv, weights=x)
-    >>> got = gap_share([buckets(x) for x in parts],
+    >>> got = gap_share([area_buckets(x) for x in parts],
     ...                 lambda keys: [x[np.isin(area_keys(x), keys)] for x in parts], 20.0)
     >>> bool(np.isclose(got, a[a > 20 * np.median(a)].sum() / a.sum(), rtol=1e-12))
     True

@@ -1251,7 +1251,11 @@ def area_keys(a):
 
 def patch_area_buckets(p, mu):
     """Buckets of this partition's kept faces' areas at ``mu``: keys, counts, sums."""
-    a = patch_kept_areas(p, mu)
+    return area_buckets(patch_kept_areas(p, mu))
+
+
+def area_buckets(a):
+    """The buckets (:func:`area_keys`) of areas ``a >= 0``: keys, counts, sums, by key."""
     if len(a) == 0:
         return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0)
     k = area_keys(a)

@@ -5,12 +5,16 @@ import pytest
 
 from soid_geo.core.robust import _gap_share
 from soid_geo.dask.layer import gap_share
-from soid_geo.dask.local import area_keys
+from soid_geo.dask.local import area_buckets, area_keys
 
 
-def _buckets(x):
-    k, inv = np.unique(area_keys(x), return_inverse=True)
-    return k, np.bincount(inv, minlength=len(k)), np.bincount(inv, weights=x, minlength=len(k))
+def test_area_buckets_are_the_keys_counted():
+    a = np.random.default_rng(3).lognormal(0.0, 3.0, 5000) * 1e-6
+    k, inv = np.unique(area_keys(a), return_inverse=True)
+    keys, counts, sums = area_buckets(a)
+    assert np.array_equal(keys, k) and np.array_equal(counts, np.bincount(inv))
+    assert np.allclose(sums, np.bincount(inv, weights=a), rtol=1e-15, atol=0)
+    assert (np.diff(area_keys(np.sort(a))) >= 0).all()  # keys order as the values
 
 
 def _share(a, pieces, factor):
@@ -21,7 +25,7 @@ def _share(a, pieces, factor):
         asked.append(len(keys))
         return [x[np.isin(area_keys(x), keys)] for x in parts]
 
-    return gap_share([_buckets(x) for x in parts], fetch, factor), asked
+    return gap_share([area_buckets(x) for x in parts], fetch, factor), asked
 
 
 @pytest.mark.parametrize("n", [1, 2, 999, 1000, 20_001])
