@@ -101,9 +101,6 @@ def _cpu():
 
 def tiles(n, data, base=1_000_000):
     """``n`` points as side-by-side copies of the ``base``-point sample, one file per tile."""
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-
     src = make(base, data)
     out = Path(data) / f"mtiles_{n:.0e}.parquet"
     k = int(round(n / base))
@@ -113,7 +110,6 @@ def tiles(n, data, base=1_000_000):
     out.mkdir(parents=True, exist_ok=True)
     xy = _read_xy(src)
     side = int(np.ceil(np.sqrt(k)))
-    meta = pq.ParquetFile(next(Path(src).glob("*.parquet"))).schema_arrow.metadata
     t = time.perf_counter()
     lo = xy.min(axis=0)
     size = 100_000.0
@@ -126,16 +122,7 @@ def tiles(n, data, base=1_000_000):
         local = np.column_stack([size - local[:, 0] if cx % 2 else local[:, 0],
                                  size - local[:, 1] if cy % 2 else local[:, 1]])
         tile = np.ascontiguousarray(local + lo + [cx * size, cy * size])  # (x, y) rows
-        wkb = np.empty((len(tile), 21), dtype=np.uint8)  # little-endian 2-D WKB points
-        wkb[:, 0] = 1
-        wkb[:, 1:5] = np.frombuffer(np.uint32(1).tobytes(), np.uint8)
-        wkb[:, 5:] = tile.view(np.uint8).reshape(len(tile), 16)
-        offsets = pa.array(np.arange(0, 21 * len(tile) + 1, 21, dtype=np.int32))
-        col = pa.BinaryArray.from_buffers(pa.binary(), len(tile),
-                                          [None, offsets.buffers()[1], pa.py_buffer(wkb)])
-        table = pa.table({"geometry": col}).replace_schema_metadata(
-            {b"geo": _geo_meta(meta, tile)})
-        pq.write_table(table, out / f"part.{i:04d}.parquet")
+        _write_points(out / f"part.{i:04d}.parquet", tile)
     print(f"{k * len(xy)} points in {k} tiles -> {out} in {time.perf_counter() - t:.1f} s")
     return out
 
@@ -283,13 +270,6 @@ def _read_xy(path):
     src = ParquetPoints.open(path)
     return np.vstack([read_chunk(src, i)[0][["sx", "sy"]].to_numpy()
                       for i in range(len(src.chunks))])
-
-
-def _geo_meta(meta, xy):
-    geo = json.loads(meta[b"geo"])
-    col = geo["columns"][geo["primary_column"]]
-    col["bbox"] = [float(v) for v in (*xy.min(axis=0), *xy.max(axis=0))]
-    return json.dumps(geo).encode()
 
 
 def _rss(dask_worker):
