@@ -49,17 +49,19 @@ bench-patterns: install
 bench-postgis: install
 	nice -n 10 $(PY) benchmarks/postgis.py $(BENCH_ARGS)
 
-# soid_geo.dask against the accessor (2M and 10M points, best of 2), then the 100M
-# points out of core (2 workers, 2 GB each); data in $(DASK_DATA), results in
-# docs/benchmarks.md.  Long: run it on a quiet machine.
+# soid_geo.dask against the accessor (2M and 10M points, best of 2), then 100M
+# points of the seamless layer out of core (2 workers; measured peak 1.6 GB each,
+# dask's limit set above it); data in $(DASK_DATA), results in
+# docs/benchmarks.md.  Long (about 20 min for the 100M run): a quiet machine.
 DASK_DATA ?= /tmp/soid_scale
 bench-dask: install
 	$(PY) benchmarks/scale_dask.py make --n 2e6 1e7 --data $(DASK_DATA)
 	nice -n 10 $(PY) benchmarks/scale_dask.py ratio --n 2e6 1e7 --repeat 2 --data $(DASK_DATA) \
 		--markdown docs/benchmarks.md
-	$(PY) benchmarks/scale_dask.py tiles --n 1e8 --data $(DASK_DATA)
-	nice -n 10 $(PY) benchmarks/scale_dask.py run --n 1e8 --tiled --workers 2 --memory 2GB \
-		--progress --data $(DASK_DATA) --markdown docs/benchmarks.md
+	$(PY) benchmarks/scale_dask.py seamless --n 1e8 --data $(DASK_DATA)
+	mkdir -p $(DASK_DATA)/spill
+	nice -n 10 $(PY) benchmarks/scale_dask.py run --n 1e8 --seamless --spill $(DASK_DATA)/spill \
+		--workers 2 --memory 3GB --progress --data $(DASK_DATA) --markdown docs/benchmarks.md
 
 # Not part of `make test`: they fetch two wheels from PyPI on first use.
 samples: install
