@@ -30,6 +30,14 @@ Timed, each from its own start:
 ``--docs`` writes the table into ``docs/benchmarks.md`` (between
 ``<!-- patterns:start -->`` and ``<!-- patterns:end -->``) and the raw figures
 to ``docs/img/bench_patterns.json``.
+
+``--split`` times instead where ``mu="auto"``'s outline goes, one fresh
+process per pattern: the build (``Diagram(xy)``), the k-th-neighbour scale
+(``robust.edge_correction`` with its 12-neighbour query, ``robust_scale``,
+``rescaled``), the choice of mu (``Diagram.auto`` without the scale), the
+bridge search (``bridges.bridge_faces``) and the rest (the outline at the
+chosen mu and its MultiPolygon), against the paper's outline at mu=1; with
+``--docs`` it draws ``docs/img/bench_auto_split.png`` (and its JSON).
 """
 
 from __future__ import annotations
@@ -118,6 +126,79 @@ def _case(process: str, n: int) -> dict:
     out["accessor_cpu"] = time.process_time() - c0
     out["accessor_rows"] = len(frame)
     return out
+
+
+def _split(process: str, n: int) -> dict:
+    """Where ``mu="auto"``'s outline of ``process`` goes, in this (fresh) process."""
+    import scipy.spatial  # noqa: F401 - imports stay outside the timings
+
+    import soid_geo
+    from soid_geo.core import diagram
+
+    spent = {"scale": 0.0, "bridges": 0.0, "auto": 0.0}
+
+    def timed(fn, key):
+        def run(*a, **k):
+            t = time.perf_counter()
+            try:
+                return fn(*a, **k)
+            finally:
+                spent[key] += time.perf_counter() - t
+        return run
+
+    for name in ("edge_correction", "robust_scale", "rescaled"):
+        setattr(diagram, name, timed(getattr(diagram, name), "scale"))
+    diagram.bridge_faces = timed(diagram.bridge_faces, "bridges")
+    diagram.Diagram.auto = timed(diagram.Diagram.auto, "auto")
+    xy = points(process, n)
+    t0 = time.perf_counter()
+    d = soid_geo.Diagram(xy)
+    t1 = time.perf_counter()
+    d.reconstruct().geometry  # noqa: B018 - the work
+    total = time.perf_counter() - t0
+    del d
+    t2 = time.perf_counter()
+    soid_geo.Diagram(xy).reconstruct(1.0).geometry  # noqa: B018
+    mu1 = time.perf_counter() - t2
+    choice = spent["auto"] - spent["scale"]  # the scale is made inside auto()
+    return {"process": process, "n": int(len(xy)), "total": total, "mu1": mu1,
+            "build": t1 - t0, "scale": spent["scale"], "choice": choice,
+            "bridges": spent["bridges"],
+            "rest": total - (t1 - t0) - spent["auto"] - spent["bridges"]}
+
+
+SPLIT = (("build", "build (Diagram(xy))"), ("scale", "k-th-neighbour scale (12-NN query)"),
+         ("choice", "choice of mu"), ("bridges", "bridge search"),
+         ("rest", "outline at the chosen mu"))
+
+
+def split_figure(rows: list, path: Path, title: str) -> None:
+    """Stacked bars of :func:`_split`'s stages per pattern, the mu=1 outline as a tick."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(8.5, 4.2))
+    y = np.arange(len(rows))[::-1]
+    left = np.zeros(len(rows))
+    colours = ("#9e9e9e", "#d95f02", "#7570b3", "#e7298a", "#1b9e77")
+    for (key, label), c in zip(SPLIT, colours):
+        w = np.array([max(r[key], 0.0) for r in rows])
+        ax.barh(y, w, left=left, color=c, label=label, height=0.6)
+        left += w
+    ax.scatter([r["mu1"] for r in rows], y, marker="|", s=400, color="black", zorder=3,
+               label="outline at mu=1")
+    blue = next((r["total"] for r in rows if r["process"] == "blue_noise"), None)
+    if blue is not None:
+        ax.axvline(1.3 * blue, color="black", ls=":", lw=1, label="1.3x blue noise's")
+    ax.set_yticks(y, [r["process"] for r in rows])
+    ax.set_xlabel("seconds (wall), 1M points")
+    ax.set_title(title, fontsize=9)
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=4, frameon=False)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
 
 
 #: The timings of a row; the faster of several runs is kept for each.
@@ -213,10 +294,40 @@ def main(argv=None):
     ap.add_argument("--docs", action="store_true", help="write docs/benchmarks.md's table")
     ap.add_argument("--report", action="store_true",
                     help="run nothing: print (and with --docs write) the last results")
+    ap.add_argument("--split", action="store_true",
+                    help="time the stages of mu='auto' instead (with --docs: the figure)")
     ap.add_argument("--case", choices=PROCESSES, help=argparse.SUPPRESS)
+    ap.add_argument("--case-split", choices=PROCESSES, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.case:
         print(json.dumps(_case(args.case, args.n)))
+        return
+    if args.case_split:
+        print(json.dumps(_split(args.case_split, args.n)))
+        return
+    if args.split:
+        chosen = args.only or PROCESSES
+        for process in chosen:
+            points(process, args.n)
+        rows = []
+        for process in chosen:
+            cmd = [sys.executable, __file__, "--case-split", process, "--n", str(args.n)]
+            out = subprocess.run(cmd, capture_output=True, text=True, timeout=args.timeout,
+                                 check=True)
+            rows.append(json.loads(out.stdout.strip().splitlines()[-1]))
+            print(json.dumps(rows[-1]), file=sys.stderr)
+        load = " ".join(f"{x:.1f}" for x in os.getloadavg())
+        cmd = " ".join(["benchmarks/patterns.py", *(sys.argv[1:] if argv is None else argv)])
+        when = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
+        title = f"mu='auto' at 1M points, stage by stage ({cmd}; {when}, load {load})"
+        for r in rows:
+            print(f"{r['process']:10s} " + "  ".join(f"{k} {r[k]:.2f}" for k, _ in SPLIT)
+                  + f"  total {r['total']:.2f}  mu=1 {r['mu1']:.2f}")
+        if args.docs:
+            img = REPO / "docs" / "img"
+            (img / "bench_auto_split.json").write_text(json.dumps(
+                {"command": cmd, "date": when, "load": load, "rows": rows}, indent=1))
+            split_figure(rows, img / "bench_auto_split.png", title)
         return
     out_json = data.cache_dir() / f"patterns_{args.n}.json"
     if args.report:
