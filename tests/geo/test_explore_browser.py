@@ -328,15 +328,30 @@ def local_browser(playwright):
 
 
 def run_notebook(browser, url):
-    page = browser.new_page(viewport={"width": 1300, "height": 980})
-    errors = watch(page, foreign=("/static/notebook/", "/static/lab/"))
-    page.goto(url)
-    run_first_cell(page)
-    try:
-        wait_drawn(page)
-    except Exception:
-        page.screenshot(path=str(Path(os.environ.get("TMPDIR", "/tmp")) / "soid-notebook.png"))
-        raise
+    """Open the notebook, run its cell, wait for the explorer's map; once more if not drawn.
+
+    As a notebook opens on a fresh server, JupyterLab can start a kernel and
+    replace it at once (the server log says "Kernel started", "Kernel
+    shutdown", "Kernel started"); the cell then runs twice and its widget view
+    can stay at "Loading widget..." (seen once in a full suite, 2026-12-17).
+    A user reloads the page and runs the cell again, and so does this, once:
+    a map that does not draw twice fails.
+    """
+    for attempt in range(2):
+        page = browser.new_page(viewport={"width": 1300, "height": 980})
+        errors = watch(page, foreign=("/static/notebook/", "/static/lab/"))
+        page.goto(url)
+        run_first_cell(page)
+        try:
+            wait_drawn(page)
+            break
+        except Exception:
+            shot = Path(os.environ.get("TMPDIR", "/tmp")) / f"soid-notebook-{attempt}.png"
+            page.screenshot(path=str(shot))
+            if attempt:
+                raise
+            print(f"notebook map not drawn at {url.split('?')[0]} (screenshot {shot}); reloading")
+            page.close()
     page.wait_for_timeout(300)
     return page, errors
 
