@@ -36,7 +36,7 @@ from ..core.errors import InvalidParameterError, SoidError
 from ..core.messages import speaking
 
 __all__ = ["CliError", "Interrupted", "handle_errors", "setup_logging", "soid_path", "Progress",
-           "LOG"]
+           "LOG", "committed_outputs"]
 
 #: Logger of the command-line tool (stderr through :func:`setup_logging`).
 LOG = logging.getLogger("soid_geo.cli")
@@ -68,13 +68,29 @@ class Interrupted(CliError):
     """
 
     def __init__(self, committed=(), prefix="soid"):
-        done = [str(p) for p in committed]
+        from .commands.common import redact  # a PG: output's password stays hidden
+
+        done = [redact(p) for p in committed]
         if done:
             text = (f"interrupted (Ctrl-C) after the outputs were complete: "
                     f"{', '.join(done)} written in full")
         else:
             text = "interrupted (Ctrl-C): nothing was written, every output is as it was"
         super().__init__(text, 130, prefix)
+
+
+#: ``ctx.meta`` key of the outputs a command has moved into place (:func:`committed_outputs`).
+_COMMITTED = "soid_geo.committed"
+
+
+def committed_outputs(ctx):
+    """The list in which a command's writer records the outputs it has moved into place.
+
+    A Ctrl-C at any later moment of the command (its last messages, closing
+    its log) is then told as "written in full" by :func:`handle_errors`, not
+    as "nothing was written".
+    """
+    return ctx.meta.setdefault(_COMMITTED, [])
 
 
 def soid_path(ctx):
@@ -113,8 +129,9 @@ def _run(func, ctx, prefix, level, *args, **kwargs):
         return func(ctx, *args, **kwargs)
     except (click.ClickException, click.exceptions.Exit, click.Abort):
         raise
-    except KeyboardInterrupt:  # before any output was touched
-        raise Interrupted([], prefix) from None
+    except KeyboardInterrupt:  # told with the outputs already in place, if any
+        done = ctx.meta.get(_COMMITTED, []) if ctx is not None else []
+        raise Interrupted(done, prefix) from None
     except BrokenPipeError:  # click ends this quietly
         raise
     except InvalidParameterError as err:

@@ -444,3 +444,34 @@ def test_ctrl_c_says_what_really_happened(tmp_path):
                 assert files == ["l.gpkg", "o.gpkg"]
                 assert len(gpd.read_file(out / "l.gpkg")) == 60_000
     assert said  # at least one kind of ending was seen
+
+
+def test_ctrl_c_as_the_command_ends_says_the_outputs_are_in_place(tmp_path, monkeypatch):
+    """A Ctrl-C after the outputs were moved into place (the command closing its log):
+    they are said "written in full", never "nothing was written".  A signal that late
+    was seen once in a fresh-clone suite (tests/cli/test_subprocess.py's GeoPackage run);
+    here it is raised at that moment on purpose."""
+    import contextlib
+
+    from click.testing import CliRunner
+
+    from soid_geo.cli.commands import outline as outline_cmd
+    from soid_geo.cli.main import cli
+
+    src = tmp_path / "p.gpkg"
+    points(2_000).to_file(src)
+    real = outline_cmd.setup_logging
+
+    @contextlib.contextmanager
+    def interrupted_on_exit(*args, **kwargs):
+        with real(*args, **kwargs) as log:
+            yield log
+        raise KeyboardInterrupt  # the moment between the last write and the exit
+
+    monkeypatch.setattr(outline_cmd, "setup_logging", interrupted_on_exit)
+    r = CliRunner().invoke(cli, ["outline", str(src), str(tmp_path / "o.gpkg"), "--labels",
+                                 str(tmp_path / "l.gpkg")])
+    assert r.exit_code == 130, r.output
+    assert "written in full" in r.stderr and "nothing was written" not in r.stderr
+    assert "o.gpkg" in r.stderr and "l.gpkg" in r.stderr
+    assert len(gpd.read_file(tmp_path / "l.gpkg")) == 2_000

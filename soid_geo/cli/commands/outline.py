@@ -48,7 +48,15 @@ from ..options import (
     t_srs_opt,
     workers_opt,
 )
-from ..util import LOG, CliError, Interrupted, Progress, handle_errors, setup_logging, soid_path
+from ..util import (
+    LOG,
+    CliError,
+    Progress,
+    committed_outputs,
+    handle_errors,
+    setup_logging,
+    soid_path,
+)
 from .common import (
     check_not_input,
     command_line,
@@ -353,19 +361,17 @@ def outline(ctx, input_path, output, mu, by, min_hole, min_part, snap, outlier_f
             jobs.append(dict(frame=frame, path=path, driver=plan["driver"], layer=plan["layer"],
                              layer_options=layer_options if kind == "outline" else None,
                              dataset_options=dataset_options, metadata=meta))
-        committed = []
         # All outputs or none: each is written in full beside its target,
-        # then all are moved into place together.
-        try:
-            io.write_layers(jobs, if_exists=if_exists, engine=engine, committed=committed)
-            for job in jobs:
-                LOG.info("wrote %d rows to layer '%s' of '%s'", len(job["frame"]), job["layer"],
-                         redact(job["path"]))
-            bar(1.0)
-            bar.done()
-            _summary(frames["outline"], by)
-        except KeyboardInterrupt:  # say whether the outputs were in place when it came
-            raise Interrupted([redact(p) for p in committed]) from None
+        # then all are moved into place together; a Ctrl-C from then on is
+        # told with them (handle_errors reads committed_outputs).
+        io.write_layers(jobs, if_exists=if_exists, engine=engine,
+                        committed=committed_outputs(ctx))
+        for job in jobs:
+            LOG.info("wrote %d rows to layer '%s' of '%s'", len(job["frame"]), job["layer"],
+                     redact(job["path"]))
+        bar(1.0)
+        bar.done()
+        _summary(frames["outline"], by)
 
 
 def _outline_on_dask(ctx, input_path, scheduler, workers, aux, *, by, layer, where, sql,
