@@ -52,11 +52,20 @@ def _one_line_usage(err):
     path = soid_path(ctx)
     hint = f" (see '{path} --help')" if ctx is not None else ""
     message = err.format_message()
-    if isinstance(err, click.NoSuchOption) and _is_number(err.option_name):
-        # click reads '--grow=-3' as --grow then an option '-3' (optional-value flags)
-        message = ("a negative number is no value here: --grow takes a distance >= 0, "
-                   "--smooth a width > 0, the other flags say their range in --help")
+    flags = _optional_value_flags(ctx.command) if ctx is not None else []
+    if isinstance(err, click.NoSuchOption) and _is_number(err.option_name) and flags:
+        # click reads '--grow=-3' as --grow alone then an option '-3' (a flag whose
+        # value may be left out); click's own token is cut ('-0.5' reads '-0')
+        message = (f"a negative number is no value of {' or '.join(flags)} "
+                   "(each flag's range is in --help)")
     return CliError(f"{message}{hint}", err.exit_code, path)
+
+
+def _optional_value_flags(command):
+    """The flags of ``command`` whose value may be left out ('--grow' alone)."""
+    return [p.opts[0] for p in command.params
+            if isinstance(p, click.Option) and not p.is_flag
+            and isinstance(p.flag_value, str)]
 
 
 def _is_number(text):
