@@ -473,7 +473,9 @@ def extract_boundary(cx, keep, mu=None):
     # Holes run clockwise by construction; keep the sign convention exact.
     area = np.where(is_shell, np.abs(area), -np.abs(area))
     # Order parts by decreasing shell area (largest first), ties by ring id.
-    part_order = shells[np.lexsort((shells, -area[shells]))]
+    # (one sort of the ids, then a stable one of the areas: np.lexsort's order)
+    shells = np.sort(shells)
+    part_order = shells[np.argsort(-area[shells], kind="stable")]
     comp_part = np.full(n_comp, -1, dtype=np.int32)  # parts < faces < 2**31
     comp_part[ring_comp[part_order]] = np.arange(len(part_order))
     ring_part = comp_part[ring_comp].astype(np.int64)
@@ -504,9 +506,34 @@ def _parts_from_below(cx, keep, mu):
     ok = (nbr >= 0) & np.append(keep, False)[nbr]
     a = np.repeat(comp0[new], 3).reshape(-1, 3)[ok]
     b = comp0[nbr[ok]]
-    graph = coo_matrix((np.ones(len(a), dtype=np.int8), (a, b)), shape=(n0, n0))
-    n_comp, lab = connected_components(graph, directed=False)
-    return n_comp, lab.astype(comp0.dtype, copy=False)[comp0]
+    if len(a) == 0:  # no face that entered touches a kept one
+        return n0, comp0
+    # Only the labels these joins touch (a quarter of them at 1M) form the
+    # graph, in compact ids: no pass over every label, no transpose (the
+    # graph is built symmetric).  Each label joined takes the smallest label
+    # of its component, so the labels stay below n0 (n0 bounds them; some
+    # go unused) and the others keep theirs.
+    touched = np.zeros(n0, dtype=bool)
+    touched[a] = True
+    touched[b] = True
+    ids = np.flatnonzero(touched)
+    k = len(ids)
+    idt = np.int32 if 2 * len(a) < 2**31 - 1 else np.int64
+    loc = np.empty(n0, dtype=idt)
+    loc[ids] = np.arange(k, dtype=idt)
+    la, lb = loc[a], loc[b]
+    del loc, touched
+    ends = (np.concatenate([la, lb]), np.concatenate([lb, la]))
+    graph = coo_matrix((np.ones(2 * len(la), dtype=np.int8), ends), shape=(k, k)).tocsr()
+    del ends
+    _, cc = _symmetric_components(graph.indices.astype(idt, copy=False),
+                                  graph.indptr.astype(idt, copy=False), k)
+    del graph
+    first = np.full(int(cc.max()) + 1, k, dtype=np.int64)
+    np.minimum.at(first, cc, np.arange(k))
+    relabel = np.arange(n0, dtype=comp0.dtype)
+    relabel[ids] = ids[first[cc]]
+    return n0, relabel[comp0]
 
 
 def gap_components(cx, keep):
