@@ -290,6 +290,7 @@ def chain_rings(org, dst, succ, xy, *, relative_area=True):
     # repeats, later rounds cut one pair per ring, which always splits a ring
     # in two and so ends.
     seq, ring_start = cycle_order(succ)
+    looked = seq  # the elements whose rings may repeat a vertex, ring after ring
     rounds = 0
     while True:
         rounds += 1
@@ -299,7 +300,7 @@ def chain_rings(org, dst, succ, xy, *, relative_area=True):
         label[seq] = np.repeat(np.arange(n_cyc), counts)
         # The candidates in ring order (ring, then place on it); a stable
         # sort by (ring, vertex) then puts each vertex's visits in order.
-        ms = seq[is_multi[seq]]
+        ms = looked[is_multi[looked]]
         order = ms[np.argsort(label[ms] * n_vert + org[ms], kind="stable")]
         lo, vo = label[order], org[order]
         same = (lo[1:] == lo[:-1]) & (vo[1:] == vo[:-1])
@@ -328,7 +329,10 @@ def chain_rings(org, dst, succ, xy, *, relative_area=True):
         pred = np.empty_like(succ)
         pred[succ] = np.arange(len(succ))
         succ[pred[nxt]] = members
-        seq, ring_start = _reorder_cut(seq, ring_start, label, succ, np.unique(label[members]))
+        # Only the rings just cut can still repeat a vertex: the next round
+        # looks at theirs alone (the others are as they were, simple).
+        seq, ring_start, looked = _reorder_cut(seq, ring_start, label, succ,
+                                               np.unique(label[members]))
 
     return seq, ring_start, _signed_areas(xy, org, seq, ring_start, label, relative_area)
 
@@ -338,7 +342,8 @@ def _reorder_cut(seq, ring_start, label, succ, cut):
 
     Cutting splits a ring into pieces and leaves every other ring as it
     was, so only the cut rings' elements are walked again; all rings are
-    then put back in order of their smallest element.
+    then put back in order of their smallest element.  Returns the new
+    ``(seq, start)`` and the cut rings' elements, ring after ring.
     """
     b = len(seq)
     n_cyc = len(ring_start)
@@ -360,7 +365,7 @@ def _reorder_cut(seq, ring_start, label, succ, cut):
     where, length = where[by], length[by]
     new_start = np.cumsum(length) - length
     src = np.repeat(where - new_start, length) + np.arange(b)
-    return np.concatenate([seq, sub_seq])[src], new_start
+    return np.concatenate([seq, sub_seq])[src], new_start, sub_seq
 
 
 def _largest_per_group(group, value, n_groups):
@@ -508,18 +513,35 @@ def _parts_from_below(cx, keep, mu):
     b = comp0[nbr[ok]]
     if len(a) == 0:  # no face that entered touches a kept one
         return n0, comp0
-    # Only the labels these joins touch (a quarter of them at 1M) form the
-    # graph, in compact ids: no pass over every label, no transpose (the
-    # graph is built symmetric).  Each label joined takes the smallest label
-    # of its component, so the labels stay below n0 (n0 bounds them; some
-    # go unused) and the others keep theirs.
-    touched = np.zeros(n0, dtype=bool)
+    # Each label joined takes the smallest label of its component: the labels
+    # stay below n0 (a bound on them now; some go unused).
+    return n0, join_labels(n0, a, b)[comp0]
+
+
+def join_labels(n, a, b):
+    """Labels ``0..n-1`` joined pairwise (``a[i]`` with ``b[i]``): each label's new label.
+
+    Each label takes the smallest label of its component, so the new labels
+    stay below ``n`` (some go unused) and a label no pair touches keeps its
+    own.  Only the labels the pairs touch form the graph, in compact ids (a
+    few of them where most labels are left alone): no pass over every label
+    but a mask, no transpose (the graph is built symmetric).
+
+    Examples
+    --------
+    >>> join_labels(6, np.array([4, 1]), np.array([2, 4])).tolist()
+    [0, 1, 1, 3, 1, 5]
+    """
+    relabel = np.arange(n, dtype=np.result_type(a.dtype, b.dtype, np.int32))
+    if len(a) == 0:
+        return relabel
+    touched = np.zeros(n, dtype=bool)
     touched[a] = True
     touched[b] = True
     ids = np.flatnonzero(touched)
     k = len(ids)
-    idt = np.int32 if 2 * len(a) < 2**31 - 1 else np.int64
-    loc = np.empty(n0, dtype=idt)
+    idt = np.int32 if 2 * len(a) < 2**31 - 1 and k < 2**31 - 1 else np.int64
+    loc = np.empty(n, dtype=idt)
     loc[ids] = np.arange(k, dtype=idt)
     la, lb = loc[a], loc[b]
     del loc, touched
@@ -531,9 +553,8 @@ def _parts_from_below(cx, keep, mu):
     del graph
     first = np.full(int(cc.max()) + 1, k, dtype=np.int64)
     np.minimum.at(first, cc, np.arange(k))
-    relabel = np.arange(n0, dtype=comp0.dtype)
     relabel[ids] = ids[first[cc]]
-    return n0, relabel[comp0]
+    return relabel
 
 
 def gap_components(cx, keep):

@@ -51,7 +51,7 @@ from scipy.sparse import coo_matrix, csr_matrix
 from scipy.sparse.csgraph import connected_components, dijkstra
 
 from .arrays import run_blocks
-from .boundary import _symmetric_components
+from .boundary import _symmetric_components, join_labels
 from .robust import AUTO_MIN_POINTS, AUTO_STEP
 
 __all__ = [
@@ -131,10 +131,9 @@ def _levels_ascending(cx, mu, n_levels, step, vf):
         cur = np.concatenate([cur, np.arange(n_cur, n_cur + len(new), dtype=np.int32)])
         a = cur[np.repeat(face_id[new], 3).reshape(-1, 3)[ok]]
         b = cur[face_id[nb[ok]]]
-        nn = n_cur + len(new)
-        g = coo_matrix((np.ones(len(a), dtype=np.int8), (a, b)), shape=(nn, nn))
-        n_cur, relab = connected_components(g, directed=False)
-        cur = relab[cur].astype(np.int32, copy=False)
+        # joined on the touched labels alone (labels stay below the bound nn)
+        n_cur += len(new)
+        cur = join_labels(n_cur, a, b)[cur]
         steps.append(cur)
     # Each vertex's id (its first face's; -1: none, or a face never kept),
     # then its label at every level: ids that enter later read -1.
@@ -190,9 +189,11 @@ def _kept_graph(cx, keep, table):
     u, v = np.where(kl, eu, ev), np.where(kl, ev, eu)
     w = np.empty(len(u))
 
+    z = np.ascontiguousarray(cx.xy, dtype=np.float64).view(np.complex128).ravel()
+
     def lengths(f, _, acc):  # hypot (the slow part) in blocks on all cores
-        d = cx.xy[u[f]] - cx.xy[v[f]]
-        np.maximum(np.hypot(d[:, 0], d[:, 1]), np.finfo(float).tiny, out=w[f])  # 0: no edge
+        d = z[u[f]] - z[v[f]]  # x and y in one gather: the same differences
+        np.maximum(np.hypot(d.real, d.imag), np.finfo(float).tiny, out=w[f])  # 0: no edge
 
     run_blocks(lengths, len(u), 1 << 16)
     g = csr_matrix((w, (u, v)), shape=(cx.n, cx.n))  # rows sorted, whatever the input order

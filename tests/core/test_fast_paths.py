@@ -391,3 +391,23 @@ def test_bridge_levels_are_each_levels_own_components(kind):
         pairs = np.unique(np.column_stack([labels, want]), axis=0)
         assert len(pairs) == len(np.unique(labels)) == len(np.unique(want))
     assert len(np.unique(got[0])) > len(np.unique(got[-1]))  # components merged on the way
+
+
+def test_join_labels_is_the_components_pass():
+    # Labels joined on the touched ones alone (compact ids): the partition of
+    # a components pass over every label, each label its component's smallest.
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    from soid_geo.core.boundary import join_labels
+
+    rng = np.random.default_rng(21)
+    for n, k in [(1, 0), (5, 0), (10, 3), (200, 50), (2000, 1500), (3000, 6000)]:
+        a = rng.integers(0, n, k).astype(np.int32)
+        b = rng.integers(0, n, k).astype(np.int32)
+        got = join_labels(n, a, b)
+        comp = connected_components(coo_matrix((np.ones(k), (a, b)), shape=(n, n)),
+                                    directed=False)[1]
+        smallest = np.full(comp.max() + 1, n)
+        np.minimum.at(smallest, comp, np.arange(n))
+        assert got.dtype == np.int32 and np.array_equal(got, smallest[comp])
