@@ -5,6 +5,7 @@ Usage::
     python benchmarks/scale_dask.py make  --n 2e6 1e7 --data /tmp/soid_scale
     python benchmarks/scale_dask.py ratio --n 2e6 1e7 --data /tmp/soid_scale --repeat 2
     python benchmarks/scale_dask.py cpu   --n 2e6 --data /tmp/soid_scale   # CPU s, one process
+    python benchmarks/scale_dask.py curve --n 2e6 --partitions 2 4 9 0   # partitions vs time
     python benchmarks/scale_dask.py tiles --n 1e8 --data /tmp/soid_scale   # out of core
     python benchmarks/scale_dask.py seamless --n 1e8 --data /tmp/soid_scale  # no seams
     python benchmarks/scale_dask.py run   --n 1e8 --data /tmp/soid_scale --workers 2 \
@@ -380,7 +381,7 @@ def breakdown(row):
     return out
 
 
-def _dask_run(client, path, progress=False, spill=None):
+def _dask_run(client, path, progress=False, spill=None, npartitions=None):
     import distributed
 
     import soid_geo.dask
@@ -389,7 +390,8 @@ def _dask_run(client, path, progress=False, spill=None):
     cpu0 = client.run(_cpu)
     with distributed.get_task_stream(client=client) as ts, _MemorySampler(client) as mem:
         t = time.perf_counter()
-        out = soid_geo.dask.outline(str(path), mu=1.0, progress=progress, spill_dir=spill)
+        out = soid_geo.dask.outline(str(path), mu=1.0, progress=progress, spill_dir=spill,
+                                    npartitions=npartitions)
         wall = time.perf_counter() - t
     cpu1 = client.run(_cpu)
     rep = dict(layer.LAST_REPORT, worker_kept_mb=sorted(round(v / 1e6) for v in mem.kept.values()),
@@ -449,6 +451,41 @@ def ratio(n, data, workers, repeat, memory):
     row["symdiff_rel"] = float(shapely.symmetric_difference(a, b).area / b.area)
     _log(row, data)
     return row
+
+
+def curve(n, data, workers, repeat, memory, counts):
+    """Wall time and workers' CPU against the partition count (best of ``repeat`` each).
+
+    One cluster for all counts; the accessor timed alongside (best of
+    ``repeat``), so every row carries its own ratio.  ``0`` in ``counts``
+    stands for the default rule (``npartitions=None``).
+    """
+    import shapely
+
+    path = Path(data) / f"points_{n:.0e}.parquet"
+    rows = []
+    cluster, client = _cluster(workers, memory)
+    with cluster, client:
+        client.run(lambda: __import__("soid_geo.dask.layer"))
+        best_a, ref = None, None
+        for _ in range(repeat):
+            ref, ta = _accessor_run(path)
+            best_a = ta if best_a is None else min(best_a, ta)
+        for count in counts:
+            best, loads = None, []
+            for _ in range(repeat):
+                loads.append(_load())
+                got = _dask_run(client, path, npartitions=count or None)
+                if best is None or got[1] < best[1]:
+                    best = got
+            row = _row(*best, workers=workers, kind="curve")
+            a, b = best[0].geometry.iloc[0], ref.geometry.iloc[0]
+            row.update(asked_partitions=count or None, single_machine_seconds=round(best_a, 2),
+                       ratio=round(best[1] / best_a, 3), load_before=loads, repeat=repeat,
+                       symdiff_rel=float(shapely.symmetric_difference(a, b).area / b.area))
+            _log(row, data)
+            rows.append(row)
+    return rows
 
 
 def cpu(n, data):
@@ -706,7 +743,7 @@ def markdown(data, target):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("what", choices=["make", "tiles", "seamless", "ratio", "cpu", "run",
-                                     "markdown"])
+                                     "curve", "markdown"])
     ap.add_argument("--n", type=float, nargs="+", default=[2e6])
     ap.add_argument("--data", default=os.path.join(os.environ.get("TMPDIR", "/tmp"),
                                                    "soid_scale"))
@@ -719,6 +756,8 @@ def main(argv=None):
                     help="run: the seamless_<n> dataset (periodic tiles, no seams)")
     ap.add_argument("--markdown", default=None, help="file whose section to rewrite")
     ap.add_argument("--spill", default=None, help="run: out of core, spill_dir= of the run")
+    ap.add_argument("--partitions", type=int, nargs="+", default=[0],
+                    help="curve: the npartitions= to try (0: the default rule)")
     a = ap.parse_args(argv)
     Path(a.data).mkdir(parents=True, exist_ok=True)
     if a.what == "make":
@@ -733,6 +772,9 @@ def main(argv=None):
     elif a.what == "ratio":
         for n in a.n:
             ratio(int(n), a.data, a.workers[0], a.repeat, a.memory)
+    elif a.what == "curve":
+        for n in a.n:
+            curve(int(n), a.data, a.workers[0], a.repeat, a.memory, a.partitions)
     elif a.what == "cpu":
         for n in a.n:
             cpu(int(n), a.data)

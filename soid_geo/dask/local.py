@@ -955,24 +955,57 @@ def _window(st, added, grid):
         boxes.append(np.column_stack([np.minimum(a, b), np.maximum(a, b)]))
     box = np.vstack(boxes)
     margin = (st.h + 1) * grid.size
+    cx, cy = grid.cells(xy)
     lo = grid.cells(box[:, :2] - margin)
     hi = grid.cells(box[:, 2:] + margin)
-    n_cells = ((hi[0] - lo[0] + 1) * (hi[1] - lo[1] + 1)).sum()
-    if n_cells > 4 * len(xy) + 10_000:  # a window as big as the partition: all of it
+    inside = _in_boxes(cx, cy, lo, hi, grid.ny, 4 * len(xy) + 10_000)
+    if inside is None:  # a window as big as the partition: all of it
         return np.arange(len(xy))
-    ny = grid.ny
-    # every cell of every box, vectorised: box b covers w_b * h_b cells
-    w = hi[0] - lo[0] + 1
-    h = hi[1] - lo[1] + 1
-    count = w * h
-    box = np.repeat(np.arange(len(w)), count)
-    j = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
-    keys = [(lo[0][box] + j % w[box]) * ny + (lo[1][box] + j // w[box])]
-    keys = np.unique(np.concatenate(keys))
-    cx, cy = grid.cells(xy)
-    inside = _in_sorted(cx * ny + cy, keys)
     inside[added] = True
     return np.flatnonzero(inside)
+
+
+def _in_boxes(cx, cy, lo, hi, ny, bound):
+    """Which cells ``(cx, cy)`` lie in at least one box ``lo..hi`` (cell ranges, inclusive).
+
+    None when that would mean looking at more than ``bound`` cells.  Cells
+    beyond the points' own range hold none of them, so the boxes are clipped to
+    it first (a box from a point across a hole to an open vertex is wide, and
+    overlapping boxes summed overstate the window: 4 of 12 repair windows at 2M
+    were whole partitions for it).  Few cells: each box's cells listed; many:
+    the union of the boxes on the points' cell raster, a 2-D difference array
+    (one +1 / -1 per box corner, summed along both axes), the same cells.
+
+    Examples
+    --------
+    >>> cx, cy = np.array([0, 5, 9]), np.array([0, 5, 9])
+    >>> _in_boxes(cx, cy, (np.array([4]), np.array([4])), (np.array([6]), np.array([6])), 10, 100)
+    array([False,  True, False])
+    """
+    if len(cx) == 0:
+        return np.zeros(0, dtype=bool)
+    x0, x1, y0, y1 = cx.min(), cx.max(), cy.min(), cy.max()
+    lx, ly = np.maximum(lo[0], x0), np.maximum(lo[1], y0)
+    hx, hy = np.minimum(hi[0], x1), np.minimum(hi[1], y1)
+    ok = (lx <= hx) & (ly <= hy)
+    lx, ly, hx, hy = lx[ok], ly[ok], hx[ok], hy[ok]
+    w, h = hx - lx + 1, hy - ly + 1
+    count = w * h
+    nx, nyr = int(x1 - x0 + 1), int(y1 - y0 + 1)
+    if count.sum() <= bound:
+        # every cell of every box, vectorised: box b covers w_b * h_b cells
+        box = np.repeat(np.arange(len(w)), count)
+        j = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
+        keys = np.unique((lx[box] + j % w[box]) * ny + (ly[box] + j // w[box]))
+        return _in_sorted(cx * ny + cy, keys)
+    if nx * nyr > bound:
+        return None
+    d = np.zeros((nx + 1, nyr + 1), np.int32)
+    ax, ay, bx, by = lx - x0, ly - y0, hx - x0 + 1, hy - y0 + 1
+    for px, py, sign in ((ax, ay, 1), (bx, ay, -1), (ax, by, -1), (bx, by, 1)):
+        np.add.at(d, (px, py), sign)
+    covered = d.cumsum(axis=0).cumsum(axis=1) > 0
+    return covered[cx - x0, cy - y0]
 
 
 # ---------------------------------------------------------------------------
