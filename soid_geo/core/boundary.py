@@ -171,11 +171,11 @@ def _signed_areas(xy, org, seq, ring_start, label, relative):
     z = np.ascontiguousarray(xy, dtype=np.float64).view(np.complex128).ravel()
     a = z[org[seq]]
     counts = np.diff(np.append(ring_start, len(seq)))
-    nxt = np.arange(1, len(seq) + 1)
-    nxt[ring_start + counts - 1] = ring_start  # a ring's last half-edge ends at its first vertex
     if relative:
         a -= np.repeat(a[ring_start], counts)
-    b = a[nxt]
+    b = np.empty_like(a)  # a shifted by one (a slice, not a gather) ...
+    b[:-1] = a[1:]
+    b[ring_start + counts - 1] = a[ring_start]  # ... a ring's last half-edge ends at its first
     cross = np.empty(len(seq))
     cross[seq] = a.real * b.imag - b.real * a.imag
     return 0.5 * np.bincount(label, weights=cross, minlength=len(ring_start))
@@ -219,9 +219,15 @@ def cycle_order(succ):
     indptr[b + 1:] = b + 2 * np.arange(1, b + 1, dtype=idt)
     ones = np.broadcast_to(np.float64(1.0), ind.shape)
     graph = csr_matrix((ones, ind, indptr), shape=(2 * b, 2 * b))
-    order, pred = depth_first_order(graph, b, directed=True, return_predecessors=True)
-    seq = order[order < b].astype(np.int64)
-    start = np.flatnonzero(pred[seq] >= b)  # entered from a helper: a cycle's first element
+    order = depth_first_order(graph, b, directed=True, return_predecessors=False)
+    elem = order < b
+    seq = order[elem].astype(np.int64)
+    # A cycle's first element comes right after the helper that leads to it;
+    # every other one right after its predecessor (the walk goes straight on).
+    after_helper = np.empty_like(elem)
+    after_helper[0] = False
+    np.logical_not(elem[:-1], out=after_helper[1:])
+    start = np.flatnonzero(after_helper[elem])
     return seq, start
 
 
@@ -391,6 +397,26 @@ def _largest_per_group(group, value, n_groups):
     return first[first < len(group)]
 
 
+def _by_decreasing(ids, value):
+    """``ids`` by decreasing ``value[ids]``, ties by id (NaN last), as ``np.lexsort`` orders them.
+
+    One sort of the ids, then of the values: a quicksort where no two values
+    tie (the order is then unique), else a stable sort.
+
+    Examples
+    --------
+    >>> _by_decreasing(np.array([5, 2, 7]), np.arange(8.0) % 3).tolist()
+    [2, 5, 7]
+    """
+    ids = np.sort(ids)
+    key = -value[ids]
+    o = np.argsort(key)
+    s = key[o]
+    if (s[1:] == s[:-1]).any() or np.count_nonzero(np.isnan(s)) > 1:
+        o = np.argsort(key, kind="stable")
+    return ids[o]
+
+
 def extract_boundary(cx, keep, mu=None):
     """Rings, parts and per-face part ids of the faces where ``keep`` is True.
 
@@ -478,9 +504,7 @@ def extract_boundary(cx, keep, mu=None):
     # Holes run clockwise by construction; keep the sign convention exact.
     area = np.where(is_shell, np.abs(area), -np.abs(area))
     # Order parts by decreasing shell area (largest first), ties by ring id.
-    # (one sort of the ids, then a stable one of the areas: np.lexsort's order)
-    shells = np.sort(shells)
-    part_order = shells[np.argsort(-area[shells], kind="stable")]
+    part_order = _by_decreasing(shells, area)
     comp_part = np.full(n_comp, -1, dtype=np.int32)  # parts < faces < 2**31
     comp_part[ring_comp[part_order]] = np.arange(len(part_order))
     ring_part = comp_part[ring_comp].astype(np.int64)

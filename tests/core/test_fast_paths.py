@@ -411,3 +411,15 @@ def test_join_labels_is_the_components_pass():
         smallest = np.full(comp.max() + 1, n)
         np.minimum.at(smallest, comp, np.arange(n))
         assert got.dtype == np.int32 and np.array_equal(got, smallest[comp])
+
+
+def test_parts_by_decreasing_area_are_the_lexsorts_order():
+    from soid_geo.core.boundary import _by_decreasing
+
+    rng = np.random.default_rng(22)
+    for _ in range(300):
+        n = int(rng.integers(0, 40))
+        ids = rng.permutation(100)[:n]
+        v = rng.choice([0.0, -0.0, 1.0, 2.5, np.inf, np.nan], 100) if rng.random() < 0.5 \
+            else rng.random(100)
+        assert np.array_equal(_by_decreasing(ids, v), ids[np.lexsort((ids, -v[ids]))])
