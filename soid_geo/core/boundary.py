@@ -48,11 +48,15 @@ class Boundary:
         Boundary half-edges.
     ring_he : (k,) int
         One boundary half-edge of each ring (its first).
+    boundary_org : (b,) int
+        Start vertex of each boundary half-edge (``he_org[boundary_he]``).
+    out_count : (n,) int
+        Boundary half-edges leaving each vertex (2 or more: non-manifold).
     """
 
     def __init__(
         self, ring_flat, ring_start, ring_area, ring_part, part_shell, face_part, boundary_he,
-        ring_he=None,
+        ring_he=None, boundary_org=None, out_count=None,
     ):
         self._flat = ring_flat
         self._start = ring_start
@@ -63,6 +67,8 @@ class Boundary:
         self.face_part = face_part
         self.boundary_he = boundary_he
         self.ring_he = boundary_he[:0] if ring_he is None else ring_he
+        self.boundary_org = boundary_org
+        self.out_count = out_count
 
     @property
     def ring_vertices(self):
@@ -231,7 +237,7 @@ def cycle_order(succ):
     return seq, start
 
 
-def chain_rings(org, dst, succ, xy, *, relative_area=True):
+def chain_rings(org, dst, succ, xy, *, relative_area=True, org_count=None):
     """Chain boundary half-edges into simple rings: order, ring starts, signed areas.
 
     The successor permutation is split into cycles; a cycle that visits a
@@ -255,6 +261,8 @@ def chain_rings(org, dst, succ, xy, *, relative_area=True):
         cancellation), or to the origin of ``xy`` (the dask client, whose
         ``min_hole``/``min_part`` tests and part order have always compared
         those floats; the two agree only to rounding, so it is kept).
+    org_count : (v,) int array, optional
+        ``np.bincount(org)`` (any ``minlength``), if already made.
 
     Returns
     -------
@@ -286,7 +294,7 @@ def chain_rings(org, dst, succ, xy, *, relative_area=True):
     org = np.asarray(org)
     # Only a vertex that starts two or more boundary half-edges can repeat
     # on a ring: the search for repeats looks at those half-edges alone.
-    is_multi = (np.bincount(org) >= 2)[org]
+    is_multi = ((np.bincount(org) if org_count is None else org_count) >= 2)[org]
     n_vert = int(org.max()) + 1
     # Cut rings that visit a vertex more than once into simple loops.  For a
     # vertex visited at ring positions a1 < ... < ak, the in-half-edge that
@@ -464,7 +472,8 @@ def extract_boundary(cx, keep, mu=None):
     B = np.flatnonzero(bnd)
     if len(B) == 0:
         empty = np.zeros(0, dtype=np.int64)
-        return Boundary(empty, empty, np.zeros(0), empty, empty, np.full(cx.m, -1), empty)
+        return Boundary(empty, empty, np.zeros(0), empty, empty, np.full(cx.m, -1), empty,
+                        None, empty, np.zeros(cx.n, dtype=np.int64))
 
     slots = nb.ravel()
     if below is None:
@@ -491,7 +500,9 @@ def extract_boundary(cx, keep, mu=None):
     succ = where[succ_he]
     del where, slots, nb
     org = cx.he_org[B]
-    seq, ring_start, area = chain_rings(org, cx.dst_of(B), succ, cx.xy)
+    # (the labels' lowest part and the non-manifold vertices read these too)
+    out_count = np.bincount(org, minlength=cx.n)
+    seq, ring_start, area = chain_rings(org, cx.dst_of(B), succ, cx.xy, org_count=out_count)
     n_cyc = len(ring_start)
     ring_comp = comp[B[seq[ring_start]] // 3]
 
@@ -510,7 +521,8 @@ def extract_boundary(cx, keep, mu=None):
     ring_part = comp_part[ring_comp].astype(np.int64)
     face_part = comp_part[comp]  # faces not kept are components of no ring: -1
     return Boundary(
-        org[seq], ring_start, area, ring_part, part_order, face_part, B, B[seq[ring_start]]
+        org[seq], ring_start, area, ring_part, part_order, face_part, B, B[seq[ring_start]],
+        org, out_count,
     )
 
 

@@ -1287,7 +1287,7 @@ class Diagram:
             fnew[-1] = -1
             fnew[fnew < 0] = big
             lab = fnew[cx.vertex_face]
-            b_org = cx.he_org[bd.boundary_he]
+            b_org = bd.boundary_org
             lab[b_org] = big
             np.minimum.at(lab, b_org, fnew[bd.boundary_he // 3])
             in_dropped_part = np.zeros(cx.n, dtype=bool)
@@ -1385,8 +1385,7 @@ class Diagram:
         if view.excluded is not None:
             fh = fh[~(view.excluded[cx.he_org[fh]] | view.excluded[cx.dst_of(fh)])]
         free_edges = np.column_stack([vin[cx.he_org[fh]], vin[cx.dst_of(fh)]])
-        out_count = np.bincount(cx.he_org[bd.boundary_he], minlength=cx.n)
-        nonman = vin[np.flatnonzero(out_count >= 2)]
+        nonman = vin[np.flatnonzero(bd.out_count >= 2)]
         uncovered = np.flatnonzero((lab < 0) & ~in_dropped_part)
         # Report every input point (duplicates included) by input index.
         iv = view.input_vertex
@@ -1452,8 +1451,7 @@ class Diagram:
             keep = cx.face_mu <= mu
             bd = extract_boundary(cx, keep, mu)  # parts carried up from the mu before
             n_parts[i], n_holes[i] = bd.n_parts, bd.n_holes
-            out = np.bincount(cx.he_org[bd.boundary_he], minlength=cx.n)
-            n_nonman[i] = np.count_nonzero(out >= 2)
+            n_nonman[i] = np.count_nonzero(bd.out_count >= 2)
             area[i] = face_area[keep].sum()
         # Free edges and uncovered points straight from their intervals.
         fs, fe = cx.free_edge_intervals()
