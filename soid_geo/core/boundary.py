@@ -445,45 +445,55 @@ def extract_boundary(cx, keep, mu=None):
     """
     twin = cx.twin
     m = cx.m
-    below = _parts_from_below(cx, keep, mu) if mu is not None else None
-    # By blocks of faces (small temporaries, no whole-array intp copy, on
-    # all cores): the face across each half-edge (twin // 3; the hull's -1
-    # stays -1), whether it is kept (-1 picks the appended False), the
-    # boundary half-edges (kept face, other side not kept), and the face
-    # graph of the parts: kept faces joined across shared kept edges, in CSR
-    # form, three slots per face (a self-loop where there is no kept
-    # neighbour), written in place of the neighbour array.
-    nb = np.empty((m, 3), dtype=twin.dtype)
-    keep_x = np.append(keep, False)
-    bnd = np.empty((m, 3), dtype=bool)
+    state = _state_below(cx, mu) if mu is not None else None
+    below = bnd = None
+    if state is not None:
+        # Only the faces that entered since the last mu below change the
+        # parts and the boundary half-edges: both carried up from there.
+        mu0, n0, comp0, bnd0 = state
+        new = np.flatnonzero(keep & ~(cx.face_mu <= mu0))
+        below = _parts_from_below(cx, keep, new, n0, comp0)
+        bnd = _boundary_from_below(cx, keep, new, bnd0)
+        slots = np.empty(3 * m, dtype=twin.dtype)  # scratch for the positions below
+    else:
+        # By blocks of faces (small temporaries, no whole-array intp copy, on
+        # all cores): the face across each half-edge (twin // 3; the hull's -1
+        # stays -1), whether it is kept (-1 picks the appended False), the
+        # boundary half-edges (kept face, other side not kept), and the face
+        # graph of the parts: kept faces joined across shared kept edges, in
+        # CSR form, three slots per face (a self-loop where there is no kept
+        # neighbour), written in place of the neighbour array.
+        nb = np.empty((m, 3), dtype=twin.dtype)
+        keep_x = np.append(keep, False)
+        bnd = np.empty((m, 3), dtype=bool)
 
-    def block(f, h, _, nb=nb):  # bound now: nb is deleted later
-        g = nb[f]
-        np.floor_divide(twin[h].reshape(-1, 3), 3, out=g)
-        tw_keep = keep_x[g]
-        kf = keep[f][:, None]
-        np.greater(kf, tw_keep, out=bnd[f])  # kept here, not across
-        if below is None:
+        def block(f, h, _, nb=nb, bnd=bnd):  # bound now: nb is deleted later
+            g = nb[f]
+            np.floor_divide(twin[h].reshape(-1, 3), 3, out=g)
+            tw_keep = keep_x[g]
+            kf = keep[f][:, None]
+            np.greater(kf, tw_keep, out=bnd[f])  # kept here, not across
             np.copyto(g, np.arange(f.start, f.stop, dtype=g.dtype)[:, None],
                       where=~(kf & tw_keep))
 
-    run_blocks(block, m, _BLOCK)
-    bnd = bnd.ravel()
+        run_blocks(block, m, _BLOCK)
+        bnd = bnd.ravel()
+        slots = nb.ravel()
+        del nb
     B = np.flatnonzero(bnd)
     if len(B) == 0:
         empty = np.zeros(0, dtype=np.int64)
         return Boundary(empty, empty, np.zeros(0), empty, empty, np.full(cx.m, -1), empty,
                         None, empty, np.zeros(cx.n, dtype=np.int64))
 
-    slots = nb.ravel()
     if below is None:
-        indptr = np.arange(0, 3 * m + 1, 3, dtype=nb.dtype)
+        indptr = np.arange(0, 3 * m + 1, 3, dtype=slots.dtype)
         n_comp, comp = _symmetric_components(slots, indptr, m)
         del indptr
     else:
         n_comp, comp = below
     if mu is not None:
-        cx.__dict__["_parts_below"] = (float(mu), cx.face_mu, n_comp, comp)
+        cx.__dict__["_parts_below"] = (float(mu), cx.face_mu, n_comp, comp, bnd)
 
     # Successor of each boundary half-edge: turn around its end vertex
     # through kept faces until the next boundary half-edge (same fan).
@@ -498,7 +508,7 @@ def extract_boundary(cx, keep, mu=None):
     where = slots
     where[B] = np.arange(len(B), dtype=where.dtype)
     succ = where[succ_he]
-    del where, slots, nb
+    del where, slots
     org = cx.he_org[B]
     # (the labels' lowest part and the non-manifold vertices read these too)
     out_count = np.bincount(org, minlength=cx.n)
@@ -526,21 +536,24 @@ def extract_boundary(cx, keep, mu=None):
     )
 
 
-def _parts_from_below(cx, keep, mu):
-    """``(count, labels)`` of the parts at ``mu`` from those at the last mu asked below it.
-
-    Parts only merge as mu grows: the faces kept at a lower mu keep their
-    labels, and only the faces that entered since are joined to their kept
-    neighbours (a components pass over the labels, most of them alone, and
-    one relabelling gather) instead of a pass over the whole face graph.
-    The same parts (the labels' numbers differ; nothing downstream reads
-    them but to group).  None when there is no lower mu to start from.
-    """
+def _state_below(cx, mu):
+    """``(mu0, count, labels, boundary mask)`` at the last mu asked, if it is at most ``mu``."""
     state = cx.__dict__.get("_parts_below")
     if state is None or state[1] is not cx.face_mu or not state[0] <= mu:
         return None
-    mu0, _, n0, comp0 = state
-    new = np.flatnonzero(keep & ~(cx.face_mu <= mu0))
+    return state[0], state[2], state[3], state[4]
+
+
+def _parts_from_below(cx, keep, new, n0, comp0):
+    """``(count, labels)`` of the parts of ``keep`` from those ``(n0, comp0)`` at a lower mu.
+
+    Parts only merge as mu grows: the faces kept at a lower mu keep their
+    labels, and only the faces that entered since (``new``) are joined to
+    their kept neighbours (a components pass over the labels, most of them
+    alone, and one relabelling gather) instead of a pass over the whole face
+    graph.  The same parts (the labels' numbers differ; nothing downstream
+    reads them but to group).
+    """
     if len(new) == 0:
         return n0, comp0
     nbr = cx.twin.reshape(-1, 3)[new] // 3
@@ -552,6 +565,23 @@ def _parts_from_below(cx, keep, mu):
     # Each label joined takes the smallest label of its component: the labels
     # stay below n0 (a bound on them now; some go unused).
     return n0, join_labels(n0, a, b)[comp0]
+
+
+def _boundary_from_below(cx, keep, new, bnd0):
+    """The boundary half-edges of ``keep`` (mask) from those ``bnd0`` at a lower mu.
+
+    Only the half-edges of the faces that entered (``new``) and their twins
+    change: a new face's half-edge is on the boundary where the face across
+    is not kept, and a kept face across a new one is no longer bounded there.
+    """
+    bnd = bnd0.copy()
+    if len(new):
+        h = (3 * new[:, None] + np.arange(3)).ravel()
+        tw = cx.twin[h]
+        across = np.append(keep, False)[tw // 3]  # -1 // 3 = -1: the hull, not kept
+        bnd[h] = ~across
+        bnd[tw[across]] = False
+    return bnd
 
 
 def join_labels(n, a, b):

@@ -231,9 +231,10 @@ def test_a_queries_labels_and_status_on_first_read_are_the_same_in_any_order(kin
 
 @pytest.mark.parametrize("kind", ["thomas", "uniform", "lattice", "duplicates"])
 def test_parts_carried_up_from_a_lower_mu_are_the_full_pass(kind):
-    # A query's parts come from the last mu asked below it (only the faces
-    # that entered since are joined): the same rings, parts and face parts
-    # as the full pass, up, down and at the same mu again.
+    # A query's parts and boundary half-edges come from the last mu asked
+    # below it (only the faces that entered since are joined): the same
+    # rings, parts and face parts as the full pass, up, down and at the same
+    # mu again.
     from soid_geo import Diagram
     from soid_geo.core.boundary import extract_boundary
 
@@ -255,7 +256,7 @@ def test_parts_carried_up_from_a_lower_mu_are_the_full_pass(kind):
         carried += state is not None and state[0] <= mu
         got, want = extract_boundary(cx, keep, mu), extract_boundary(cx, keep)
         for name in ("_flat", "_start", "ring_area", "ring_part", "part_shell", "face_part",
-                     "boundary_he", "ring_he"):
+                     "boundary_he", "ring_he", "boundary_org", "out_count"):
             assert np.array_equal(getattr(got, name), getattr(want, name)), name
     assert carried >= 5
 
