@@ -155,6 +155,40 @@ def _labelling_kernel():
 _SYMMETRIC_KERNEL = _labelling_kernel()
 
 
+def _coo_kernel():
+    # scipy's own COO -> CSR counting sort (O(entries + rows)), without the
+    # sort of each row and the summing of duplicates that the public
+    # conversion adds (a components pass needs neither: 4x faster).  A
+    # private function: used when present and checked, else the public one.
+    try:
+        from scipy.sparse._sparsetools import coo_tocsr
+
+        i = np.array([1, 0, 1], dtype=np.int32)
+        j = np.array([0, 2, 1], dtype=np.int32)
+        ptr, ind = np.empty(3, dtype=np.int32), np.empty(3, dtype=np.int32)
+        coo_tocsr(2, 3, 3, i, j, np.ones(3, dtype=np.int8), ptr, ind, np.empty(3, dtype=np.int8))
+        if ptr.tolist() == [0, 1, 3] and sorted(ind[1:].tolist()) == [0, 1] and ind[0] == 2:
+            return coo_tocsr
+    except Exception:  # noqa: BLE001 - absent or changed: use the public API
+        pass
+    return None
+
+
+_COO_KERNEL = _coo_kernel()
+
+
+def _csr_pattern(row, col, n, *, kernel=_COO_KERNEL):
+    """``(indices, indptr)`` of the (n, n) pattern of entries ``(row[i], col[i])`` (any order)."""
+    if kernel is not None and row.dtype == col.dtype == np.int32:
+        indptr = np.empty(n + 1, dtype=np.int32)
+        indices = np.empty(len(row), dtype=np.int32)
+        ones = np.ones(len(row), dtype=np.int8)
+        kernel(n, n, len(row), row, col, ones, indptr, indices, np.empty_like(ones))
+        return indices, indptr
+    g = coo_matrix((np.ones(len(row), dtype=np.int8), (row, col)), shape=(n, n)).tocsr()
+    return g.indices.astype(row.dtype, copy=False), g.indptr.astype(row.dtype, copy=False)
+
+
 def _symmetric_components(indices, indptr, m, *, kernel=_SYMMETRIC_KERNEL):
     """Connected components of a symmetric graph given in CSR form: ``(count, labels)``."""
     if kernel is not None and indices.dtype == np.int32 and indptr.dtype == np.int32:
@@ -611,12 +645,9 @@ def join_labels(n, a, b):
     loc[ids] = np.arange(k, dtype=idt)
     la, lb = loc[a], loc[b]
     del loc, touched
-    ends = (np.concatenate([la, lb]), np.concatenate([lb, la]))
-    graph = coo_matrix((np.ones(2 * len(la), dtype=np.int8), ends), shape=(k, k)).tocsr()
-    del ends
-    _, cc = _symmetric_components(graph.indices.astype(idt, copy=False),
-                                  graph.indptr.astype(idt, copy=False), k)
-    del graph
+    indices, indptr = _csr_pattern(np.concatenate([la, lb]), np.concatenate([lb, la]), k)
+    _, cc = _symmetric_components(indices, indptr, k)
+    del indices, indptr
     first = np.full(int(cc.max()) + 1, k, dtype=np.int64)
     np.minimum.at(first, cc, np.arange(k))
     relabel[ids] = ids[first[cc]]

@@ -424,3 +424,21 @@ def test_parts_by_decreasing_area_are_the_lexsorts_order():
         v = rng.choice([0.0, -0.0, 1.0, 2.5, np.inf, np.nan], 100) if rng.random() < 0.5 \
             else rng.random(100)
         assert np.array_equal(_by_decreasing(ids, v), ids[np.lexsort((ids, -v[ids]))])
+
+
+def test_csr_pattern_from_scipys_kernel_is_the_public_conversions():
+    # The private COO -> CSR counting sort (rows unsorted, duplicates kept)
+    # against the public conversion (duplicates summed): the same neighbours
+    # in every row, every entry kept.
+    from soid_geo.core.boundary import _COO_KERNEL, _csr_pattern
+
+    assert _COO_KERNEL is not None  # scipy >= 1.10 has it; the fallback is the public path
+    rng = np.random.default_rng(23)
+    for n, k in [(1, 0), (7, 20), (500, 3000)]:
+        r, c = (rng.integers(0, n, k).astype(np.int32) for _ in range(2))
+        fast, plain = _csr_pattern(r, c, n), _csr_pattern(r, c, n, kernel=None)
+        assert fast[1][-1] == k
+        for i in range(n):
+            a, b = (ind[ptr[i]:ptr[i + 1]] for ind, ptr in (fast, plain))
+            assert sorted(a.tolist()) == sorted(c[r == i].tolist())
+            assert set(a.tolist()) == set(b.tolist())
