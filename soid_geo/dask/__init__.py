@@ -70,7 +70,7 @@ def outline(ddf, mu=None, *, by=None, min_hole=None, min_part=None, snap=0.0, cr
         Partitions to spread the work over: after the key shuffle with
         ``by=`` (default: as the input), the number of spatial partitions
         without (default: about one per 250 000 points, at least the
-        input's).
+        input's, in memory a multiple of the cluster's task threads).
     progress : bool, default False
         Show dask's progress bar (``distributed.progress`` on a cluster,
         ``dask.diagnostics.ProgressBar`` otherwise) on the long steps.

@@ -72,6 +72,8 @@ __all__ = ["outline_layer", "Settings"]
 
 #: Points per spatial partition aimed at when ``npartitions`` is not given.
 POINTS_PER_PARTITION = 250_000
+#: Fewest points a partition is given when a small layer is spread over many threads.
+MIN_PARTITION_POINTS = 50_000
 #: Fine grid cell side, in median nearest-neighbour distances.
 CELL_FACTOR = 4.0
 #: Halo width, in the partition's own median nearest-neighbour distances.
@@ -409,7 +411,7 @@ def _outline_layer(ddf, geometry, crs, mu, options, npartitions, progress, carto
     clock("seconds_frame")
 
     # 3. Hilbert-sorted spatial partitions: a sample sort of numpy buffers
-    n_sp = npartitions or max(n_in, math.ceil(n_points / Settings.points_per_partition))
+    n_sp = npartitions or partition_count(n_points, n_in, _threads(), spill is not None)
     bounds = (*wmin, *wmax)
     splitters = _splitters(sample, weight, bounds, n_sp)
     n_sp = len(splitters) + 1
@@ -490,6 +492,47 @@ def _outline_layer(ddf, geometry, crs, mu, options, npartitions, progress, carto
                        halo_cells=[int(v) for v in run.h], **clock.laps)
     log.info("soid_geo.dask run: %s", LAST_REPORT)
     return out
+
+
+def _threads():
+    """Task threads of the scheduler in use: a client's workers', else this host's cores."""
+    if dask.config.get("scheduler", None) in ("sync", "synchronous", "single-threaded"):
+        return 1
+    try:
+        import distributed
+
+        return sum(w["nthreads"] for w in
+                   distributed.get_client().scheduler_info()["workers"].values()) or 1
+    except (ImportError, ValueError):
+        return os.cpu_count() or 1
+
+
+def partition_count(n_points, n_in, threads, spill=False):
+    """Spatial partitions for a layer when ``npartitions`` is not given.
+
+    The memory aim, ``Settings.points_per_partition`` points a partition (at
+    least the input's partitions), then, in memory, a multiple of the task
+    threads: every step is one task per partition, so with 9 partitions on 2
+    threads one worker did 5 tasks of each step and the other waited for it
+    (the rounds and the patches wait for every partition).  Below the aim the
+    count is lowered to the multiple (partitions a little larger); a layer of
+    fewer partitions than threads is spread over all of them, down to
+    ``MIN_PARTITION_POINTS`` a partition.  Out of core the aim alone counts
+    (the waves bound what a worker holds).
+
+    Examples
+    --------
+    >>> partition_count(2_000_753, 2, threads=2), partition_count(9_998_812, 10, threads=2)
+    (8, 40)
+    >>> partition_count(300_000, 1, threads=8), partition_count(2_000_753, 2, 2, spill=True)
+    (6, 9)
+    """
+    aim = max(n_in, math.ceil(n_points / Settings.points_per_partition))
+    if spill or threads <= 1:
+        return aim
+    if aim >= threads:
+        return threads * (aim // threads)
+    return max(aim, min(threads, n_points // MIN_PARTITION_POINTS))
 
 
 class _Clock:
@@ -830,14 +873,7 @@ class _Run:
             return self.n
         if Settings.wave_partitions:
             return int(Settings.wave_partitions)
-        try:
-            import distributed
-
-            threads = sum(w["nthreads"] for w in
-                          distributed.get_client().scheduler_info()["workers"].values())
-        except (ImportError, ValueError):
-            threads = os.cpu_count() or 1
-        return max(8, 4 * threads)
+        return max(8, 4 * _threads())
 
     def patches(self, merge):
         """Resolve every partition (rounds of queries) and return persisted patches.
@@ -893,6 +929,13 @@ class _Run:
         t0 = time.perf_counter()
         states = dict(zip(wave, persist(*[self._local(k, merge) for k in wave],
                                         label=f"triangulate {len(wave)} partitions{tag}")))
+        if self.spill is None and self.n > 1:
+            # the answering indexes are of points only: built behind the local
+            # phases (lower priority), in the time a worker would wait for the
+            # last of them, not after them in round 1
+            with dask.annotate(priority=-1):
+                for j in range(self.n):
+                    self._index(j)
         rounds = 0
         for _ in range(MAX_ROUNDS):
             info = dict(zip(states, dask.compute(*[dask.delayed(_state_info)(s)
