@@ -27,6 +27,11 @@ cheaper scale").  Variants (``--variants``):
 ``ring_scale`` / ``ring_edge``
     only the ring's scale (the 12-neighbour edge side kept), or only its edge
     side (the 5th-neighbour scale kept).
+``median_edge`` / ``median_ring`` / ``fifth_ring``
+    an order statistic of the point's incident Delaunay edge lengths as the
+    scale (their upper median, or the 5th shortest), times the constant matched
+    as the ring's; with the 12-neighbour edge side (``median_edge``) or the
+    ring's; holes closed below 12 s^2.
 ``knn6``
     one 6-NN query (0.7x of the 13-NN's cost): the 5th-neighbour scale as now
     and the 5 neighbours' centroid, its offset vector averaged over the point
@@ -50,7 +55,8 @@ from soid_geo.core.arrays import run_blocks
 from soid_geo.core.complex import _BLOCK, SoidComplex
 from soid_geo.core.robust import _undirected
 
-VARIANTS = ("remeasured", "ring", "ring_max16", "ring_scale", "ring_edge", "knn6")
+VARIANTS = ("remeasured", "ring", "ring_max16", "ring_scale", "ring_edge", "knn6",
+            "median_edge", "median_ring", "fifth_ring")
 #: Clip half-width of a point's log edge lengths around its estimate, and rounds.
 RING_CLIP, RING_ITERS = float(np.log(3.0)), 4
 #: Edges within this many times a point's estimate are its near edges.
@@ -110,6 +116,21 @@ def ring(cx, edges):
     return m, off, c
 
 
+def incident_order(cx, edges, rank):
+    """Per point, an order statistic of its incident Delaunay edge lengths: the upper
+    median (``rank=None``) or the ``rank``-th shortest (the longest if it has fewer)."""
+    o, d = edges
+    n = cx.n
+    z = np.ascontiguousarray(cx.xy, dtype=np.float64).view(np.complex128).ravel()
+    a, b = np.concatenate([o, d]), np.concatenate([d, o])
+    length = np.abs(z[b] - z[a])
+    order = np.lexsort((length, a))
+    cnt = np.bincount(a, minlength=n)
+    start = np.concatenate([[0], np.cumsum(cnt)[:-1]])
+    k = cnt // 2 if rank is None else np.minimum(rank - 1, cnt - 1)
+    return length[order[start + k]]
+
+
 def knn_query(cx, k):
     """``(offset, offset vector, 5th-neighbour distance)`` from one (k+1)-NN query."""
     from scipy.spatial import cKDTree
@@ -161,6 +182,14 @@ def correction(variant, cx, edges, cal):
                     edge_max=robust.AUTO_EDGE_MAX)
         if variant == "remeasured":
             return k_gain, _unit(cv), s5, None
+    if variant in ("median_edge", "median_ring", "fifth_ring"):
+        s = cal[variant] * incident_order(cx, edges, 5 if variant == "fifth_ring" else None)
+        if variant == "median_edge":
+            g, u, _ = robust.edge_correction(cx, edges=edges)
+            return g, u, s, RING_MIN_HOLE
+        _, off, c = ring(cx, edges)
+        return (_gain(off, np.zeros(n), edges, n, *cal["ring"], 9.0, 10.0,
+                      robust.AUTO_EDGE_MAX), _unit(c), s, RING_MIN_HOLE)
     if variant.startswith("ring"):
         m, off, c = ring(cx, edges)
         inside, at = cal["ring"]
@@ -258,7 +287,13 @@ def calibrate(verbose=False):
     fr = robust.rescaled(ux, sr, None, (gr, _unit(c))).face_mu
     cen = ux.xy[ux.tri].mean(axis=1)
     inside = np.all((cen > 10) & (cen < side - 10), axis=1)
-    out["ring_cal"] = float(np.quantile(fr[inside], 0.99) / np.quantile(fk[inside], 0.99))
+    q99 = np.quantile(fk[inside], 0.99)
+    out["ring_cal"] = float(np.quantile(fr[inside], 0.99) / q99)
+    for key, rank in (("median_edge", None), ("median_ring", None), ("fifth_ring", 5)):
+        so = incident_order(ux, ue, rank)
+        edge = (g, u) if key == "median_edge" else (gr, _unit(c))
+        fo = robust.rescaled(ux, robust.robust_scale(ux, knn=so, edges=ue)[0], None, edge).face_mu
+        out[key] = float(np.quantile(fo[inside], 0.99) / q99)
     if verbose:
         s5c = knn_query(cx, 5)[2]
         mc = ring(cx, e)[0]
