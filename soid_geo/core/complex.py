@@ -122,9 +122,12 @@ class SoidComplex:
     rounding_scale : float, optional
         Magnitude of the coordinates before centring (where the input was
         rounded); defaults to that of ``xy``.
+    alongside : object, optional
+        Work with ``start()`` and ``pause()`` to run while the backend
+        triangulates (on one core, the GIL released), paused when it is done.
     """
 
-    def __init__(self, xy, backend="auto", *, rounding_scale=None):
+    def __init__(self, xy, backend="auto", *, rounding_scale=None, alongside=None):
         self.xy = xy
         n = len(xy)
         self.n = n
@@ -133,7 +136,15 @@ class SoidComplex:
         # the faces must be too), and tiny or huge units cannot underflow.
         extent = abs_max(xy) or 1.0
         rel = 1.0 if rounding_scale is None else max(1.0, rounding_scale / extent)
-        tri, nb, self.backend = triangulate(xy / extent, backend, rounding_scale=rel)
+        unit = xy / extent
+        if alongside is not None:
+            alongside.start()
+        try:
+            tri, nb, self.backend = triangulate(unit, backend, rounding_scale=rel)
+        finally:
+            if alongside is not None:
+                alongside.pause()
+        del unit
         idt = index_dtype(max(n, 3 * len(tri) + 1))
         self.tri = tri.astype(idt, copy=False)
         m = len(tri)

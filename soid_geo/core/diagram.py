@@ -8,7 +8,7 @@ is then a threshold query: a new mu never recomputes the triangulation.
 import numpy as np
 
 from . import messages
-from .arrays import abs_max, column_bounds
+from .arrays import _workers, abs_max, column_bounds
 from .boundary import extract_boundary, gap_components, points_in_ring
 from .bridges import barred, bridge_faces
 from .complex import SoidComplex
@@ -20,6 +20,7 @@ from .robust import (
     AUTO_NU0,
     AUTO_PAPER_MAX,
     AUTO_PAPER_UNCOVERED,
+    NeighbourQuery,
     _undirected,
     area_stable_mu,
     edge_correction,
@@ -261,7 +262,7 @@ def _collinear(xy):
     return bool(sv[1] <= 1e-12 * sv[0] * np.sqrt(len(xy)))
 
 
-def _build_complex(xy, backend, rounding_scale=None):
+def _build_complex(xy, backend, rounding_scale=None, alongside=None):
     """Triangulate distinct points, with a clear error for degenerate input."""
     if len(xy) < 3:
         raise DegenerateInputError(
@@ -273,7 +274,7 @@ def _build_complex(xy, backend, rounding_scale=None):
             "(check the coordinate columns, or that the layer is not one road or transect)"
         )
     try:
-        return SoidComplex(xy, backend, rounding_scale=rounding_scale)
+        return SoidComplex(xy, backend, rounding_scale=rounding_scale, alongside=alongside)
     except DegenerateInputError:
         raise
     except Exception as err:  # Qhull's own errors on degenerate input
@@ -283,6 +284,10 @@ def _build_complex(xy, backend, rounding_scale=None):
             ) from None
         raise
 
+
+#: From this many distinct points on, the k-nearest-neighbour query of
+#: ``mu="auto"`` starts during the triangulation (:class:`NeighbourQuery`).
+OVERLAP_MIN_POINTS = 1 << 16
 
 #: A hole narrower than this many rounding units of the layer's extent (area
 #: over perimeter) is flat: its corners are collinear to the coordinates'
@@ -757,7 +762,15 @@ class Diagram:
             rep, vertex_of = merged[0][order], rank[merged[1]]
         cxy = xy[rep]
         del xy, order, rank, merged  # not held while the backend works
-        cx = _build_complex(cxy, backend, self._rounding)
+        # The triangulation runs on one core with the GIL released: the
+        # k-nearest-neighbour query that mu="auto" needs (points only) runs
+        # meanwhile on another and stops when the triangulation is done (a
+        # numeric mu pays nothing after it; auto finishes the rest).
+        query = None
+        if len(cxy) >= OVERLAP_MIN_POINTS and _workers() > 1:
+            query = NeighbourQuery(cxy)
+        cx = _build_complex(cxy, backend, self._rounding, alongside=query)
+        self._query = query
         del cxy
         if bulk is not None:  # back to input indices; far points have no vertex
             rep = bulk[rep]
@@ -904,7 +917,8 @@ class Diagram:
             # both sum over the Delaunay edges: the edge list made once
             edges = _undirected(full.cx) if self._edge is None or self._scale is None else None
             if self._edge is None:  # one neighbour query for the edges and the scale
-                *self._edge, knn = edge_correction(full.cx, edges=edges)
+                *self._edge, knn = edge_correction(full.cx, edges=edges, query=self._query)
+                self._query = None  # its arrays now belong to the scale
             if self._scale is None:
                 self._scale = robust_scale(full.cx, knn=knn, edges=edges)
             del edges

@@ -200,7 +200,7 @@ def robust_scale(cx, k=AUTO_K, cap=AUTO_CAP, gross=AUTO_GROSS, knn=None, edges=N
     return scale, outlier
 
 
-def edge_correction(cx, k=AUTO_EDGE_K, knn=AUTO_K, edges=None):
+def edge_correction(cx, k=AUTO_EDGE_K, knn=AUTO_K, edges=None, query=None):
     """How much each point's scale is inflated towards the empty side of a part's edge.
 
     At a part's edge half of a point's neighbourhood is empty, so its
@@ -223,7 +223,9 @@ def edge_correction(cx, k=AUTO_EDGE_K, knn=AUTO_K, edges=None):
     and directions (invariant under translation, rotation and scale), and
     ``s``, :func:`knn_radius` ``(cx.xy, knn)`` from the same query.
     ``edges``: :func:`_undirected` ``(cx)`` if already made (both this and
-    :func:`robust_scale` sum over the Delaunay edges).
+    :func:`robust_scale` sum over the Delaunay edges).  ``query``: a
+    :class:`NeighbourQuery` of ``cx.xy`` already started (the diagram runs
+    it during the triangulation), finished here; the same values.
 
     Examples
     --------
@@ -233,28 +235,11 @@ def edge_correction(cx, k=AUTO_EDGE_K, knn=AUTO_K, edges=None):
     >>> bool(gain[210] == 0), bool(gain[10] > 0.2), complex(np.round(u[10], 6))
     (True, True, (-1+0j))
     """
-    from scipy.spatial import cKDTree
-
     n = cx.n
-    k = int(min(k, n - 1))
-    kr = int(min(knn, k))
-    xy = cx.xy
-    z = np.ascontiguousarray(xy, dtype=np.float64).view(np.complex128).ravel()
-    tree = cKDTree(xy, balanced_tree=False, compact_nodes=False)
-    off, kth = np.empty(n), np.empty(n)
-    u = np.empty(n, dtype=np.complex128)
-
-    def block(f, _, __):  # points in blocks, on all cores: the (b, k) neighbours stay small
-        d, i = tree.query(xy[f], k + 1, workers=1)
-        # x and y in one gather (complex), several times faster than a (b, k, 2) mean
-        c = np.add.reduce(z[i[:, 1:]], axis=1) / k - z[f]
-        nc = np.abs(c)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            off[f] = nc / d[:, k]
-            u[f] = np.where(nc > 0, -c / nc, 0)
-        kth[f] = d[:, kr]
-
-    run_blocks(block, n, _BLOCK)
+    if query is None or not query.matches(cx.xy, k, knn):
+        query = NeighbourQuery(cx.xy, k, knn)
+    off, u, kth = query.result()
+    off = off.copy()
     off[~np.isfinite(off)] = 0.0
     ramp = np.clip((off - AUTO_EDGE_INSIDE) / (AUTO_EDGE_AT - AUTO_EDGE_INSIDE), 0.0, 1.0)
     fade = np.clip((AUTO_EDGE_ALONE - off) / (AUTO_EDGE_ALONE - AUTO_EDGE_FADE), 0.0, 1.0)
@@ -264,6 +249,119 @@ def edge_correction(cx, k=AUTO_EDGE_K, knn=AUTO_K, edges=None):
     gain = np.expm1((np.bincount(o, lf[d], n) + np.bincount(d, lf[o], n) + lf) / cnt)
     gain *= fade  # not from its neighbours either: an isolated point's scale stays whole
     return gain, u, kth
+
+
+def _idle_priority():
+    """Lower the calling thread to the lowest priority (Linux: threads have their own nice)."""
+    import os
+    import threading
+
+    try:
+        os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), 19)
+    except (AttributeError, OSError):  # not Linux, or not allowed: run as is
+        pass
+
+
+class NeighbourQuery:
+    """The k-nearest-neighbour query of :func:`edge_correction`, block by block.
+
+    For each point of ``xy``: the offset of its ``k`` nearest neighbours'
+    centroid over the k-th distance, the unit vector from the point away from
+    that centroid (its empty side), and its ``knn``-th neighbour distance.
+    It needs the points alone, so :class:`~soid_geo.core.diagram.Diagram`
+    :meth:`start` s it in one background thread while the triangulation
+    (one core, the GIL released) runs, and :meth:`pause` s it when that is
+    done: a numeric mu then pays nothing more.  The thread runs at the
+    lowest priority, on a core nothing else wants (on a busy machine it
+    takes no time from the triangulation or other programs).
+    :meth:`result` finishes the blocks left on all cores.  A block is the
+    same computation whichever thread runs it, so the values are the same.
+
+    Examples
+    --------
+    >>> g = np.mgrid[0:20, 0:20].reshape(2, -1).T.astype(float)
+    >>> q = NeighbourQuery(g)
+    >>> q.start()
+    >>> q.pause()
+    >>> off, u, kth = q.result()
+    >>> round(float(kth[210]), 4), float(off[210]), bool(off[0] > 0.5)
+    (1.4142, 0.0, True)
+    """
+
+    def __init__(self, xy, k=AUTO_EDGE_K, knn=AUTO_K):
+        n = len(xy)
+        self.xy = xy
+        self.key = (int(k), int(knn))
+        self.k = int(min(k, n - 1))
+        self.kr = int(min(knn, self.k))
+        self.off, self.kth = np.empty(n), np.empty(n)
+        self.u = np.empty(n, dtype=np.complex128)
+        self._tree = None
+        self._done = 0  # points [0, _done) are done
+        self._stop = False
+        self._thread = None
+
+    def matches(self, xy, k, knn):
+        """Whether this is the query of ``xy`` with these ``k`` and ``knn``."""
+        return self.xy is xy and self.key == (int(k), int(knn))
+
+    def _block(self, f):
+        xy = self.xy
+        if self._tree is None:
+            from scipy.spatial import cKDTree
+
+            self._tree = cKDTree(xy, balanced_tree=False, compact_nodes=False)
+        k = self.k
+        z = np.ascontiguousarray(xy, dtype=np.float64).view(np.complex128).ravel()
+        d, i = self._tree.query(xy[f], k + 1, workers=1)
+        # x and y in one gather (complex), several times faster than a (b, k, 2) mean
+        c = np.add.reduce(z[i[:, 1:]], axis=1) / k - z[f]
+        nc = np.abs(c)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            self.off[f] = nc / d[:, k]
+            self.u[f] = np.where(nc > 0, -c / nc, 0)
+        self.kth[f] = d[:, self.kr]
+
+    def _run(self):
+        _idle_priority()
+        n = len(self.xy)
+        while not self._stop and self._done < n:
+            e = min(self._done + _BLOCK, n)
+            self._block(slice(self._done, e))
+            self._done = e
+
+    def start(self):
+        """Run the query in one background thread until :meth:`pause` (or the end)."""
+        import threading
+
+        if self._thread is None and self._done < len(self.xy):
+            self._stop = False
+            self._thread = threading.Thread(target=self._run, name="soid-knn", daemon=True)
+            self._thread.start()
+
+    def pause(self):
+        """Stop the background thread after its current block (and wait for it)."""
+        if self._thread is not None:
+            self._stop = True
+            self._thread.join()
+            self._thread = None
+
+    def result(self):
+        """``(off, u, kth)``, the blocks left done now on all cores (raw: ``off`` may be nan)."""
+        self.pause()
+        n = len(self.xy)
+        s0 = self._done
+        if s0 < n:
+            if self._tree is None:
+                self._block(slice(0, 0))  # the tree, once, before the threads share it
+
+            def block(f, _, __):  # points in blocks, on all cores: (b, k) neighbours stay small
+                self._block(slice(s0 + f.start, s0 + f.stop))
+
+            run_blocks(block, n - s0, _BLOCK)
+            self._done = n
+        self._tree = None  # done with it
+        return self.off, self.u, self.kth
 
 
 def rescaled(cx, scale, excluded, edge=None):

@@ -442,3 +442,36 @@ def test_csr_pattern_from_scipys_kernel_is_the_public_conversions():
             a, b = (ind[ptr[i]:ptr[i + 1]] for ind, ptr in (fast, plain))
             assert sorted(a.tolist()) == sorted(c[r == i].tolist())
             assert set(a.tolist()) == set(b.tolist())
+
+
+@pytest.mark.parametrize("kind", ["uniform", "gradient", "outliers", "lattice"])
+def test_neighbour_query_run_during_the_build_is_the_plain_query(kind, monkeypatch):
+    # mu="auto"'s k-NN query starts in a thread during the triangulation and
+    # stops when it is done; the rest is done on first use: the same
+    # correction, scale and automatic result as the query made at once,
+    # wherever the thread stopped (nothing, part, all of it).
+    import soid_geo.core.diagram as dg
+    from soid_geo import Diagram
+    from soid_geo.core.robust import NeighbourQuery, edge_correction
+
+    xy = _bridge_layers()[kind]
+    monkeypatch.setattr(dg, "OVERLAP_MIN_POINTS", 0)
+    monkeypatch.setattr(dg, "_workers", lambda: 2)
+    d = Diagram(xy)
+    assert isinstance(d._query, NeighbourQuery)
+    cx = d._full.cx
+    plain = edge_correction(cx)
+    for stop_at in (0, len(cx.xy) // 3 + 1, len(cx.xy)):
+        q = NeighbourQuery(cx.xy)
+        q._block(slice(0, stop_at))  # as if the thread had done these
+        q._done = stop_at
+        for got, want in zip(edge_correction(cx, query=q), plain):
+            assert np.array_equal(got, want)
+    r = d.reconstruct()
+    assert (d._query is None) == (r.scale == "knn")  # used (then dropped) on that scale only
+    monkeypatch.setattr(dg, "OVERLAP_MIN_POINTS", 1 << 62)
+    plain_d = Diagram(xy)
+    assert plain_d._query is None
+    want = plain_d.reconstruct()
+    assert (r.mu, r.mu_rule, r.n_parts) == (want.mu, want.mu_rule, want.n_parts)
+    assert r.geometry.wkb == want.geometry.wkb and np.array_equal(r.labels, want.labels)
