@@ -1206,7 +1206,7 @@ def patch_boundary(p, mu):
         "xy": p.xy[dst[B]], "src": p.src[dst[B]],
         "r": p.r[dst[B]], "probe": probe,
         "n_free": n_free, "n_nonman": n_nonman, "n_uncov": int(p.mult[unc].sum()),
-        "n_kept": int(np.count_nonzero(keep & p.owned[_owner_vertex(p)])),
+        "n_kept": int(np.count_nonzero(keep & _owned_faces(p))),
     }
 
 
@@ -1216,6 +1216,19 @@ def _owner_vertex(p):
         return np.zeros(0, np.int64)
     g = p.gid[p.tri]
     return p.tri[np.arange(len(p.tri)), np.argmin(g, axis=1)]
+
+
+def _owned_faces(p):
+    """Which faces this partition owns (a byte a face, kept on the patch once found).
+
+    The mu step's tasks (boundary, area buckets, areas in buckets) each asked
+    for it: three passes over the faces' ids for one answer.
+    """
+    got = getattr(p, "_owned", None)
+    if got is None or len(got) != len(p.tri):
+        got = p.owned[_owner_vertex(p)]
+        p._owned = got
+    return got
 
 
 def patch_uncovered_in(p, mu, holes):
@@ -1266,7 +1279,7 @@ def patch_part_counts(p, polys):
 
 def patch_kept_areas(p, mu):
     """Areas of the kept faces this partition owns at ``mu`` (each face counted once)."""
-    keep = np.flatnonzero((p.face_mu <= mu) & p.owned[_owner_vertex(p)])
+    keep = np.flatnonzero((p.face_mu <= mu) & _owned_faces(p))
     t = _rows(p.xy, _rows(p.tri, keep))
     e1, e2 = t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]
     return 0.5 * np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
@@ -1283,8 +1296,14 @@ def area_keys(a):
 
 
 def patch_area_buckets(p, mu):
-    """Buckets of this partition's kept faces' areas at ``mu``: keys, counts, sums."""
-    return area_buckets(patch_kept_areas(p, mu))
+    """Buckets of this partition's kept faces' areas at ``mu``: keys, counts, sums.
+
+    The areas stay on the patch for :func:`patch_areas_in` (the next pass of the
+    same mu), which lets them go.
+    """
+    a = patch_kept_areas(p, mu)
+    p._areas = (mu, a)
+    return area_buckets(a)
 
 
 def area_buckets(a):
@@ -1302,7 +1321,8 @@ def area_buckets(a):
 
 def patch_areas_in(p, mu, keys):
     """The kept faces' areas at ``mu`` of this partition in the buckets ``keys`` (sorted)."""
-    a = patch_kept_areas(p, mu)
+    got = vars(p).pop("_areas", None)
+    a = got[1] if got is not None and got[0] == mu else patch_kept_areas(p, mu)
     return a[_in_sorted(area_keys(a), keys)]
 
 
