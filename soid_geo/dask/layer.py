@@ -936,6 +936,10 @@ class _Run:
             with dask.annotate(priority=-1):
                 for j in range(self.n):
                     self._index(j)
+            client = _client()
+            if client is not None:
+                states, t0 = self._rounds_async(client, states, merge, laps, t0)
+                return self._patches_of(states, tag, laps, t0)
         rounds = 0
         for _ in range(MAX_ROUNDS):
             info = dict(zip(states, dask.compute(*[dask.delayed(_state_info)(s)
@@ -954,21 +958,94 @@ class _Run:
                 self.regions[k] = None
                 states[k] = self._local(k, merge)
             if asking:
-                self.log["repaired_partitions"] += len(asking)
-                # per round: partitions asking, and their disk / hull-edge / radius queries
-                q = [len(asking)] + [sum(len(i["queries"].get(t, {}).get(f, ()))
-                                         for i in asking.values())
-                                     for t, f in (("disk", "rad"), ("half", "a_gid"),
-                                                  ("nn", "gid"))]
-                got = self.log.setdefault("round_queries", [])
-                if len(got) < rounds:
-                    got.append([0, 0, 0, 0])
-                got[rounds - 1] = [a + b for a, b in zip(got[rounds - 1], q)]
+                self._count_round(rounds, list(asking.values()))
                 states = self._round(states, asking)
             states = dict(zip(states, dask.persist(*states.values())))
         else:  # pragma: no cover - each round adds points, so this is a guard
             raise RuntimeError("soid_geo.dask: the halo repairs did not settle; please report")
         self.log["rounds"] = max(self.log["rounds"], rounds)
+        return self._patches_of(states, tag, laps, t0)
+
+    def _rounds_async(self, client, states, merge, laps, t0):
+        """The rounds without a barrier: each partition's next round as soon as its last is in.
+
+        A partition's queries are answered from the other partitions' *points*
+        (their indexes), never their states, so it need not wait for the others'
+        rounds: the same queries, answers and repairs as round by round (the
+        answers per asker are what an answering task sends each asker), in an
+        order the cluster chooses.  Distributed only (futures as they complete).
+        """
+        from distributed import as_completed
+
+        self.log["rounds_without_barrier"] = True
+        owner = {}
+        rounds = dict.fromkeys(states, 0)
+        waiting = set(states)
+
+        def ask(k):
+            fut = client.compute(dask.delayed(_state_info)(states[k]))
+            owner[fut.key] = k
+            return fut
+
+        done = as_completed([ask(k) for k in states], with_results=True)
+        for fut, info in done:
+            k = owner.pop(fut.key)
+            if k in waiting:  # every partition's local phase is in: the rounds' share starts
+                waiting.discard(k)
+                if not waiting:
+                    now = time.perf_counter()
+                    laps["local"] += now - t0
+                    t0 = now
+            if not info["degenerate"] and not info["queries"]:
+                continue
+            rounds[k] += 1
+            if rounds[k] > MAX_ROUNDS:  # pragma: no cover - each round adds points
+                raise RuntimeError("soid_geo.dask: the halo repairs did not settle; please report")
+            if info["degenerate"]:  # too few or collinear points around: a wider region
+                self.log["grown"] += 1
+                self.h[k] = self.h[k] * 2 + 1
+                self.regions[k] = None
+                states[k] = dask.persist(self._local(k, merge))[0]
+            else:
+                self._count_round(rounds[k], [info])
+                states[k] = dask.persist(self._repair_one(states[k], k, info))[0]
+            done.add(ask(k))
+        now = time.perf_counter()
+        laps["rounds"] += now - t0
+        self.log["rounds"] = max([self.log["rounds"], *rounds.values()])
+        return states, now
+
+    def _count_round(self, r, infos):
+        """The per-round log: partitions asking, their disk / hull-edge / radius queries."""
+        self.log["repaired_partitions"] += len(infos)
+        q = [len(infos)] + [sum(len(i["queries"].get(t, {}).get(f, ())) for i in infos)
+                            for t, f in (("disk", "rad"), ("half", "a_gid"), ("nn", "gid"))]
+        got = self.log.setdefault("round_queries", [])
+        while len(got) < r:
+            got.append([0, 0, 0, 0])
+        got[r - 1] = [a + b for a, b in zip(got[r - 1], q)]
+
+    def _repair_one(self, state, k, info):
+        """Partition ``k``'s repair: its queries routed, answered, applied (one asker)."""
+        q = dict(info["queries"])
+        q["x_gid"] = info["x_gid"] if info["x_gid"] is not None else np.zeros(0, np.int64)
+        region = self._region(k)
+        got = []
+        for j in range(self.n):
+            if j == k or self.boxes[j] is None:
+                continue
+            sub = _route(q, self.boxes[j], self.grid)
+            if sub is not None:
+                ans = dask.delayed(answer_queries)(self._index(j), self.grid, {k: sub},
+                                                   {k: region})
+                got.append((j, dask.delayed(_get)(ans, k)))
+        self.log["answer_pairs"] = self.log.get("answer_pairs", 0) + len(got)
+        home_of = {j: j for j in range(self.n)}
+        return dask.delayed(_repair)(state, got, region, self.occ, self.hull, self.grid,
+                                     home_of)
+
+    def _patches_of(self, states, tag, laps, t0):
+        """The wave's proved patches (the states let go as soon as they are made)."""
         # the answering indexes (a kd-tree and cells per partition) are done with:
         # let the cluster free them before the patches are made, not after the last mu
         if self.spill is None:
@@ -1015,6 +1092,19 @@ class _Run:
     def report(self):
         """What the run did: rounds, repairs, halo sizes (for benchmarks and docs)."""
         return dict(self.log)
+
+
+def _client():
+    """The distributed client in use, or None (dask's local schedulers)."""
+    if dask.config.get("scheduler", None) in ("sync", "synchronous", "single-threaded",
+                                               "threads", "threading", "processes"):
+        return None
+    try:
+        import distributed
+
+        return distributed.get_client()
+    except (ImportError, ValueError):
+        return None
 
 
 def _wait(objs):

@@ -70,6 +70,32 @@ def test_tiny_halo_forces_repairs(client, settings):
         assert layer.LAST_REPORT["rounds"] >= 1
 
 
+def test_rounds_without_a_barrier_are_the_rounds_with_one(client, settings):
+    # on a distributed client each partition starts its next round as soon as its
+    # last is in; on dask's threaded scheduler every round waits for all: the same
+    # queries, answers, repairs and outline (tiny halo: several rounds, hundreds
+    # of points fetched)
+    import dask
+
+    settings.halo_factor, settings.cell_factor = 0.5, 0.5
+    rng = np.random.default_rng(4)
+    xy = np.vstack([rng.uniform(0, 60, (1500, 2)), rng.normal(90, 3, (400, 2))]) + 500.0
+    ddf = dask_geopandas.from_geopandas(
+        _shuffled(gpd.GeoDataFrame(geometry=gpd.points_from_xy(*xy.T))), npartitions=3)
+    keys = ("rounds", "round_queries", "added_points", "answer_pairs", "repaired_partitions",
+            "windows", "window_points", "suspect_faces", "nn_queries")
+    out = soid_geo.dask.outline(ddf, mu=1.0, npartitions=7)
+    got = {k: layer.LAST_REPORT[k] for k in keys}
+    assert layer.LAST_REPORT.get("rounds_without_barrier")
+    with dask.config.set(scheduler="threads"):
+        ref = soid_geo.dask.outline(ddf, mu=1.0, npartitions=7)
+    want = {k: layer.LAST_REPORT[k] for k in keys}
+    assert not layer.LAST_REPORT.get("rounds_without_barrier")
+    assert got == want
+    assert got["rounds"] >= 2 and got["added_points"] > 100
+    assert_same_outline(out, ref, exact=True)
+
+
 def test_empty_partitions(client, settings):
     # two clusters far apart: one empty input partition, and spatial divisions
     # with a Hilbert range between the clusters that holds no point
