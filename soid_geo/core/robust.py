@@ -389,9 +389,28 @@ def rescaled(cx, scale, excluded, edge=None):
     out.r = np.asarray(scale, dtype=float).copy()
     z = out._scaled_points()
     face_mu = np.empty(cx.m)
+    # Each edge's threshold once (not once per face: half the work), from
+    # its lower half-edge; its twin's, the edge run backwards, is the same
+    # number (the same operations on negated differences and swapped ends).
+    tw = cx.twin
+    h = np.flatnonzero((tw < 0) | (np.arange(3 * cx.m, dtype=tw.dtype) < tw))
+    eo, ed = cx.he_org[h], cx.dst_of(h)
+    edge_mu = np.empty(len(h))
 
-    def block(f, _, __):  # on all cores, as the complex's own thresholds
-        em = out._face_edge_mu(z, f)
+    def edges(f, _, __, eo=eo, ed=ed):  # on all cores, as the complex's own thresholds
+        edge_mu[f] = out._directed_mu(z, eo[f], ed[f])
+
+    run_blocks(edges, len(h), _BLOCK)
+    del eo, ed, edges
+    eid = np.empty(3 * cx.m, dtype=np.int64)  # half-edge -> its edge
+    eid[h] = np.arange(len(h))
+    th = tw[h]
+    has = th >= 0
+    eid[th[has]] = np.flatnonzero(has)
+    del h, th, has
+
+    def block(f, hs, __):
+        em = edge_mu[eid[hs]].reshape(-1, 3)
         # column by column: a reduction along a row of three is several times slower
         fm = np.maximum(np.maximum(em[:, 0], em[:, 1]), em[:, 2], out=face_mu[f])
         if excluded is not None:

@@ -475,3 +475,27 @@ def test_neighbour_query_run_during_the_build_is_the_plain_query(kind, monkeypat
     want = plain_d.reconstruct()
     assert (r.mu, r.mu_rule, r.n_parts) == (want.mu, want.mu_rule, want.n_parts)
     assert r.geometry.wkb == want.geometry.wkb and np.array_equal(r.labels, want.labels)
+
+
+@pytest.mark.parametrize("kind", sorted(_bridge_layers()))
+def test_rescaled_thresholds_from_each_edge_once_are_the_faces_own(kind):
+    # robust.rescaled computes each edge's threshold once (not per face):
+    # the same face thresholds as the faces' own edges, bit for bit, with
+    # and without the edge correction, outliers barred or not.
+    from soid_geo import Diagram
+    from soid_geo.core.robust import rescaled
+
+    d = Diagram(_bridge_layers()[kind])
+    view = d._robust_view()
+    cx = d._full.cx
+    scale, gross = d._scale
+    for edge, excluded in [(d._edge, gross if gross.any() else None), (None, None)]:
+        out = rescaled(cx, scale, excluded, edge)
+        em = out._face_edge_mu(out._scaled_points(), slice(0, cx.m))
+        want = np.maximum(np.maximum(em[:, 0], em[:, 1]), em[:, 2])
+        if excluded is not None:
+            want[excluded[cx.tri].any(axis=1)] = np.inf
+        assert np.array_equal(out.face_mu, want)
+        h = np.arange(3 * cx.m)
+        assert np.array_equal(out.edge_mu(h).reshape(-1, 3), em)
+    assert view.cx.face_mu is not None
