@@ -169,7 +169,14 @@ def _group_median(inv, values, n):
 
 
 def _edge_table(cx):
-    """Each Delaunay edge once ``(h, u, v)``: its lower half-edge (or its only one) and ends."""
+    """Each Delaunay edge once ``(h, u, v)``: its lower half-edge (or its only one) and ends.
+
+    :func:`~soid_geo.core.robust.rescaled` leaves it (and the edges'
+    thresholds) on the complex it makes: read from there when present.
+    """
+    made = cx.__dict__.get("_edge_table")
+    if made is not None:
+        return made[:3]
     h = np.flatnonzero((cx.twin > np.arange(3 * cx.m)) | (cx.twin < 0))
     return h, cx.he_org[h], cx.dst_of(h)
 
@@ -328,7 +335,8 @@ def bridge_faces(cx, mu, *, min_points=BRIDGE_MIN_POINTS, gap=BRIDGE_GAP,
     h, eu, ev = table
     apart = (lowest[eu] != lowest[ev]) | (lowest[eu] < 0)
     h, eu, ev = h[apart], eu[apart], ev[apart]
-    emu = cx.edge_mu(h)
+    made = cx.__dict__.get("_edge_table")
+    emu = made[3][apart] if made is not None else cx.edge_mu(h)  # the same numbers
     near = emu <= gap * mu
     eu, ev, emu = eu[near], ev[near], emu[near]
     closed = emu <= mu

@@ -1197,6 +1197,7 @@ class Diagram:
         key = (id(view), mu)
         if key not in cache:
             faces, n_cuts = bridge_faces(view.cx, mu)
+            view.cx.__dict__.pop("_edge_table", None)  # rescaled's, for the search: done
             if n_cuts:
                 view = _View(barred(view.cx, faces), view.vertex_input, view.input_vertex,
                              view.scale, view.excluded)

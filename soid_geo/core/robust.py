@@ -401,13 +401,16 @@ def rescaled(cx, scale, excluded, edge=None):
         edge_mu[f] = out._directed_mu(z, eo[f], ed[f])
 
     run_blocks(edges, len(h), _BLOCK)
-    del eo, ed, edges
+    del edges
+    # kept for the bridge search (core.bridges), which reads every edge's
+    # threshold next; it drops them (barring faces changes no edge's)
+    out.__dict__["_edge_table"] = (h, eo, ed, edge_mu)
     eid = np.empty(3 * cx.m, dtype=np.int64)  # half-edge -> its edge
     eid[h] = np.arange(len(h))
     th = tw[h]
     has = th >= 0
     eid[th[has]] = np.flatnonzero(has)
-    del h, th, has
+    del th, has
 
     def block(f, hs, __):
         em = edge_mu[eid[hs]].reshape(-1, 3)

@@ -498,4 +498,13 @@ def test_rescaled_thresholds_from_each_edge_once_are_the_faces_own(kind):
         assert np.array_equal(out.face_mu, want)
         h = np.arange(3 * cx.m)
         assert np.array_equal(out.edge_mu(h).reshape(-1, 3), em)
+        # the edge table it leaves for the bridge search: the plain one, the same thresholds
+        from soid_geo.core import bridges
+
+        eh, eu, ev, emu = out.__dict__["_edge_table"]
+        plain = (cx.twin > h) | (cx.twin < 0)
+        assert np.array_equal(eh, np.flatnonzero(plain))
+        assert np.array_equal(eu, cx.he_org[eh]) and np.array_equal(ev, cx.dst_of(eh))
+        assert np.array_equal(emu, out.edge_mu(eh))
+        assert all(a is b for a, b in zip(bridges._edge_table(out), (eh, eu, ev)))
     assert view.cx.face_mu is not None
