@@ -1297,14 +1297,15 @@ class Diagram:
             # Every face at a vertex is kept and in one part, or the vertex starts
             # a boundary half-edge in each fan of kept faces it has: so one face
             # per vertex, then the lowest part over its boundary half-edges.
-            fnew = np.empty(cx.m + 1, dtype=np.int32)  # [-1]: no face
-            np.append(new_id, -1).take(bd.face_part, out=fnew[:-1])
-            fnew[-1] = -1
-            fnew[fnew < 0] = big
-            lab = fnew[cx.vertex_face]
+            # part -> surviving id, big where none ([-1]: a face of no part);
+            # read at the faces wanted only, not mapped over every face
+            idmap = np.append(np.where(new_id >= 0, new_id, big), big).astype(np.int32)
+            vf = cx.vertex_face
+            lab = idmap[bd.face_part[np.maximum(vf, 0)]]
+            lab[vf < 0] = big  # a vertex on no face
             b_org = bd.boundary_org
             lab[b_org] = big
-            np.minimum.at(lab, b_org, fnew[bd.boundary_he // 3])
+            np.minimum.at(lab, b_org, idmap[bd.face_part[bd.boundary_he // 3]])
             in_dropped_part = np.zeros(cx.n, dtype=bool)
             in_dropped_part[cx.tri[kf[~ok]].ravel()] = True
             in_dropped_part &= lab == big
