@@ -32,8 +32,10 @@ Timed, each from its own start:
 to ``docs/img/bench_patterns.json``.
 
 ``--split`` times instead where ``mu="auto"``'s outline goes, one fresh
-process per pattern: the build (``Diagram(xy)``), the k-th-neighbour scale
-(``robust.edge_correction`` with its 12-neighbour query, ``robust_scale``,
+process per pattern: the build (``Diagram(xy)``, during whose triangulation
+an idle core starts the 12-neighbour query: ``query_in_build`` is the share it
+did), the k-th-neighbour scale (``robust.edge_correction`` with what is left
+of that query, ``robust_scale``,
 ``rescaled``), the choice of mu (``Diagram.auto`` without the scale), the
 bridge search (``bridges.bridge_faces``) and the rest (the outline at the
 chosen mu and its MultiPolygon), against the paper's outline at mu=1; with
@@ -80,6 +82,12 @@ def points(process: str, n: int) -> np.ndarray:
     return np.load(path)
 
 
+def _query_share(d) -> float | None:
+    """Share of mu='auto''s neighbour query the build's idle core did (None: not started)."""
+    q = getattr(d, "_query", None)
+    return None if q is None else q._done / max(len(q.xy), 1)
+
+
 def _case(process: str, n: int) -> dict:
     """All timings of one process, in this (fresh) process."""
     import scipy.spatial  # noqa: F401 - imports stay outside the timings (as in run.py)
@@ -89,13 +97,15 @@ def _case(process: str, n: int) -> dict:
     xy = points(process, n)
     out = {"process": process, "n": int(len(xy))}
     t0, c0 = time.perf_counter(), time.process_time()
-    r = soid_geo.Diagram(xy).reconstruct()
+    d = soid_geo.Diagram(xy)
+    out["query_in_build"] = _query_share(d)
+    r = d.reconstruct()
     r.geometry  # noqa: B018 - part of the work
     out["outline"] = time.perf_counter() - t0
     out["outline_cpu"] = time.process_time() - c0  # all threads: steadier on a shared machine
     out["auto_mu"], out["auto_rule"], out["auto_parts"] = float(r.mu), r.mu_rule, r.n_parts
     out["status"] = r.status
-    del r
+    del r, d
     t0 = time.perf_counter()
     d = soid_geo.Diagram(xy)
     r = d.reconstruct(1.0)
@@ -154,6 +164,7 @@ def _split(process: str, n: int) -> dict:
     t0 = time.perf_counter()
     d = soid_geo.Diagram(xy)
     t1 = time.perf_counter()
+    share = _query_share(d)
     d.reconstruct().geometry  # noqa: B018 - the work
     total = time.perf_counter() - t0
     del d
@@ -163,11 +174,12 @@ def _split(process: str, n: int) -> dict:
     choice = spent["auto"] - spent["scale"]  # the scale is made inside auto()
     return {"process": process, "n": int(len(xy)), "total": total, "mu1": mu1,
             "build": t1 - t0, "scale": spent["scale"], "choice": choice,
-            "bridges": spent["bridges"],
+            "bridges": spent["bridges"], "query_in_build": share,
             "rest": total - (t1 - t0) - spent["auto"] - spent["bridges"]}
 
 
-SPLIT = (("build", "build (Diagram(xy))"), ("scale", "k-th-neighbour scale (12-NN query)"),
+SPLIT = (("build", "build (Diagram(xy))"),
+         ("scale", "k-th-neighbour scale (the 12-NN query the build left)"),
          ("choice", "choice of mu"), ("bridges", "bridge search"),
          ("rest", "outline at the chosen mu"))
 
@@ -321,8 +333,10 @@ def main(argv=None):
         when = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
         title = f"mu='auto' at 1M points, stage by stage ({cmd}; {when}, load {load})"
         for r in rows:
+            q = r.get("query_in_build")
             print(f"{r['process']:10s} " + "  ".join(f"{k} {r[k]:.2f}" for k, _ in SPLIT)
-                  + f"  total {r['total']:.2f}  mu=1 {r['mu1']:.2f}")
+                  + f"  total {r['total']:.2f}  mu=1 {r['mu1']:.2f}"
+                  + ("" if q is None else f"  query done in the build {q:.0%}"))
         if args.docs:
             img = REPO / "docs" / "img"
             (img / "bench_auto_split.json").write_text(json.dumps(
