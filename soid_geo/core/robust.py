@@ -329,6 +329,8 @@ class NeighbourQuery:
             e = min(self._done + _BLOCK, n)
             self._block(slice(self._done, e))
             self._done = e
+        if self._done == n:
+            self._tree = None  # all done: not held for a numeric mu's sake
 
     def start(self):
         """Run the query in one background thread until :meth:`pause` (or the end)."""
