@@ -904,6 +904,10 @@ def _add_points(st, new, grid):
     return idx_new
 
 
+#: Points added since the base tree beyond which they get a kd-tree of their own.
+_EXTRA_TREE = 64
+
+
 def _nearest(st, pts, k):
     """The ``k`` local points nearest to each of ``pts``: ``(dist, index)``, (q, k) arrays.
 
@@ -921,7 +925,18 @@ def _nearest(st, pts, k):
     d = np.asarray(d, dtype=float).reshape(len(pts), kk)
     j = np.asarray(j, dtype=np.int64).reshape(len(pts), kk)
     extra = st.xy[nb:]
-    if len(extra):
+    if len(extra) > _EXTRA_TREE:
+        # many points added since: their k nearest from a tree of their own (a
+        # dense distance matrix over up to 2048 of them, sorted row by row, was
+        # 3 of 88 CPU s at 10M); the same distances, ties may pick other points
+        if getattr(st, "_extra_key", None) != (nb, len(st.xy)):
+            st._tree_extra, st._extra_key = cKDTree(extra), (nb, len(st.xy))
+        ke = min(k, len(extra))
+        de, je = st._tree_extra.query(pts, k=ke)
+        de = np.asarray(de, dtype=float).reshape(len(pts), ke)
+        je = np.asarray(je, dtype=np.int64).reshape(len(pts), ke) + nb
+        d, j = np.hstack([d, de]), np.hstack([j, je])
+    elif len(extra):
         de = distance(pts[:, None, 0] - extra[None, :, 0], pts[:, None, 1] - extra[None, :, 1])
         d = np.hstack([d, de])
         j = np.hstack([j, np.broadcast_to(np.arange(nb, len(st.xy)), de.shape)])
