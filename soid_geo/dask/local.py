@@ -627,73 +627,6 @@ class PointIndex:
         self.tree = cKDTree(self.xy) if len(frame) else None
 
 
-def _cell_groups(index):
-    """An index's points grouped by fine cell: order, group starts, each group's box.
-
-    The box is of the group's own coordinates (``[xmin, xmax, ymin, ymax]``), so
-    every point lies in its group's box whatever the cell arithmetic.  Made the
-    first time a hull-edge query reaches the index, then kept on it.
-    """
-    got = getattr(index, "_groups", None)
-    if got is None:
-        key = index.ix * (int(index.iy.max()) + 1 if len(index.iy) else 1) + index.iy
-        order = np.argsort(key, kind="stable")
-        ks = key[order]
-        start = np.flatnonzero(np.concatenate([[True], ks[1:] != ks[:-1]])) if len(ks) else (
-            np.zeros(0, np.int64))
-        x, y = index.xy[order, 0], index.xy[order, 1]
-        box = np.empty((len(start), 4))
-        if len(start):
-            box[:, 0] = np.minimum.reduceat(x, start)
-            box[:, 1] = np.maximum.reduceat(x, start)
-            box[:, 2] = np.minimum.reduceat(y, start)
-            box[:, 3] = np.maximum.reduceat(y, start)
-        # corners as (group, x or y, 2): x of [xmin, xmax], y of [ymin, ymax]
-        got = order, start, box.reshape(-1, 2, 2)
-        index._groups = got
-    return got
-
-
-def right_of(index, a, b):
-    """The points of ``index`` strictly right of the line ``a -> b`` (positions, sorted).
-
-    The points of the cells whose box has a corner right of (or, by rounding,
-    near) the line are tested, the rest skipped: the side test is linear, so a
-    point strictly right of the line has a corner of its box there.  (Each
-    hull-edge query scanned all of an answering partition's points: 3 of 7 s of
-    answering at 10M.)
-
-    Examples
-    --------
-    >>> import pandas as pd
-    >>> g = Grid(offset=(0.0, 0.0), origin=(0.0, 0.0), size=1.0, nx=4, ny=4)
-    >>> xy = np.array([[0.5, 0.5], [2.5, 0.5], [2.5, 3.5]])
-    >>> idx = PointIndex(pd.DataFrame({"gid": [0, 1, 2], "wx": xy[:, 0], "wy": xy[:, 1]}), g)
-    >>> right_of(idx, np.array([0.0, 0.0]), np.array([4.0, 4.0]))
-    array([1])
-    """
-    order, start, box = _cell_groups(index)
-    e = b - a
-    dy = box[:, None, 1, :] - a[1]  # (group, 1, 2): ymin, ymax
-    dx = box[:, 0, :, None] - a[0]  # (group, 2, 1): xmin, xmax
-    cr = e[0] * dy - e[1] * dx      # the four corners
-    mag = (np.abs(e[0]) * np.abs(dy) + np.abs(e[1]) * np.abs(dx)).max(axis=(1, 2))
-    near = np.flatnonzero((cr < 1e-9 * mag[:, None, None]).any(axis=(1, 2)))
-    if len(near) == 0:
-        return np.zeros(0, np.int64)
-    xy = index.xy
-    cand = _group_members(order, start, near)
-    return np.sort(cand[e[0] * (xy[cand, 1] - a[1]) - e[1] * (xy[cand, 0] - a[0]) < 0])
-
-
-def _group_members(order, start, groups):
-    """The points (index positions) of the cell groups ``groups``."""
-    end = np.append(start[1:], len(order))
-    count = end[groups] - start[groups]
-    first = np.repeat(start[groups], count)
-    return order[first + np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)]
-
-
 class _Outside:
     """Which points of an answering partition lie outside an asker's local set.
 
@@ -799,10 +732,11 @@ def answer_queries(index, grid, queries, regions):
                 found.append(cand[mine[cand]])
         if "half" in q:
             hq = q["half"]
+            px, py = xy[:, 0], xy[:, 1]
             for i in range(len(hq["a_gid"])):
                 a, b = hq["a"][i], hq["b"][i]
                 e = b - a
-                right = right_of(index, a, b)
+                right = np.flatnonzero(e[0] * (py - a[1]) - e[1] * (px - a[0]) < 0)
                 right = right[mine[right]]
                 if len(right) == 0:
                     continue

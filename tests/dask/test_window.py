@@ -50,28 +50,3 @@ def test_in_boxes_raster_path_is_taken_and_exact():
     assert _in_boxes(cx, cy, lo, hi, 64, 800) is None  # neither fits: the caller takes all
     assert not _in_boxes(cx, cy, (np.array([40]), np.array([0])),
                          (np.array([50]), np.array([5])), 64, 1000).any()
-
-
-def test_right_of_is_the_full_scan():
-    # the cell-box prefilter of hull-edge answers skips no point strictly right of
-    # the line: random layers, lattices with points exactly on the lines, edges
-    # through points and through empty space
-    import pandas as pd
-
-    from soid_geo.dask.local import Grid, PointIndex, right_of
-
-    rng = np.random.default_rng(0)
-    for t in range(120):
-        n = int(rng.integers(1, 3000))
-        xy = rng.normal(size=(n, 2)) * rng.uniform(1, 50) + rng.uniform(-100, 100, 2)
-        if t % 3 == 0:
-            xy = np.round(xy)
-        g = Grid(offset=(0.0, 0.0), origin=(-300.0, -300.0), size=float(rng.uniform(0.5, 8)),
-                 nx=10**6, ny=10**6)
-        idx = PointIndex(pd.DataFrame({"gid": np.arange(n), "wx": xy[:, 0], "wy": xy[:, 1]}), g)
-        for _ in range(15):
-            a = xy[rng.integers(n)] if rng.random() < 0.5 else rng.uniform(-100, 100, 2)
-            b = xy[rng.integers(n)] if rng.random() < 0.5 else rng.uniform(-100, 100, 2)
-            e = b - a
-            want = np.flatnonzero(e[0] * (xy[:, 1] - a[1]) - e[1] * (xy[:, 0] - a[0]) < 0)
-            np.testing.assert_array_equal(right_of(idx, a, b), want)
