@@ -353,7 +353,7 @@ STEPS = {
     "repairs (queries, answers, windows)": ("state_info", "PointIndex", "answer_queries",
                                             "repair"),
     "owned stars and thresholds (patches)": ("make_patch",),
-    "boundary at mu": ("patch_boundary", "patch_uncovered_in", "patch_critical",
+    "boundary at mu": ("patch_boundary", "patch_uncovered_in", "patch_critical", "patch_meta",
                        "patch_kept_areas", "patch_area_buckets", "patch_areas_in",
                        "n_owned_vertices"),
     "per-part count pass": ("patch_part_counts",),

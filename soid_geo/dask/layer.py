@@ -60,7 +60,6 @@ from .local import (
     patch_area_buckets,
     patch_areas_in,
     patch_boundary,
-    patch_critical,
     patch_part_counts,
     patch_uncovered_in,
     repair,
@@ -471,13 +470,13 @@ def _outline_layer(ddf, geometry, crs, mu, options, npartitions, progress, carto
         records[-1]["mu_rule"] = "given"
         if records[-1]["rings"].n_parts:
             if n_distinct is None:
-                n_distinct = sum(_each_meta("n_owned_vertices", _n_owned_vertices, full))
+                n_distinct = sum(m["n_owned_vertices"] for m in run.meta)
             records[-1]["status"], warns = _status(records[-1], full, n_points, n_distinct,
                                                    hull_area)
             if warns:  # the accessor's warning for a region that is there but not sound
                 log.warning("1 of 1 outline row(s) are not sound (see their status), first "
                             "the layer: %s", records[-1]["status"])
-    critical = _critical(full)
+    critical = _critical(run.meta)
     clock("seconds_mu")
     out = _frame(records, mus, critical, n_points, n_skipped, crs, working, options)
     if ranges is not None:
@@ -755,11 +754,9 @@ def _each(fn, objs, *args):
     return dask.compute(*[_on(fn, p, *args) for p in objs])
 
 
-def _each_meta(name, fn, objs):
-    """:func:`_each`, or (stored patches) the value each reference already carries."""
-    if objs and all(isinstance(p, store.Stored) and name in p.meta for p in objs):
-        return [p.meta[name] for p in objs]
-    return _each(fn, objs)
+def _patch_meta(p):
+    """What a stored patch's reference carries (``PATCH_META``), for one in memory."""
+    return {m: getattr(p, m) for m in PATCH_META}
 
 
 def _attr(obj, name):
@@ -908,14 +905,20 @@ class _Run:
                 trim_workers()
         # the answering indexes are done with: freed before the first mu
         self.index = [None] * self.n
-        stats = dask.compute(*[dask.delayed(_attr)(p, "stats") for p in patches])
+        # what the client reads of every patch, mu or not (counts, the critical mu):
+        # one round trip here, not one per question later (a stored patch's
+        # reference carries it already)
+        if self.spill is None:
+            self.meta = list(dask.compute(*[dask.delayed(_patch_meta)(p) for p in patches]))
+        else:
+            self.meta = [dict(p.meta) for p in patches]
+        stats = [m["stats"] for m in self.meta]
         for key, name in (("n_halo", "halo_points"), ("n_added", "added_points"),
                           ("suspect_faces", "suspect_faces"), ("bad_hull", "bad_hull"),
                           ("nn_queries", "nn_queries"), ("windows", "windows"),
                           ("window_points", "window_points")):
             self.log[name] = sum(st.get(key, 0) for st in stats)
-        self.log["owned_points"] = sum(p_n for p_n in dask.compute(
-            *[dask.delayed(_attr)(p, "n_owned_points") for p in patches]))
+        self.log["owned_points"] = sum(m["n_owned_points"] for m in self.meta)
         self.log["seconds_local"] = round(laps["local"], 3)
         self.log["seconds_rounds"] = round(laps["local"] + laps["rounds"], 3)
         self.log["seconds_patches"] = round(time.perf_counter() - t0, 3)
@@ -1129,10 +1132,6 @@ def _max_abs(frame, grid, exclude):
     return float(np.abs(xy).max()) if len(xy) else 0.0
 
 
-def _n_owned_vertices(p):
-    return p.n_owned_vertices
-
-
 def _repair(st, got, region, occ, hull, grid, home_of):
     return repair(st, got, region, occ, hull, grid, home_of)
 
@@ -1203,9 +1202,8 @@ def _snap_pairs(own, halos, k, grid, snap):
     return g[home[low] == k]
 
 
-def _critical(patches):
-    got = _each_meta("critical", patch_critical, patches)
-    vals = [g for g in got if np.isfinite(g)]
+def _critical(metas):
+    vals = [m["critical"] for m in metas if np.isfinite(m["critical"])]
     return float(max(vals)) if vals else float("nan")
 
 
