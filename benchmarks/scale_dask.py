@@ -421,7 +421,19 @@ def _row(out, wall, rep, cpu, stream, peak, workers, kind):
             "n_parts": int(out.n_parts.iloc[0]), "n_holes": int(out.n_holes.iloc[0]),
             "area_m2": float(out.area_m2.iloc[0]), "report": rep, "worker_cpu": cpu,
             "worker_peak_mb": sorted(round(v / 1e6) for v in peak.values()),
-            "stream": _stream_summary(stream), "when": time.strftime("%Y-%m-%d %H:%M")}
+            "stream": _stream_summary(stream), "when": time.strftime("%Y-%m-%d %H:%M"),
+            "commit": _commit()}
+
+
+def _commit():
+    """The soid_geo commit measured (short hash; None outside a git checkout)."""
+    import subprocess
+
+    try:
+        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
+                              text=True, cwd=Path(__file__).parent, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return None
 
 
 def ratio(n, data, workers, repeat, memory):
@@ -662,6 +674,33 @@ def markdown(data, target):
         rep = r["report"]
         out.append(f"| {r['n']:,} | {r['workers']} | {'yes' if r.get('spill') else 'no'} | "
                    + " | ".join(f"{rep.get(p, 0):.1f}" for p in phases) + " |")
+    curves = {}
+    for r in lines:
+        # (curve rows before 23:28 on 2026-12-17 were taken before session 5's
+        # changes to the rounds and repairs: left out)
+        if r.get("kind") == "curve" and r["when"] >= "2026-12-17 23:28":
+            curves[(r["n"], r["report"].get("partitions"))] = r
+    if curves:
+        out += ["", "Partitions against time (`python benchmarks/scale_dask.py curve --n N "
+                "--partitions ...`: one cluster of 2 single-threaded workers, the accessor "
+                "timed alongside, best of `repeat` runs each, the same region in every row; "
+                "the load rose during some curves, so later rows ran on a busier machine):", "",
+                "| points | partitions | points / partition | dask (s) | accessor (s) | ratio | "
+                "worker CPU (s) | worker peak (MB) | halo | repairs (rounds / points) | "
+                "repeat | load | when |",
+                "| ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | "
+                "--- | --- |"]
+        for (n, k), r in sorted(curves.items()):
+            rep = r["report"]
+            halo = rep.get("halo_points", 0) / max(rep.get("owned_points", n), 1)
+            cpu = " + ".join(f"{c:.1f}" for c in r.get("worker_cpu", []))
+            peak = " / ".join(str(p) for p in r.get("worker_peak_mb", []))
+            same = "" if r["symdiff_rel"] <= 1e-9 else f" (region differs: {r['symdiff_rel']:.1e})"
+            out.append(f"| {n:,} | {k} | {n // max(k, 1):,} | {r['seconds']:.2f}{same} | "
+                       f"{r['single_machine_seconds']:.2f} | {r['ratio']:.2f} | {cpu} | {peak} | "
+                       f"{100 * halo:.1f}% | {rep.get('rounds', 0)} / "
+                       f"{rep.get('added_points', 0):,} | {r.get('repeat', 1)} | "
+                       f"{', '.join(str(x) for x in r['load_before'])} | {r['when'][11:]} |")
     cpus = {}
     for r in lines:
         if r.get("kind") == "cpu":
