@@ -624,7 +624,10 @@ class PointIndex:
         self.xy = grid.xy(frame) if len(frame) else np.zeros((0, 2))
         self.gid = frame["gid"].to_numpy(dtype=np.int64)
         self.ix, self.iy = grid.cells(self.xy) if len(frame) else (np.zeros(0, np.int64),) * 2
-        self.tree = cKDTree(self.xy) if len(frame) else None
+        # (an unbalanced tree of full nodes: half the build time of scipy's
+        # default, queries a few % slower, the same nearest points up to ties)
+        self.tree = cKDTree(self.xy, balanced_tree=False, compact_nodes=False) if len(
+            frame) else None
 
 
 class _Outside:
@@ -917,7 +920,8 @@ def _nearest(st, pts, k):
     from scipy.spatial import cKDTree
 
     if getattr(st, "_tree_base", None) is None or len(st.xy) - st._n_base > 2048:
-        st._tree_base = cKDTree(st.xy)  # (again, once many points were added)
+        # (again, once many points were added; unbalanced, as PointIndex's)
+        st._tree_base = cKDTree(st.xy, balanced_tree=False, compact_nodes=False)
         st._n_base = len(st.xy)
     nb = st._n_base
     kk = min(k, nb)
