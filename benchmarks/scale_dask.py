@@ -6,6 +6,7 @@ Usage::
     python benchmarks/scale_dask.py ratio --n 2e6 1e7 --data /tmp/soid_scale --repeat 2
     python benchmarks/scale_dask.py cpu   --n 2e6 --data /tmp/soid_scale   # CPU s, one process
     python benchmarks/scale_dask.py curve --n 2e6 --partitions 2 4 9 0   # partitions vs time
+    python benchmarks/scale_dask.py plot  --plot docs/img/dask_partition_curve.png
     python benchmarks/scale_dask.py tiles --n 1e8 --data /tmp/soid_scale   # out of core
     python benchmarks/scale_dask.py seamless --n 1e8 --data /tmp/soid_scale  # no seams
     python benchmarks/scale_dask.py run   --n 1e8 --data /tmp/soid_scale --workers 2 \
@@ -779,10 +780,46 @@ def markdown(data, target):
     print(f"wrote {SECTION!r} in {path}")
 
 
+def plot(data, out):
+    """The partition curve as a figure: wall and workers' CPU against points a partition."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = [json.loads(x) for x in open(Path(data) / "results.jsonl") if x.strip()]
+    curves = {}
+    for r in rows:  # as markdown: the rows of session 5's code on
+        if r.get("kind") == "curve" and r["when"] >= "2026-12-17 23:28":
+            curves.setdefault(r["n"], {})[r["report"]["partitions"]] = r
+    fig, axes = plt.subplots(1, len(curves), figsize=(5.2 * len(curves), 3.8), squeeze=False)
+    for ax, (n, by) in zip(axes[0], sorted(curves.items())):
+        ks = sorted(by)
+        per = [n / k for k in ks]
+        ax.plot(per, [by[k]["seconds"] for k in ks], "o-", label="dask, 2 workers (wall)")
+        ax.plot(per, [sum(by[k]["worker_cpu"]) / 2 for k in ks], "s--",
+                label="dask, CPU per worker")
+        acc = min(by[k]["single_machine_seconds"] for k in ks)
+        ax.axhline(acc, color="k", lw=1, label=f"accessor, one process ({acc:.1f} s)")
+        ax.axhline(1.05 * acc, color="k", lw=1, ls=":", label="1.05 x accessor")
+        for k in ks:
+            ax.annotate(str(k), (n / k, by[k]["seconds"]), textcoords="offset points",
+                        xytext=(0, 6), ha="center", fontsize=8)
+        ax.set_xscale("log")
+        ax.set_xlabel("points per partition (labels: partitions)")
+        ax.set_ylabel("seconds")
+        ax.set_ylim(0, None)
+        ax.set_title(f"{n:,} points")
+        ax.legend(fontsize=7, loc="lower left")
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+    print(f"wrote {out}")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("what", choices=["make", "tiles", "seamless", "ratio", "cpu", "run",
-                                     "curve", "markdown"])
+                                     "curve", "markdown", "plot"])
     ap.add_argument("--n", type=float, nargs="+", default=[2e6])
     ap.add_argument("--data", default=os.path.join(os.environ.get("TMPDIR", "/tmp"),
                                                    "soid_scale"))
@@ -795,6 +832,8 @@ def main(argv=None):
                     help="run: the seamless_<n> dataset (periodic tiles, no seams)")
     ap.add_argument("--markdown", default=None, help="file whose section to rewrite")
     ap.add_argument("--spill", default=None, help="run: out of core, spill_dir= of the run")
+    ap.add_argument("--plot", default="docs/img/dask_partition_curve.png",
+                    help="plot: the figure to write")
     ap.add_argument("--partitions", type=int, nargs="+", default=[0],
                     help="curve: the npartitions= to try (0: the default rule)")
     a = ap.parse_args(argv)
@@ -821,7 +860,9 @@ def main(argv=None):
         for n in a.n:
             layer = "seamless" if a.seamless else "mtiles" if a.tiled else "points"
             run(int(n), a.data, a.workers, a.memory, a.progress, layer, a.spill)
-    if a.markdown and a.what in ("ratio", "run", "markdown"):
+    elif a.what == "plot":
+        plot(a.data, a.plot)
+    if a.markdown and a.what in ("ratio", "run", "curve", "markdown"):
         markdown(a.data, a.markdown)
 
 
