@@ -921,11 +921,11 @@ class Diagram:
                 self._query = None  # its arrays now belong to the scale
             if self._scale is None:
                 self._scale = robust_scale(full.cx, knn=knn, edges=edges)
-            del edges
             scale, gross = self._scale
             if not exclude or not gross.any():
                 gross = None
-            cx = rescaled(full.cx, scale, gross, self._edge)
+            cx = rescaled(full.cx, scale, gross, self._edge, edges=edges)
+            del edges
             iv = full.input_vertex
             if gross is not None:
                 iv = iv.copy()

@@ -366,7 +366,7 @@ class NeighbourQuery:
         return self.off, self.u, self.kth
 
 
-def rescaled(cx, scale, excluded, edge=None):
+def rescaled(cx, scale, excluded, edge=None, edges=None):
     """A shallow copy of complex ``cx`` whose thresholds use ``scale`` instead of r.
 
     Faces with an ``excluded`` corner never enter (threshold inf).  With
@@ -377,7 +377,7 @@ def rescaled(cx, scale, excluded, edge=None):
     parts' inside scale.  ``r`` stays ``scale`` (holes close below 8 s^2, as
     before).  The triangulation, adjacency and caches are shared.  Its
     ``cover_mu`` is computed on first use: ``mu="auto"`` needs only the
-    faces' thresholds.
+    faces' thresholds.  ``edges``: :func:`_undirected` ``(cx)``, if already made.
     """
     out = copy.copy(cx)
     out.__class__ = _Rescaled
@@ -396,7 +396,7 @@ def rescaled(cx, scale, excluded, edge=None):
     # number (the same operations on negated differences and swapped ends).
     tw = cx.twin
     h = np.flatnonzero((tw < 0) | (np.arange(3 * cx.m, dtype=tw.dtype) < tw))
-    eo, ed = cx.he_org[h], cx.dst_of(h)
+    eo, ed = (cx.he_org[h], cx.dst_of(h)) if edges is None else edges  # _undirected's order
     edge_mu = np.empty(len(h))
 
     def edges(f, _, __, eo=eo, ed=ed):  # on all cores, as the complex's own thresholds

@@ -489,8 +489,11 @@ def test_rescaled_thresholds_from_each_edge_once_are_the_faces_own(kind):
     view = d._robust_view()
     cx = d._full.cx
     scale, gross = d._scale
-    for edge, excluded in [(d._edge, gross if gross.any() else None), (None, None)]:
-        out = rescaled(cx, scale, excluded, edge)
+    from soid_geo.core.robust import _undirected
+
+    for edge, excluded, edges in [(d._edge, gross if gross.any() else None, None),
+                                  (None, None, None), (d._edge, None, _undirected(cx))]:
+        out = rescaled(cx, scale, excluded, edge, edges=edges)
         em = out._face_edge_mu(out._scaled_points(), slice(0, cx.m))
         want = np.maximum(np.maximum(em[:, 0], em[:, 1]), em[:, 2])
         if excluded is not None:
