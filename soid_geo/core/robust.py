@@ -254,11 +254,14 @@ def edge_correction(cx, k=AUTO_EDGE_K, knn=AUTO_K, edges=None, query=None):
 def _idle_priority():
     """Lower the calling thread to the lowest priority (Linux: threads have their own nice)."""
     import os
+    import sys
     import threading
 
+    if not sys.platform.startswith("linux"):  # elsewhere a thread id is no process id
+        return
     try:
         os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), 19)
-    except (AttributeError, OSError):  # not Linux, or not allowed: run as is
+    except (AttributeError, OSError):  # not allowed: run as is
         pass
 
 
