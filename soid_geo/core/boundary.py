@@ -194,8 +194,12 @@ def _symmetric_components(indices, indptr, m, *, kernel=_SYMMETRIC_KERNEL):
     if kernel is not None and indices.dtype == np.int32 and indptr.dtype == np.int32:
         labels = np.empty(m, dtype=np.int32)
         return int(kernel(indices, indptr, indices, indptr, labels)), labels
-    ones = np.broadcast_to(np.float64(1.0), indices.shape)  # no full-size allocation
-    graph = csr_matrix((ones, indices, indptr), shape=(m, m))
+    graph = csr_matrix((np.ones(len(indices), dtype=np.int8), indices, indptr),
+                       shape=(m, m), copy=True)
+    # Repeated entries (join_labels' pairs, a cycle of two) are merged first:
+    # scipy 1.10's strong-components pass (Debian's, under QGIS) never
+    # returns on a graph with them.  A copy: the caller's arrays stay as given.
+    graph.sum_duplicates()
     # Symmetric: its strong components are the components.
     return connected_components(graph, directed=True, connection="strong")
 

@@ -1,0 +1,70 @@
+"""The core on the numpy and scipy QGIS runs with (Debian's: numpy 1.24, scipy 1.10).
+
+This suite runs under Debian's python3, so the core's public-API fallbacks
+(taken where scipy's private kernels are absent, as in scipy 1.10) run here.
+Each case runs in a child process with a time limit: scipy 1.10's
+strong-components pass never returned on a graph with repeated entries, and
+a hang must fail the test, not the whole run.
+"""
+
+import os
+import subprocess
+import sys
+
+REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+JOIN = r"""
+import numpy as np
+from soid_geo.core import boundary
+
+rng = np.random.default_rng(1)
+a = rng.integers(0, 60, 300)
+b = rng.integers(0, 60, 300)
+a, b = np.concatenate([a, a, b]), np.concatenate([b, b, a])  # every pair repeated
+got = boundary.join_labels(200, a, b)
+parent = list(range(200))  # the reference: union-find, each component's smallest label
+def find(i):
+    while parent[i] != i:
+        i = parent[i]
+    return i
+for x, y in zip(a.tolist(), b.tolist()):
+    rx, ry = find(x), find(y)
+    parent[max(rx, ry)] = min(rx, ry)
+want = [find(i) for i in range(200)]
+assert got.tolist() == want, (got.tolist(), want)
+# the public fallback itself, repeated entries and the caller's arrays kept
+ind = np.array([1, 1, 0, 0, 3], dtype=np.int32)
+ptr = np.array([0, 2, 4, 4, 5, 5], dtype=np.int32)
+before = ind.copy(), ptr.copy()
+n, lab = boundary._symmetric_components(ind, ptr, 5, kernel=None)
+assert n == 4 and lab[0] == lab[1] and len(set(lab.tolist())) == 4, (n, lab)
+assert ind.tolist() == before[0].tolist() and ptr.tolist() == before[1].tolist()
+print("kernel", boundary._SYMMETRIC_KERNEL is not None)
+"""
+
+
+def _run(code):
+    env = dict(os.environ, PYTHONPATH=REPO)
+    return subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                          text=True, timeout=60)
+
+
+def test_join_labels_with_repeated_pairs_returns_and_is_right():
+    r = _run(JOIN)
+    assert r.returncode == 0, r.stderr
+
+
+def test_auto_with_a_bridge_search_returns_on_debian_scipy():
+    # mu='auto' on two strips (the bridge search's levels join labels with repeats)
+    code = r"""
+import numpy as np
+from soid_geo.core import Diagram
+rng = np.random.default_rng(0)
+s = np.sqrt(2 * 40 * 10 / 1600)
+a = rng.uniform([0, 0], [40, 10], (800, 2))
+b = rng.uniform([0, 10 + 4 * s], [40, 20 + 4 * s], (800, 2))
+r = Diagram(np.concatenate([a, b])).reconstruct("auto")
+assert r.n_parts == 2, r.n_parts
+"""
+    r = _run(code)
+    assert r.returncode == 0, r.stderr
