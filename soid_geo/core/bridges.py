@@ -177,7 +177,7 @@ def _edge_table(cx):
     made = cx.__dict__.get("_edge_table")
     if made is not None:
         return made[:3]
-    h = np.flatnonzero((cx.twin > np.arange(3 * cx.m)) | (cx.twin < 0))
+    h = cx.edge_half_edges()
     return h, cx.he_org[h], cx.dst_of(h)
 
 

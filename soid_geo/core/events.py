@@ -159,9 +159,8 @@ class TopologyEvents:
         self.n_points = diagram.n_points
         m = cx.m
         fmu = cx.face_mu
-        h = np.arange(3 * m)
         tw = cx.twin
-        und = np.flatnonzero((tw < 0) | (h < tw))
+        und = cx.edge_half_edges()
         inner = und[tw[und] >= 0]
         left = fmu[und // 3]
         right = np.where(tw[und] >= 0, fmu[np.maximum(tw[und], 0) // 3], np.inf)

@@ -398,15 +398,14 @@ def rescaled(cx, scale, excluded, edge=None, edges=None):
     # its lower half-edge; its twin's, the edge run backwards, is the same
     # number (the same operations on negated differences and swapped ends).
     tw = cx.twin
-    h = np.flatnonzero((tw < 0) | (np.arange(3 * cx.m, dtype=tw.dtype) < tw))
+    h = cx.edge_half_edges()
     eo, ed = (cx.he_org[h], cx.dst_of(h)) if edges is None else edges  # _undirected's order
     edge_mu = np.empty(len(h))
 
-    def edges(f, _, __, eo=eo, ed=ed):  # on all cores, as the complex's own thresholds
+    def thresholds(f, _, __):  # on all cores, as the complex's own thresholds
         edge_mu[f] = out._directed_mu(z, eo[f], ed[f])
 
-    run_blocks(edges, len(h), _BLOCK)
-    del edges
+    run_blocks(thresholds, len(h), _BLOCK)
     # kept for the bridge search (core.bridges), which reads every edge's
     # threshold next; it drops them (barring faces changes no edge's)
     out.__dict__["_edge_table"] = (h, eo, ed, edge_mu)
