@@ -163,3 +163,13 @@ def test_resolvable_runs_are_those_whose_narrowest_gap_is_a_spacing_or_more():
     got = resolvable(df)
     assert not got[0] and got[1]
     assert got[2] == (gap_over_spacing("bench", int(n_edge / 4)) >= RESOLVABLE)
+
+
+def test_uniform_points_leave_corridors_about_one_spacing_wide():
+    # the reading behind parts.RESOLVABLE (docs/method.md): by chance alone an
+    # empty corridor near 1.1 spacings wide crosses a square of uniform points,
+    # never one of 2 spacings, always one of half a spacing
+    from benchmarks.quality.corridors import crossing_width
+
+    widths = [crossing_width(side=40, seed=s, step=0.2) for s in range(3)]
+    assert all(0.8 < w < 1.5 for w in widths), widths

@@ -462,7 +462,10 @@ def write(args, argv):
                  "ceiling of a perfect choice of mu, per run (an oracle no user has). Over all "
                  f"runs it is {ceil:.1%}. Where a gap is narrower than the spacing, the points "
                  "across it are as close as the points within a part, and the parts are bridged "
-                 "at every mu that keeps each part whole (`benchmarks/quality/parts.py`).\n")
+                 "at every mu that keeps each part whole (`benchmarks/quality/parts.py`); "
+                 "uniform random points leave winding empty corridors about 1.1 spacings wide "
+                 "across any part by chance alone, so a narrower river or strait is one of "
+                 "them to the points (`benchmarks/quality/corridors.py`).\n")
         from .parts import RESOLVABLE, by_size
 
         L.append("Per size (the gaps widen against the spacing as n grows; *resolvable*: runs "
