@@ -449,6 +449,7 @@ def _outline_layer(ddf, geometry, crs, mu, options, npartitions, progress, carto
     clock("seconds_spatial")
 
     run = _Run(parts, summaries, grid, h, hull, rounding, spill)
+    run.first_mu = float(mus[0])  # its boundary is asked of each patch as soon as it is made
     merge = run.snap_merge(float(options["snap"])) if float(options["snap"]) > 0 else None
     if merge is not None:  # the core's unit is taken over the points kept
         run.renorm(merge[0])
@@ -465,8 +466,9 @@ def _outline_layer(ddf, geometry, crs, mu, options, npartitions, progress, carto
     min_hole = float(options["min_hole"] or 0.0)
     min_part = float(options["min_part"] or 0.0)
     for mu_in in mus:
+        early = run.early_boundary if float(mu_in) == run.first_mu else None
         records.append(_at_mu(full, float(mu_in), min_hole, min_part, n_points,
-                              explode=bool(options["explode"])))
+                              explode=bool(options["explode"]), early=early))
         records[-1]["mu_rule"] = "given"
         if records[-1]["rings"].n_parts:
             if n_distinct is None:
@@ -797,6 +799,9 @@ class _Run:
         self.regions = [None] * self.n
         self.index = [None] * self.n
         self.log = {"partitions": self.n, "rounds": 0, "repaired_partitions": 0, "grown": 0}
+        self.first_mu = None
+        # futures of what the client reads of each patch, asked as each is made (in memory)
+        self.early_meta, self.early_boundary = {}, {}
         self._asked = set()  # the partitions that answered in the current wave
 
     def on(self, fn, j, *args):
@@ -908,7 +913,12 @@ class _Run:
         # what the client reads of every patch, mu or not (counts, the critical mu):
         # one round trip here, not one per question later (a stored patch's
         # reference carries it already)
-        if self.spill is None:
+        if self.spill is None and len(self.early_meta) == len(patches):
+            from distributed import wait
+
+            wait(list(self.early_meta.values()))
+            self.meta = [self.early_meta[k].result() for k in range(len(patches))]
+        elif self.spill is None:
             self.meta = list(dask.compute(*[dask.delayed(_patch_meta)(p) for p in patches]))
         else:
             self.meta = [dict(p.meta) for p in patches]
@@ -941,8 +951,8 @@ class _Run:
                     self._index(j)
             client = _client()
             if client is not None:
-                states, t0 = self._rounds_async(client, states, merge, laps, t0)
-                return self._patches_of(states, tag, laps, t0)
+                made, t0 = self._rounds_async(client, states, merge, laps, t0)
+                return self._patches_of(made, tag, laps, t0, ready=True)
         rounds = 0
         for _ in range(MAX_ROUNDS):
             info = dict(zip(states, dask.compute(*[dask.delayed(_state_info)(s)
@@ -977,6 +987,10 @@ class _Run:
         rounds: the same queries, answers and repairs as round by round (the
         answers per asker are what an answering task sends each asker), in an
         order the cluster chooses.  Distributed only (futures as they complete).
+        A resolved partition's patch is made at once, below the rounds' tasks in
+        priority: it fills the workers' waits for the last rounds (at 2M a
+        worker with 5 of 8 patches left to make ran 0.6 s after the other was done).
+        Returns the persisted patches (in the order of ``states``).
         """
         from distributed import as_completed
 
@@ -990,6 +1004,7 @@ class _Run:
             owner[fut.key] = k
             return fut
 
+        made = {}
         done = as_completed([ask(k) for k in states], with_results=True)
         for fut, info in done:
             k = owner.pop(fut.key)
@@ -1000,6 +1015,14 @@ class _Run:
                     laps["local"] += now - t0
                     t0 = now
             if not info["degenerate"] and not info["queries"]:
+                with dask.annotate(priority=-2):
+                    made[k] = dask.persist(dask.delayed(make_patch)(states[k]))[0]
+                    # what the client reads of every patch, and its first mu's boundary
+                    self.early_meta[k] = client.compute(dask.delayed(_patch_meta)(made[k]))
+                    if self.first_mu is not None:
+                        self.early_boundary[k] = client.compute(
+                            _on(patch_boundary, made[k], self.first_mu))
+                states[k] = None  # the state goes once its patch is made
                 continue
             rounds[k] += 1
             if rounds[k] > MAX_ROUNDS:  # pragma: no cover - each round adds points
@@ -1016,7 +1039,7 @@ class _Run:
         now = time.perf_counter()
         laps["rounds"] += now - t0
         self.log["rounds"] = max([self.log["rounds"], *rounds.values()])
-        return states, now
+        return {k: made[k] for k in states}, now
 
     def _count_round(self, r, infos):
         """The per-round log: partitions asking, their disk / hull-edge / radius queries."""
@@ -1047,11 +1070,17 @@ class _Run:
         return dask.delayed(_repair)(state, got, region, self.occ, self.hull, self.grid,
                                      home_of)
 
-    def _patches_of(self, states, tag, laps, t0):
-        """The wave's proved patches (the states let go as soon as they are made)."""
+    def _patches_of(self, states, tag, laps, t0, ready=False):
+        """The wave's proved patches (the states let go as soon as they are made).
+
+        ``ready``: ``states`` are the patches already (persisted as the rounds ended).
+        """
         # the answering indexes (a kd-tree and cells per partition) are done with:
         # let the cluster free them before the patches are made, not after the last mu
-        if self.spill is None:
+        if ready:
+            self.index = [None] * self.n
+            made = list(states.values())
+        elif self.spill is None:
             self.index = [None] * self.n
             made = [dask.delayed(make_patch)(s) for s in states.values()]
         else:
@@ -1207,8 +1236,11 @@ def _critical(metas):
     return float(max(vals)) if vals else float("nan")
 
 
-def _at_mu(patches, mu, min_hole, min_part, n_points, explode=False):
-    recs = _each(patch_boundary, patches, mu)
+def _at_mu(patches, mu, min_hole, min_part, n_points, explode=False, early=None):
+    if early and len(early) == len(patches):  # asked as the patches were made
+        recs = [early[k].result() for k in range(len(patches))]
+    else:
+        recs = _each(patch_boundary, patches, mu)
     rings = assemble(recs, min_hole, min_part)
     n_uncov = sum(r["n_uncov"] for r in recs)
     if rings.closed_holes and n_uncov:
