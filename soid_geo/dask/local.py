@@ -205,23 +205,27 @@ def select_halo(frame, region, grid, home):
 
 
 def _circumcircles(xy, tri):
-    p = _rows(xy, tri)  # (m, 3, 2)
-    a, b, c = p[:, 0], p[:, 1], p[:, 2]
-    bx, by = b[:, 0] - a[:, 0], b[:, 1] - a[:, 1]
-    cx, cy = c[:, 0] - a[:, 0], c[:, 1] - a[:, 1]
+    # by coordinate column (contiguous gathers; a reduction along a length-2
+    # axis, np.hypot and strided views were half of the time)
+    x, y = np.ascontiguousarray(xy[:, 0]), np.ascontiguousarray(xy[:, 1])
+    t0, t1, t2 = (np.ascontiguousarray(tri[:, j]) for j in range(3))
+    ax, ay = x.take(t0), y.take(t0)
+    bx, by = x.take(t1) - ax, y.take(t1) - ay
+    cx, cy = x.take(t2) - ax, y.take(t2) - ay
     d = 2.0 * (bx * cy - by * cx)
     b2, c2 = bx * bx + by * by, cx * cx + cy * cy
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         ux = (cy * b2 - by * c2) / d
         uy = (bx * c2 - cx * b2) / d
-    rad = np.hypot(ux, uy)
-    longest = np.sqrt(np.maximum(np.maximum(b2, c2), (bx - cx) ** 2 + (by - cy) ** 2))
+        rad = np.sqrt(ux * ux + uy * uy)
+    ex, ey = bx - cx, by - cy
+    longest = np.sqrt(np.maximum(np.maximum(b2, c2), ex * ex + ey * ey))
     # a relative margin plus the rounding of the coordinates themselves
-    scale = np.abs(a).max(axis=1)
+    scale = np.maximum(np.abs(ax), np.abs(ay))
     rad = rad * (1.0 + _INFLATE) + _INFLATE * longest + 4e-16 * scale
     bad = ~np.isfinite(rad)
     rad[bad] = np.inf
-    return a[:, 0] + ux, a[:, 1] + uy, rad
+    return ax + ux, ay + uy, rad
 
 
 def _rows(a, idx):
@@ -250,6 +254,14 @@ def _compact(idx):
 def _next_corner(tri):
     """End vertex of each half-edge ``3 f + k`` (corner k + 1 of face f), flat."""
     return tri.take(_NEXT, axis=1).ravel()
+
+
+def _any_corner(flag, tri):
+    """``flag[tri].any(axis=1)``, by corner column (a third of its time)."""
+    out = flag.take(tri[:, 0])
+    out |= flag.take(tri[:, 1])
+    out |= flag.take(tri[:, 2])
+    return out
 
 
 def _first_of_each(gids):
@@ -357,14 +369,43 @@ def _vertices(own, halos, k, grid, merge):
         # duplicates, and near-duplicates on the core's grid: one point, the smallest
         # global id (its position), at home where that one is
         key = _dup_key(xy, grid)
-        order = np.lexsort((gid, key[:, 1], key[:, 0]))
-        s = key[order]
+        order = _key_order(key, gid)
+        sx, sy = key[:, 0].take(order), key[:, 1].take(order)
         new = np.ones(n, dtype=bool)
         if n > 1:
-            new[1:] = (s[1:] != s[:-1]).any(axis=1)
+            new[1:] = (sx[1:] != sx[:-1]) | (sy[1:] != sy[:-1])
         keep = order[new]
         mult = np.diff(np.append(np.flatnonzero(new), n)).astype(np.int64)
     return gid[keep], _rows(xy, keep), _rows(src, keep), home[keep], mult
+
+
+def _key_order(key, gid):
+    """``np.lexsort((gid, key[:, 1], key[:, 0]))``, a third of its time on real layers.
+
+    One sort by x; only the runs of equal x (duplicates, lattices) are then
+    ordered by y and id, in place.
+
+    Examples
+    --------
+    >>> key = np.array([[2, 0], [1, 5], [1, 3], [1, 3]])
+    >>> gid = np.array([0, 1, 3, 2])
+    >>> _key_order(key, gid).tolist() == np.lexsort((gid, key[:, 1], key[:, 0])).tolist()
+    True
+    """
+    kx = np.ascontiguousarray(key[:, 0])
+    order = np.argsort(kx)
+    sx = kx.take(order)
+    same = sx[1:] == sx[:-1]
+    if same.any():
+        run = np.zeros(len(kx), dtype=bool)
+        run[1:] |= same
+        run[:-1] |= same
+        pos = np.flatnonzero(run)
+        sub = order[pos]
+        # the runs are blocks of the x order: sorting their union by (x, y, id)
+        # puts each run's points back into its own block, in lexsort's order
+        order[pos] = sub[np.lexsort((gid[sub], key[sub, 1], kx[sub]))]
+    return order
 
 
 def _dup_key(xy, grid):
@@ -454,7 +495,7 @@ def _analyse(st, region, occ, hull, grid, backend, window=False):
     tri, nb, xy = st.tri, st.nb, st.xy
     target = np.zeros(len(xy), dtype=bool)
     target[st.unresolved] = True
-    fidx = np.flatnonzero(target[tri].any(axis=1))
+    fidx = np.flatnonzero(_any_corner(target, tri))
     tf = _rows(tri, fidx)  # the faces at open vertices
     ccx, ccy, rad = _circumcircles(xy, tf)
     org = tri.ravel()
@@ -477,11 +518,13 @@ def _analyse(st, region, occ, hull, grid, backend, window=False):
         lo_y = np.floor((ccy - rad - oy) / s)
         hi_y = np.floor((ccy + rad - oy) / s)
     owned = st.home == st.k
+    # (cells as floats once: a float-int comparison converts on every call)
+    fx, fy = cix.astype(np.float64), ciy.astype(np.float64)
     for j in range(3):
-        v = tf[:, j]
-        ok = owned[v] & (lo_x >= cix[v] - hk) & (hi_x <= cix[v] + hk) & (
-            lo_y >= ciy[v] - hk) & (hi_y <= ciy[v] + hk)
-        inside |= ok
+        v = np.ascontiguousarray(tf[:, j])
+        vx, vy = fx.take(v), fy.take(v)
+        inside |= owned.take(v) & (lo_x >= vx - hk) & (hi_x <= vx + hk) & (
+            lo_y >= vy - hk) & (hi_y <= vy + hk)
     rest = np.flatnonzero(~inside)
     suspect = np.zeros(len(fidx), dtype=bool)
     if len(rest):
@@ -518,7 +561,7 @@ def _analyse(st, region, occ, hull, grid, backend, window=False):
     still[dst[he[bad_hull]]] = True
     still &= target
     done = target & ~still
-    fin = fidx[done[tf].any(axis=1)]
+    fin = fidx[_any_corner(done, tf)]
     if len(fin):
         st.final.append(_rows(tri, fin))
         st.final_twin.append(_block_twins(tri, nb, fin))
@@ -1075,17 +1118,24 @@ def _block_twins(tri, nb, fin):
     triangulation, whose hull is no hull of the layer; :func:`make_patch`
     settles every -2 by matching edge keys, over those few half-edges only.
     """
-    pos = np.full(len(tri), -1, dtype=np.int64)
-    pos[fin] = np.arange(len(fin))
+    # (int32 throughout where it fits: the gathers here are memory bound)
+    it = np.int32 if 3 * len(tri) < 2**31 - 1 else np.int64
+    pos = np.full(len(tri), -1, dtype=it)
+    pos[fin] = np.arange(len(fin), dtype=it)
     nf = _rows(nb, fin).ravel()
     g = np.maximum(nf, 0)
-    gp = np.where(nf >= 0, pos[g], -1)
+    gp = pos.take(g)
+    gp[nf < 0] = -1
     dst = _next_corner(_rows(tri, fin))
     # the twin starts where this half-edge ends: corner 0, 1 or 2 of the neighbour
     # (gathers from contiguous columns: a strided column gathers several times slower)
-    col = ((np.ascontiguousarray(tri[:, 1])[g] == dst).astype(np.int64)
-           + 2 * (np.ascontiguousarray(tri[:, 2])[g] == dst))
-    return _compact(np.where(gp >= 0, 3 * gp + col, -2))
+    col = (np.ascontiguousarray(tri[:, 1]).take(g) == dst).astype(it)
+    at2 = np.ascontiguousarray(tri[:, 2]).take(g) == dst
+    col += at2
+    col += at2
+    col += 3 * gp
+    col[gp < 0] = -2
+    return _compact(col)
 
 
 def _settle_twins(tri, twin):
@@ -1154,10 +1204,11 @@ def make_patch(st):
     nb = np.where(twin >= 0, twin // 3, -1).reshape(-1, 3)
     org = tri.ravel()
     dst = _next_corner(tri)
-    d = _rows(xy, dst) - _rows(xy, org)
-    length = distance(d[:, 0], d[:, 1])
-    edge_mu = length / (r[org] + r[dst])
-    face_mu = edge_mu.reshape(-1, 3).max(axis=1) if len(tri) else np.zeros(0)
+    # by coordinate column: contiguous gathers (the (n, 2) rows were a quarter of this)
+    x, y = np.ascontiguousarray(xy[:, 0]), np.ascontiguousarray(xy[:, 1])
+    length = distance(x.take(dst) - x.take(org), y.take(dst) - y.take(org))
+    edge_mu = length / (r.take(org) + r.take(dst))
+    face_mu = np.maximum(np.maximum(edge_mu[0::3], edge_mu[1::3]), edge_mu[2::3])
     stats = dict(st.stats, rounds=st.rounds, n_halo=st.n_halo, n_added=int(len(st.x_gid)))
     return Patch(k=st.k, gid=st.gid[verts], xy=xy, src=_rows(st.src, verts), mult=st.mult[verts],
                  r=r, owned=owned_all[verts], tri=_compact(tri), twin=_compact(twin),
@@ -1165,15 +1216,19 @@ def make_patch(st):
                  face_mu=face_mu, n_owned_points=int(st.mult[owned_all].sum()), stats=stats)
 
 
-def _canonical_edges(p):
-    """Half-edges standing for the undirected edges this partition owns (each once)."""
-    h = np.arange(3 * len(p.tri))
-    org = p.tri.ravel()
-    dst = p.tri[:, _NEXT].ravel()
-    go, gd = p.gid[org], p.gid[dst]
+def _canonical_edges(p, h=None):
+    """Half-edges standing for the undirected edges this partition owns (each once).
+
+    ``h``: only those of these half-edges (the rule read on fewer of them).
+    """
+    if h is None:
+        h = np.arange(3 * len(p.tri))
+    org = p.tri.ravel().take(h)
+    dst = p.tri.ravel().take(h - h % 3 + _NEXT[h % 3])
+    go, gd = p.gid.take(org), p.gid.take(dst)
     low = np.where(go < gd, org, dst)
-    canon = (p.twin < 0) | (go < gd)
-    return h[canon & p.owned[low]]
+    canon = (p.twin.take(h) < 0) | (go < gd)
+    return h[canon & p.owned.take(low)]
 
 
 def _boundary(p, keep):
@@ -1213,10 +1268,12 @@ def patch_boundary(p, mu):
     probe = _rows(p.xy, _rows(p.tri, B // 3)).mean(axis=1)
     out_bnd = bnd & p.owned[org]
     n_nonman = int(np.count_nonzero(np.bincount(org[out_bnd], minlength=len(p.gid)) >= 2))
-    ce = _canonical_edges(p)
+    # free edges: at most mu, neither face kept (few: the owner's rule read on those only)
+    loose = np.flatnonzero((p.edge_mu <= mu) & ~np.repeat(keep, 3))
+    ce = _canonical_edges(p, loose)
     tw = p.twin[ce]
     tw_kept = np.where(tw >= 0, keep[np.maximum(tw, 0) // 3], False)
-    n_free = int(np.count_nonzero((p.edge_mu[ce] <= mu) & ~keep[ce // 3] & ~tw_kept))
+    n_free = int(np.count_nonzero(~tw_kept))
     covered = np.zeros(len(p.gid), dtype=bool)
     covered[p.tri[keep].ravel()] = True
     unc = p.owned & ~covered
@@ -1233,8 +1290,10 @@ def _owner_vertex(p):
     """Local vertex of smallest global id of each face (its owner's vertex)."""
     if len(p.tri) == 0:
         return np.zeros(0, np.int64)
-    g = p.gid[p.tri]
-    return p.tri[np.arange(len(p.tri)), np.argmin(g, axis=1)]
+    # by corner column (the (m, 3) gather and argmin along it were most of a mu step's pass)
+    t0, t1, t2 = (np.ascontiguousarray(p.tri[:, j]) for j in range(3))
+    g0, g1, g2 = p.gid.take(t0), p.gid.take(t1), p.gid.take(t2)
+    return np.where((g0 < g1) & (g0 < g2), t0, np.where(g1 < g2, t1, t2)).astype(np.int64)
 
 
 def _owned_faces(p):

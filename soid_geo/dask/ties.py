@@ -96,6 +96,9 @@ def _tie_edges(xy, tri, nb):
     """
     m = len(tri)
     out_f, out_g = [], []
+    # a face's corners summed: the corner of g opposite an edge (e0, e1) is the sum
+    # less e0 and e1 (one gather per edge, not g's three corners)
+    tsum = tri[:, 0].astype(np.int64) + tri[:, 1] + tri[:, 2]
     for s in range(0, m, _BLOCK):
         t = tri[s:s + _BLOCK]
         n = nb[s:s + _BLOCK]
@@ -112,7 +115,7 @@ def _tie_edges(xy, tri, nb):
             gg = g[sel]
             e0 = t[sel, k].astype(np.int64)
             e1 = t[sel, (k + 1) % 3].astype(np.int64)
-            d = xy.take(tri.take(gg, axis=0).astype(np.int64).sum(axis=1) - e0 - e1, axis=0)
+            d = xy.take(tsum.take(gg) - e0 - e1, axis=0)
             dx, dy = d[:, 0], d[:, 1]
             adx, ady = ax[sel] - dx, ay[sel] - dy
             bdx, bdy = bx[sel] - dx, by[sel] - dy
