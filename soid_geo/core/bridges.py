@@ -17,12 +17,18 @@ faces to bar:
    Delaunay edges from one side's points to the other's with threshold up to
    :data:`BRIDGE_GAP` times mu: *closed* where the threshold is at most mu,
    *open* above.
-2. **The whole of each side.**  The two sides of a candidate are grown over
-   the chosen mu's part (every point to the nearer side along the part's
-   kept edges: one multi-source Dijkstra), and their crossing edges counted
-   again.  A bridge is cut when at least :data:`BRIDGE_MIN_OPEN` of them are
-   still open (the gap is long) and the median threshold of the closed ones
-   is at least :data:`BRIDGE_LONG` times mu: a bridge's own edges span the
+2. **Each side grown near the merge.**  The two sides of a candidate are
+   grown over the chosen mu's kept edges within a graph distance of the
+   merge's own crossing edges (:data:`BRIDGE_REACH` edges at mu: that many
+   times 2 mu r, r the median scale there), every point of that region to
+   the nearer side along the kept edges inside it, and their crossing edges
+   in it counted again.  (Until session 6 the sides grew over the whole
+   part: the same cuts on every run of ``make quality`` from a reach of 16
+   on, but a cost of candidates times points, 18 searches over 10M points
+   on a uniform layer.)  A bridge is cut when at least
+   :data:`BRIDGE_MIN_OPEN` of them are still open (the gap is long) and the
+   median threshold of the closed ones is at least :data:`BRIDGE_LONG`
+   times mu: a bridge's own edges span the
    gap, so they are long for the points they join, while a part that falls
    apart below mu (a uniform blob, the arms of a bay) comes apart along
    edges of ordinary length (median 0.46 of mu on the benchmark's candidates
@@ -42,16 +48,18 @@ rotation and scale.  Nothing loops per point, edge or face: one full
 components pass at the lowest level and small passes on its labels above,
 then a loop over the candidate merges, which a cheap test on the two sides'
 own crossing edges keeps to a handful (the few open edges find the pairs
-that may pass it); the Dijkstras run on one sorted graph of the kept edges,
-built only when a candidate passes.
+that may pass it); each candidate's search costs its region (reached in
+rounds of neighbours inside a straight-line bound, then two Dijkstras on
+that small graph), and only a cut pays one search over the whole part.
 """
 
 import numpy as np
 from scipy.sparse import coo_matrix, csr_matrix
 from scipy.sparse.csgraph import connected_components, dijkstra
+from scipy.spatial import cKDTree
 
 from .arrays import run_blocks
-from .boundary import _symmetric_components, join_labels
+from .boundary import _csr_pattern, _symmetric_components, join_labels
 from .robust import AUTO_MIN_POINTS, AUTO_STEP
 
 __all__ = [
@@ -62,6 +70,7 @@ __all__ = [
     "BRIDGE_MIN_OPEN",
     "BRIDGE_LONG",
     "BRIDGE_TOUCH",
+    "BRIDGE_REACH",
     "bridge_faces",
     "barred",
 ]
@@ -81,6 +90,9 @@ BRIDGE_LONG = 0.75
 #: Two pieces of a cut part whose closed crossing edges have a median threshold
 #: under this share of mu touch along ordinary edges: they are one piece again.
 BRIDGE_TOUCH = 0.6
+#: How far a candidate's sides grow from the merge, in edges at mu: graph
+#: distance up to this many times 2 mu r (r the median scale at the merge).
+BRIDGE_REACH = 32.0
 #: The cheap test on the merging components themselves, before growing the sides:
 #: at least this many open crossing edges, at most this share of them closed.
 _FIRST_OPEN = 6
@@ -242,6 +254,93 @@ def _nearest_seed(kept, seed):
     return owner
 
 
+def _adjacency(cx, keep, table):
+    """The kept faces' edges both ways, as a CSR pattern ``(indptr, indices)`` on the vertices.
+
+    No weights: :func:`_near_merge` reads the lengths of the few it needs off the points.
+    """
+    h, eu, ev = table
+    sel = keep[h // 3] | np.append(keep, False)[cx.twin[h] // 3]  # -1 // 3: no twin
+    u, v = eu[sel].astype(np.int32), ev[sel].astype(np.int32)
+    indices, indptr = _csr_pattern(np.concatenate([u, v]), np.concatenate([v, u]), cx.n)
+    return indptr, indices
+
+
+def _rows(csr, rows):
+    """The entries of ``rows`` of a CSR pattern ``(indptr, indices)``: ``(row, column)`` each."""
+    indptr, indices = csr
+    start = indptr[rows]
+    k = indptr[rows + 1] - start
+    rep = np.repeat(rows, k)
+    return rep, indices[np.arange(len(rep)) + np.repeat(start - (np.cumsum(k) - k), k)]
+
+
+class _Scratch:
+    """Per-vertex work arrays of :func:`_near_merge`, reset where used (no pass over all)."""
+
+    def __init__(self, n):
+        self.seen = np.zeros(n, dtype=bool)
+        self.loc = np.full(n, -1, dtype=np.int32)
+        self.owner = np.full(n, -1, dtype=np.int8)
+
+    def clear(self, vertices):
+        self.owner[vertices] = -1
+
+
+def _near_merge(adj, xy, r, vl, sides, merge, reach, work):
+    """The two sides grown around their merge: the vertices reached, their side in ``work.owner``.
+
+    The region is every vertex within graph distance (along the kept edges)
+    ``reach`` times ``r`` of the merge's own crossing edges' ends ``merge``
+    (``r``: an edge's length at mu per vertex, its median over ``merge``);
+    each vertex of it goes to the nearer side (``sides``: two labels of
+    ``vl``) along the kept edges inside it (0: the first, 1: the second).
+    The caller clears ``work.owner`` at the vertices returned.
+
+    Found without a pass over the graph: the vertices no farther than the
+    bound in a straight line from ``merge`` (a path is no shorter), reached
+    from it in rounds of neighbours, then two Dijkstras on that small graph.
+    """
+    bound = reach * float(np.median(r[merge]))
+    tree = cKDTree(xy[merge])
+    seen = work.seen
+    seen[merge] = True
+    front, found = merge, [merge]
+    while len(front):
+        _, nb = _rows(adj, front)
+        nb = nb[~seen[nb]]
+        if not len(nb):
+            break
+        nb = np.unique(nb)
+        nb = nb[tree.query(xy[nb], distance_upper_bound=bound)[0] <= bound]
+        seen[nb] = True
+        found.append(nb)
+        front = nb
+    sup = np.sort(np.concatenate(found))
+    seen[sup] = False
+    loc = work.loc
+    loc[sup] = np.arange(len(sup), dtype=np.int32)
+    row, col = _rows(adj, sup)
+    lc = loc[col]
+    inner = lc >= 0
+    row, col, lc = row[inner], col[inner], lc[inner]
+    d = xy[col] - xy[row]
+    g = csr_matrix((np.maximum(np.hypot(d[:, 0], d[:, 1]), np.finfo(float).tiny),
+                    (loc[row], lc)), shape=(len(sup), len(sup)))
+    m = loc[merge]
+    loc[sup] = -1
+    dist = dijkstra(g, directed=True, indices=m, min_only=True, limit=bound)  # symmetric graph
+    reg = np.flatnonzero(dist <= bound)
+    lab = vl[sup[reg]]
+    src = np.flatnonzero((lab == sides[0]) | (lab == sides[1]))
+    _, _, near = dijkstra(g[reg][:, reg], directed=True, indices=src, min_only=True,
+                          return_predecessors=True)
+    hit = np.flatnonzero(near >= 0)
+    got = sup[reg[hit]]
+    work.owner[got] = lab[near[hit]] == sides[1]
+    return got
+
+
 def _rejoin(cx, mu, own, table, keep, touch):
     """Join again the pieces of ``own`` that touch along ordinary edges: ``(own, joins)``.
 
@@ -286,7 +385,7 @@ def _rejoin(cx, mu, own, table, keep, touch):
 
 def bridge_faces(cx, mu, *, min_points=BRIDGE_MIN_POINTS, gap=BRIDGE_GAP,
                  min_open=BRIDGE_MIN_OPEN, long=BRIDGE_LONG, n_levels=BRIDGE_LEVELS,
-                 step=BRIDGE_STEP, touch=BRIDGE_TOUCH):
+                 step=BRIDGE_STEP, touch=BRIDGE_TOUCH, reach=BRIDGE_REACH):
     """The faces kept at ``mu`` to bar so that parts bridged across a long gap come apart.
 
     Parameters
@@ -296,7 +395,7 @@ def bridge_faces(cx, mu, *, min_points=BRIDGE_MIN_POINTS, gap=BRIDGE_GAP,
         scale of ``mu="auto"``).
     mu : float
         The chosen mu.
-    min_points, gap, min_open, long, n_levels, step, touch
+    min_points, gap, min_open, long, n_levels, step, touch, reach
         See the module's constants.
 
     Returns
@@ -344,7 +443,7 @@ def bridge_faces(cx, mu, *, min_points=BRIDGE_MIN_POINTS, gap=BRIDGE_GAP,
         return none
     top = levels[-1]
     keep = cx.face_mu <= top
-    edges = None
+    grown = None
     seed = np.full(cx.n, -1, dtype=np.int64)
     n_cuts = next_id = 0
     # From just below mu down: a shallower cut's seeds are replaced by deeper ones.
@@ -377,20 +476,33 @@ def bridge_faces(cx, mu, *, min_points=BRIDGE_MIN_POINTS, gap=BRIDGE_GAP,
         med = _group_median(inv[closed[ok]], emu[ok][closed[ok]], len(key))
         first = ((n_gap - n_closed >= _FIRST_OPEN) & (n_closed <= _FIRST_SHARE * n_gap)
                  & ~(med < long * mu))  # nan (none closed) passes
+        cand = np.flatnonzero(first)
+        if not len(cand):
+            continue
+        if grown is None:  # what the side searches read, made once per call
+            grown = _adjacency(cx, keep, table), _Scratch(cx.n)
+            gap_at = _csr_pattern(eu.astype(np.int32), np.arange(len(eu), dtype=np.int32),
+                                  cx.n)[::-1]  # the gap edges by their first end
+            xy = np.asarray(cx.xy, dtype=np.float64)
+            r2 = 2 * float(mu) * np.asarray(cx.r, dtype=float)  # an edge's length at mu
+        adj, work = grown
+        # each candidate's own crossing edges, grouped (one sort per level)
+        o = np.argsort(inv, kind="stable")
+        bounds = np.searchsorted(inv[o], np.stack([cand, cand + 1])).T
+        okf = np.flatnonzero(ok)[o]
         cut = []
-        for kk in key[first]:  # a loop over candidate merges, not points
-            sx, sy = int(kk // n_lab), int(kk % n_lab)
-            if edges is None:
-                edges = _kept_graph(cx, keep, table)
-            two = np.full(cx.n, -1, dtype=np.int64)
-            two[vl == sx] = 0
-            two[vl == sy] = 1
-            own = _nearest_seed(edges, two)
-            oa, ob = own[eu], own[ev]
+        for j, (lo, hi) in zip(cand, bounds):  # a loop over candidate merges, not points
+            sx, sy = int(key[j] // n_lab), int(key[j] % n_lab)
+            e = okf[lo:hi]
+            merge = np.unique(np.concatenate([eu[e], ev[e]]))
+            got = _near_merge(adj, xy, r2, vl, (sx, sy), merge, reach, work)
+            _, e = _rows(gap_at, got)  # the gap edges read: those at the region
+            oa, ob = work.owner[eu[e]], work.owner[ev[e]]
+            work.clear(got)
             cross = (oa >= 0) & (ob >= 0) & (oa != ob)
-            n_open = int((cross & ~closed).sum())
-            c = cross & closed
-            if n_open >= min_open and c.any() and np.median(emu[c]) >= long * mu:
+            n_open = int((cross & ~closed[e]).sum())
+            c = e[cross & closed[e]]
+            if n_open >= min_open and len(c) and np.median(emu[c]) >= long * mu:
                 cut.append((sx, sy))
         if not cut:
             continue
@@ -403,7 +515,8 @@ def bridge_faces(cx, mu, *, min_points=BRIDGE_MIN_POINTS, gap=BRIDGE_GAP,
         next_id += n_lab
     if n_cuts == 0:
         return none
-    own = _nearest_seed(edges, seed)
+    del grown
+    own = _nearest_seed(_kept_graph(cx, keep, table), seed)
     own, undone = _rejoin(cx, mu, own, table, keep, touch)
     n_cuts -= undone
     if n_cuts <= 0:

@@ -511,3 +511,88 @@ def test_rescaled_thresholds_from_each_edge_once_are_the_faces_own(kind):
         assert np.array_equal(emu, out.edge_mu(eh))
         assert all(a is b for a, b in zip(bridges._edge_table(out), (eh, eu, ev)))
     assert view.cx.face_mu is not None
+
+
+def _plain_near_merge(cx, keep, vl, sides, merge, bound):
+    """The region around a merge and its distances to each side, on the whole kept graph."""
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import dijkstra
+
+    u, v, w = _plain_kept_edges(cx, keep)
+    g = csr_matrix((np.concatenate([w, w]), (np.concatenate([u, v]), np.concatenate([v, u]))),
+                   shape=(cx.n, cx.n))
+    dist = dijkstra(g, directed=True, indices=merge, min_only=True)
+    reg = np.flatnonzero(np.isfinite(dist) & (dist <= bound))
+    lab = vl[reg]
+    src = np.flatnonzero((lab == sides[0]) | (lab == sides[1]))
+    d0 = dijkstra(g[reg][:, reg], directed=True, indices=src[lab[src] == sides[0]], min_only=True)
+    d1 = dijkstra(g[reg][:, reg], directed=True, indices=src[lab[src] == sides[1]], min_only=True)
+    hit = np.isfinite(np.minimum(d0, d1))
+    return reg[hit], d0[hit], d1[hit]
+
+
+@pytest.mark.parametrize("kind", sorted(_bridge_layers()))
+def test_bridge_sides_near_a_merge_are_the_plain_search(kind):
+    # core.bridges grows a candidate's sides only within a graph distance of
+    # its merge, found from a straight-line bound in rounds of neighbours and
+    # searched on that small graph: the same region as two Dijkstras on the
+    # whole kept graph, each vertex to a nearest side (either one on a tie).
+    from soid_geo import Diagram
+    from soid_geo.core import bridges
+
+    d = Diagram(_bridge_layers()[kind])
+    mu = d.auto()[0]
+    cx = d._robust_view().cx
+    keep = cx.face_mu <= mu
+    adj = bridges._adjacency(cx, keep, bridges._edge_table(cx))
+    work = bridges._Scratch(cx.n)
+    vf = bridges._first_faces(cx)
+    lowest = bridges._levels_ascending(cx, mu, 6, bridges.BRIDGE_STEP, vf)[1][0]
+    r = 2 * mu * np.asarray(cx.r, dtype=float)
+    rng = np.random.default_rng(4)
+    scattered = rng.integers(-1, 8, cx.n).astype(np.int32)  # sides everywhere: many ties
+    for reach, n_merge, vl in [(2.0, 2, lowest), (8.0, 30, scattered), (32.0, 5, lowest),
+                               (np.inf, 10, lowest), (np.inf, 40, scattered)]:
+        labels = np.unique(vl[vl >= 0])
+        sides = rng.choice(labels, 2, replace=False) if len(labels) > 1 else (labels[0], 99)
+        merge = np.unique(rng.choice(np.flatnonzero(np.isin(vl, sides)), n_merge))
+        got = bridges._near_merge(adj, cx.xy, r, vl, sides, merge, reach, work)
+        side = work.owner[got].copy()
+        work.clear(got)
+        assert (work.owner == -1).all() and not work.seen.any() and (work.loc == -1).all()
+        want, d0, d1 = _plain_near_merge(cx, keep, vl, sides, merge,
+                                         reach * np.median(r[merge]))
+        assert np.array_equal(got, want)
+        assert np.all(np.where(side == 0, d0 <= d1, d1 <= d0))
+        assert np.array_equal(side[d0 < d1], np.zeros((d0 < d1).sum()))
+        assert np.array_equal(side[d1 < d0], np.ones((d1 < d0).sum()))
+
+
+@pytest.mark.parametrize("kind", sorted(_bridge_layers()))
+def test_bridge_reach_unbounded_is_the_whole_part_growth(kind, monkeypatch):
+    # With no bound on the reach, a candidate's sides grow over the whole part
+    # (the rule before session 6): the same cut as the nearest-seed search
+    # over all kept edges from the two whole sides.
+    from soid_geo import Diagram
+    from soid_geo.core import bridges
+
+    d = Diagram(_bridge_layers()[kind])
+    mu = d.auto()[0]
+    cx = d._robust_view().cx
+    got = bridges.bridge_faces(cx, mu, reach=np.inf)
+    kept = bridges._kept_graph(cx, cx.face_mu <= mu, bridges._edge_table(cx))
+
+    def whole(adj, xy, r, vl, sides, merge, reach, work):
+        two = np.full(cx.n, -1, dtype=np.int64)
+        two[vl == sides[0]] = 0
+        two[vl == sides[1]] = 1
+        own = bridges._nearest_seed(kept, two)
+        at = np.flatnonzero(own >= 0)
+        work.owner[at] = own[at]
+        return at
+
+    monkeypatch.setattr(bridges, "_near_merge", whole)
+    want = bridges.bridge_faces(cx, mu)
+    assert got[1] == want[1] and np.array_equal(got[0], want[0])
+    if kind == "strips":
+        assert got[1] >= 1

@@ -68,3 +68,45 @@ assert r.n_parts == 2, r.n_parts
 """
     r = _run(code)
     assert r.returncode == 0, r.stderr
+
+
+def test_bridge_sides_near_the_merge_on_debian_scipy():
+    # The bridge cut's side searches (a straight-line bound reached in rounds
+    # of neighbours, cKDTree, two Dijkstras on the small graph) on scipy 1.10:
+    # two strips 3 spacings apart are cut, and a search's region is the plain
+    # Dijkstra's on the whole kept graph.
+    code = r"""
+import numpy as np
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
+from soid_geo.core import Diagram, bridges
+rng = np.random.default_rng(0)
+s = np.sqrt(2 * 40 * 10 / 1600)
+a = rng.uniform([0, 0], [40, 10], (800, 2))
+b = rng.uniform([0, 10 + 3 * s], [40, 20 + 3 * s], (800, 2))
+d = Diagram(np.concatenate([a, b]))
+mu = d.auto()[0]
+cx = d._robust_view().cx
+faces, n_cuts = bridges.bridge_faces(cx, mu)
+assert n_cuts >= 1 and len(faces), n_cuts
+keep = cx.face_mu <= mu
+indptr, indices = bridges._adjacency(cx, keep, bridges._edge_table(cx))
+row = np.repeat(np.arange(cx.n), np.diff(indptr))
+dxy = cx.xy[indices] - cx.xy[row]
+g = csr_matrix((np.hypot(dxy[:, 0], dxy[:, 1]), (row, indices)), shape=(cx.n, cx.n))
+vl = (np.arange(cx.n) % 3).astype(np.int32)
+merge = np.arange(700, 760)
+r = 2 * mu * np.asarray(cx.r, dtype=float)
+work = bridges._Scratch(cx.n)
+got = bridges._near_merge((indptr, indices), cx.xy, r, vl, (0, 2), merge, 8.0, work)
+side = work.owner[got]
+dist = dijkstra(g, directed=True, indices=merge, min_only=True)
+want = np.flatnonzero(dist <= 8.0 * np.median(r[merge]))  # connected: every vertex reached
+assert np.array_equal(got, want) and len(got) > 100, (len(got), len(want))
+sub = g[want][:, want]
+d0 = dijkstra(sub, directed=True, indices=np.flatnonzero(vl[want] == 0), min_only=True)
+d2 = dijkstra(sub, directed=True, indices=np.flatnonzero(vl[want] == 2), min_only=True)
+assert (side[d0 < d2] == 0).all() and (side[d2 < d0] == 1).all()
+"""
+    r = _run(code)
+    assert r.returncode == 0, r.stderr
