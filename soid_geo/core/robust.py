@@ -272,13 +272,19 @@ class NeighbourQuery:
     centroid over the k-th distance, the unit vector from the point away from
     that centroid (its empty side), and its ``knn``-th neighbour distance.
     It needs the points alone, so :class:`~soid_geo.core.diagram.Diagram`
-    :meth:`start` s it in one background thread while the triangulation
-    (one core, the GIL released) runs, and :meth:`pause` s it when that is
-    done: a numeric mu then pays nothing more.  The thread runs at the
-    lowest priority, on a core nothing else wants (on a busy machine it
-    takes no time from the triangulation or other programs).
-    :meth:`result` finishes the blocks left on all cores.  A block is the
-    same computation whichever thread runs it, so the values are the same.
+    :meth:`start` s it in background threads (one per core the triangulation
+    leaves free, :func:`~soid_geo.core.arrays.thread_count` minus one) while
+    the triangulation (one core, the GIL released) runs, and :meth:`pause` s
+    it when that is done: a numeric mu then pays nothing more.  The threads
+    run at the lowest priority, on cores nothing else wants: on a busy
+    machine they take no time from the triangulation or other programs, and
+    get next to none themselves.  Nothing ever waits for them long: a
+    thread takes a block with one atomic ``list.pop`` (no lock to hold while
+    starved), :meth:`pause` only tells them to stop, and :meth:`result`
+    finishes the blocks left on all cores and does again any block a starved
+    thread still holds (into fresh arrays, which that thread no longer
+    writes).  A block is the same computation whichever thread runs it, so
+    the values are the same.
 
     Examples
     --------
@@ -291,7 +297,7 @@ class NeighbourQuery:
     (1.4142, 0.0, True)
     """
 
-    def __init__(self, xy, k=AUTO_EDGE_K, knn=AUTO_K):
+    def __init__(self, xy, k=AUTO_EDGE_K, knn=AUTO_K, *, block=_BLOCK):
         n = len(xy)
         self.xy = xy
         self.key = (int(k), int(knn))
@@ -299,74 +305,150 @@ class NeighbourQuery:
         self.kr = int(min(knn, self.k))
         self.off, self.kth = np.empty(n), np.empty(n)
         self.u = np.empty(n, dtype=np.complex128)
+        self._size = int(block)
         self._tree = None
-        self._done = 0  # points [0, _done) are done
-        self._stop = False
-        self._thread = None
+        # Starts of the blocks nobody has taken, the last first: a thread
+        # takes one with list.pop() and appends it to _finished once its rows
+        # are written (both atomic: no lock, so no thread at the lowest
+        # priority can hold one that the caller waits for).
+        self._todo = list(range(0, n, self._size))[::-1]
+        self._finished = []
+        self._stop = None  # the running threads' stop flag
+        self._threads = []
+        self._redone = 0  # blocks result() did again (a background thread was starved)
+
+    @property
+    def _done(self):
+        """Points whose block is finished (a share of the work, for benchmarks)."""
+        n = len(self.xy)
+        return sum(min(self._size, n - s) for s in list(self._finished))
 
     def matches(self, xy, k, knn):
         """Whether this is the query of ``xy`` with these ``k`` and ``knn``."""
         return self.xy is xy and self.key == (int(k), int(knn))
 
-    def _block(self, f):
-        xy = self.xy
-        if self._tree is None:
-            from scipy.spatial import cKDTree
+    def _make_tree(self):
+        from scipy.spatial import cKDTree
 
-            self._tree = cKDTree(xy, balanced_tree=False, compact_nodes=False)
-        k = self.k
+        return cKDTree(self.xy, balanced_tree=False, compact_nodes=False)
+
+    def _block(self, tree, s, out):
+        """Rows ``[s, s + block)`` into ``out`` = ``(off, u, kth)``."""
+        f = slice(s, min(s + self._size, len(self.xy)))
+        xy, k = self.xy, self.k
         z = np.ascontiguousarray(xy, dtype=np.float64).view(np.complex128).ravel()
-        d, i = self._tree.query(xy[f], k + 1, workers=1)
+        d, i = tree.query(xy[f], k + 1, workers=1)
         # x and y in one gather (complex), several times faster than a (b, k, 2) mean
         c = np.add.reduce(z[i[:, 1:]], axis=1) / k - z[f]
         nc = np.abs(c)
+        off, u, kth = out
         with np.errstate(invalid="ignore", divide="ignore"):
-            self.off[f] = nc / d[:, k]
-            self.u[f] = np.where(nc > 0, -c / nc, 0)
-        self.kth[f] = d[:, self.kr]
+            off[f] = nc / d[:, k]
+            u[f] = np.where(nc > 0, -c / nc, 0)
+        kth[f] = d[:, self.kr]
 
-    def _run(self):
+    def _work(self, tree, out, stop):
+        """Take blocks until none is left or ``stop`` is set (a background thread)."""
         _idle_priority()
-        n = len(self.xy)
-        while not self._stop and self._done < n:
-            e = min(self._done + _BLOCK, n)
-            self._block(slice(self._done, e))
-            self._done = e
-        if self._done == n:
+        todo, finished = self._todo, self._finished
+        while not stop.is_set():
+            try:
+                s = todo.pop()
+            except IndexError:
+                return
+            self._block(tree, s, out)
+            finished.append(s)
+
+    def _run(self, out, stop, helpers):
+        """The first background thread: the tree, then the helpers, then blocks."""
+        import threading
+
+        _idle_priority()
+        tree = self._tree
+        if tree is None:
+            tree = self._make_tree()
+            self._tree = tree  # the caller may use it (one assignment: atomic)
+        threads = []
+        for _ in range(helpers if not stop.is_set() else 0):
+            t = threading.Thread(target=self._work, args=(tree, out, stop), daemon=True,
+                                 name="soid-knn")
+            t.start()
+            threads.append(t)
+            self._threads.append(t)
+        self._work(tree, out, stop)
+        for t in threads:
+            t.join()
+        if not self._todo and len(self._finished) * self._size >= len(self.xy):
             self._tree = None  # all done: not held for a numeric mu's sake
 
     def start(self):
-        """Run the query in one background thread until :meth:`pause` (or the end)."""
+        """Run the query in background threads until :meth:`pause` (or the end)."""
         import threading
 
-        if self._thread is None and self._done < len(self.xy):
-            self._stop = False
-            self._thread = threading.Thread(target=self._run, name="soid-knn", daemon=True)
-            self._thread.start()
+        if self._stop is not None or not self._todo:
+            return
+        self._stop = stop = threading.Event()
+        t = threading.Thread(target=self._run, name="soid-knn", daemon=True,
+                             args=((self.off, self.u, self.kth), stop, _workers() - 2))
+        self._threads = [t]
+        t.start()
 
     def pause(self):
-        """Stop the background thread after its current block (and wait for it)."""
-        if self._thread is not None:
-            self._stop = True
-            self._thread.join()
-            self._thread = None
+        """Tell the background threads to stop after their current block (no wait)."""
+        if self._stop is not None:
+            self._stop.set()
+            self._stop = None
 
     def result(self):
         """``(off, u, kth)``, the blocks left done now on all cores (raw: ``off`` may be nan)."""
         self.pause()
-        n = len(self.xy)
-        s0 = self._done
-        if s0 < n:
-            if self._tree is None:
-                self._block(slice(0, 0))  # the tree, once, before the threads share it
-
-            def block(f, _, __):  # points in blocks, on all cores: (b, k) neighbours stay small
-                self._block(slice(s0 + f.start, s0 + f.stop))
-
-            run_blocks(block, n - s0, _BLOCK)
-            self._done = n
+        mine = []  # the blocks no thread took: ours now
+        while True:
+            try:
+                mine.append(self._todo.pop())
+            except IndexError:
+                break
+        tree = self._tree
+        if (mine or self._pending()) and tree is None:
+            tree = self._make_tree()  # (a starved thread may still be making its own)
+        self._on_all_cores(tree, mine, (self.off, self.u, self.kth))
+        self._finished.extend(mine)
+        if self._pending():
+            # A background thread still holds a block: while the cores were
+            # busy it got no time.  Wait a little (the cores are free now),
+            # then do its blocks here, into copies it does not write.
+            for t in self._threads:
+                t.join(_STARVED_WAIT)
+            late = self._pending()
+            if late:
+                self.off, self.u, self.kth = self.off.copy(), self.u.copy(), self.kth.copy()
+                self._on_all_cores(tree, late, (self.off, self.u, self.kth))
+                self._redone += len(late)
+        self._todo = []
+        self._finished = list(range(0, len(self.xy), self._size))
+        self._threads = []
         self._tree = None  # done with it
         return self.off, self.u, self.kth
+
+    def _pending(self):
+        """Blocks taken by a background thread and not finished (none in _todo left)."""
+        return sorted(set(range(0, len(self.xy), self._size)) - set(self._finished)
+                      - set(self._todo))
+
+    def _on_all_cores(self, tree, starts, out):
+        """Blocks ``starts`` on all cores (points in blocks: (b, k) neighbours stay small)."""
+        size = self._size
+
+        def block(f, _, __):
+            self._block(tree, starts[f.start // size], out)
+
+        if starts:  # counted in points: parallel from the size a pass always was
+            run_blocks(block, len(starts) * size, size)
+
+
+#: Seconds :meth:`NeighbourQuery.result` waits for a background thread's block
+#: (a block takes a few hundredths on a free core) before doing it itself.
+_STARVED_WAIT = 0.1
 
 
 def rescaled(cx, scale, excluded, edge=None, edges=None):

@@ -444,6 +444,111 @@ def test_csr_pattern_from_scipys_kernel_is_the_public_conversions():
             assert set(a.tolist()) == set(b.tolist())
 
 
+def _as_if_threads_did(q, share, held=0):
+    """Blocks of NeighbourQuery ``q`` done as its background threads do them:
+    the first ``share`` of them finished, then ``held`` taken and not finished
+    (a thread at the lowest priority that got no time)."""
+    tree = q._make_tree()
+    out = (q.off, q.u, q.kth)
+    for _ in range(int(share * len(q._todo))):
+        s = q._todo.pop()
+        q._block(tree, s, out)
+        q._finished.append(s)
+    held = min(held, len(q._todo))
+    for _ in range(held):
+        q._todo.pop()
+    return held
+
+
+def _plain_neighbour_query(xy, k=12, knn=5):
+    """NeighbourQuery's values from one query of all points in input order."""
+    from scipy.spatial import cKDTree
+
+    k = min(k, len(xy) - 1)
+    d, i = cKDTree(xy, balanced_tree=False, compact_nodes=False).query(xy, k + 1)
+    z = np.ascontiguousarray(xy, dtype=np.float64).view(np.complex128).ravel()
+    c = np.add.reduce(z[i[:, 1:]], axis=1) / k - z
+    nc = np.abs(c)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return nc / d[:, k], np.where(nc > 0, -c / nc, 0), d[:, min(knn, k)]
+
+
+def _query_layers():
+    rng = np.random.default_rng(29)
+    uniform = rng.random((5000, 2)) * 1e3 + 5e5  # random input order, UTM-like
+    stacked = uniform.copy()
+    stacked[: 1500] = stacked[rng.integers(1500, 5000, 1500)]  # 30 % exact duplicates
+    lattice = np.mgrid[0:70, 0:70].reshape(2, -1).T.astype(float)  # ties everywhere
+    rng.shuffle(lattice)
+    return {"uniform": uniform, "stacked": stacked, "lattice": lattice,
+            "few": rng.random((6, 2)), "two": np.array([[0.0, 0.0], [1.0, 2.0]])}
+
+
+@pytest.mark.parametrize("kind", sorted(_query_layers()))
+def test_neighbour_query_is_one_plain_query_however_its_blocks_run(kind, monkeypatch):
+    # The background threads' scheduling (blocks of any size, 1 to 3
+    # threads, paused anywhere, a block held by a starved thread and done
+    # again) never changes a bit of the offsets, directions and k-th distances.
+    import time
+
+    from soid_geo.core.robust import NeighbourQuery
+
+    xy = _query_layers()[kind]
+    want = _plain_neighbour_query(xy)
+
+    def same(q):
+        for got, w in zip(q.result(), want):
+            assert np.array_equal(got, w, equal_nan=True)
+
+    same(NeighbourQuery(xy))  # no thread at all
+    for block in (1, 7, 300):
+        for share, held in ((0.5, 0), (0.5, 2), (0, 1)):
+            q = NeighbourQuery(xy, block=block)
+            held = _as_if_threads_did(q, share, held)
+            same(q)
+            assert q._redone == held
+    for threads in ("2", "4"):
+        monkeypatch.setenv("SOID_GEO_THREADS", threads)
+        for wait in (0.0, 0.02, 10.0):  # paused at once, part way, at the end
+            q = NeighbourQuery(xy, block=64)
+            q.start()
+            end = time.monotonic() + wait
+            while q._todo and time.monotonic() < end:
+                time.sleep(0.002)
+            q.pause()
+            same(q)
+
+
+def test_neighbour_query_pause_does_not_wait_for_its_threads(monkeypatch):
+    # pause() only tells the threads to stop: a thread at the lowest priority
+    # on a busy machine may take long to end its block; the caller (the
+    # build, a numeric mu) goes on, and result() does that block itself.
+    import threading
+
+    from soid_geo.core.robust import NeighbourQuery
+
+    xy = _query_layers()["uniform"]
+    q = NeighbourQuery(xy, block=1000)
+    gate = threading.Event()
+    real = q._make_tree
+    caller = threading.current_thread()
+
+    def held_tree():  # the background thread's tree: held until we say (never forever)
+        if threading.current_thread() is not caller:
+            gate.wait(60)
+        return real()
+
+    q._make_tree = held_tree
+    q.start()
+    q.pause()
+    thread = q._threads[0]
+    assert thread.is_alive()  # still held: pause did not wait
+    for got, w in zip(q.result(), _plain_neighbour_query(xy)):
+        assert np.array_equal(got, w)
+    gate.set()
+    thread.join()
+
+
 @pytest.mark.parametrize("kind", ["uniform", "gradient", "outliers", "lattice"])
 def test_neighbour_query_run_during_the_build_is_the_plain_query(kind, monkeypatch):
     # mu="auto"'s k-NN query starts in a thread during the triangulation and
@@ -461,10 +566,9 @@ def test_neighbour_query_run_during_the_build_is_the_plain_query(kind, monkeypat
     assert isinstance(d._query, NeighbourQuery)
     cx = d._full.cx
     plain = edge_correction(cx)
-    for stop_at in (0, len(cx.xy) // 3 + 1, len(cx.xy)):
-        q = NeighbourQuery(cx.xy)
-        q._block(slice(0, stop_at))  # as if the thread had done these
-        q._done = stop_at
+    for share in (0, 1 / 3, 1):
+        q = NeighbourQuery(cx.xy, block=256)
+        _as_if_threads_did(q, share)
         for got, want in zip(edge_correction(cx, query=q), plain):
             assert np.array_equal(got, want)
     r = d.reconstruct()

@@ -110,3 +110,33 @@ assert (side[d0 < d2] == 0).all() and (side[d2 < d0] == 1).all()
 """
     r = _run(code)
     assert r.returncode == 0, r.stderr
+
+
+def test_neighbour_query_threads_are_the_plain_query_on_debian_scipy():
+    # mu='auto''s k-NN query in background threads (1 and 3 of them, blocks
+    # taken with list.pop, a block held by a starved thread done again) on
+    # Debian's numpy/scipy: the values of one plain query, and it returns.
+    code = r"""
+import os, time
+import numpy as np
+from scipy.spatial import cKDTree
+from soid_geo.core.robust import NeighbourQuery
+rng = np.random.default_rng(5)
+xy = np.concatenate([rng.random((3000, 2)), np.mgrid[0:30, 0:30].reshape(2, -1).T / 30.0 + 2])
+d, i = cKDTree(xy, balanced_tree=False, compact_nodes=False).query(xy, 13)
+z = xy.view(np.complex128).ravel()
+c = np.add.reduce(z[i[:, 1:]], axis=1) / 12 - z
+nc = np.abs(c)
+want = (nc / d[:, 12], np.where(nc > 0, -c / nc, 0), d[:, 5])
+for threads in ("2", "4"):
+    os.environ["SOID_GEO_THREADS"] = threads
+    q = NeighbourQuery(xy, block=50)
+    q.start()
+    time.sleep(0.01)
+    q.pause()
+    q._todo and q._todo.pop()  # as if a starved thread held a block
+    for got, w in zip(q.result(), want):
+        assert np.array_equal(got, w), threads
+"""
+    r = _run(code)
+    assert r.returncode == 0, r.stderr
