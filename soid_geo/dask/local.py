@@ -57,6 +57,9 @@ _ANSWERS = 16
 # first): the asker's new faces there are then proved, not asked about again.
 _CONTEXT = 2.0
 _CONTEXT_POINTS = 256
+# Nearest points per disk from which an answer scans all of its points instead
+# (:func:`_scan_disks`).
+_SCAN = 4096
 _NEXT = np.array([1, 2, 0])
 
 
@@ -738,6 +741,9 @@ def answer_queries(index, grid, queries, regions):
             kk = min(_ANSWERS, len(gid))
             conflict = np.zeros(len(dq["rad"]), dtype=bool)
             while len(fin):
+                if kk >= _SCAN:
+                    _scan_disks(xy, centres, dq, fin, mine, grid.norm, found, conflict)
+                    break
                 dist, idx = tree.query(centres[fin], k=kk)
                 dist = dist.reshape(-1, kk)
                 idx = idx.reshape(-1, kk)
@@ -818,6 +824,33 @@ def answer_queries(index, grid, queries, regions):
         ans["points"] = frame.iloc[idx]
         out[asker] = ans
     return out
+
+
+def _scan_disks(xy, centres, dq, fin, mine, u, found, conflict):
+    """The deepest conflicts of the disks ``fin`` by one pass over the points each.
+
+    For disks whose nearest points are many and all within the (inflated)
+    radius but none inside: the far centres of near-flat faces along the
+    layer's straight edges (radii up to 1e13 m at 10M), whose circles have a
+    band of points just outside them within the radius's rounding margin.
+    Growing ``k`` walked whole partitions through the kd-tree there (0.05 s a
+    query, 2 of the 5 s of answering at 10M).  Every point within the radius
+    is looked at, so nothing the kd-tree's search would find is missed; the
+    deepest ``_ANSWERS`` conflicts are sent (any one breaks the face).
+    """
+    px, py = np.ascontiguousarray(xy[:, 0]), np.ascontiguousarray(xy[:, 1])
+    for i in fin:  # a few disks per answer, each a vectorised pass
+        dx, dy = px - centres[i, 0], py - centres[i, 1]
+        d2 = dx * dx + dy * dy
+        cand = np.flatnonzero(d2 <= dq["rad"][i] ** 2)
+        cand = cand[mine[cand]]
+        if len(cand) == 0:
+            continue
+        abc = np.broadcast_to(dq["abc"][i] / u, (len(cand), 3, 2))
+        hit = cand[incircle_sign(abc[:, 0], abc[:, 1], abc[:, 2], xy[cand] / u) >= 0]
+        if len(hit):
+            found.append(hit[np.argsort(d2[hit], kind="stable")[:_ANSWERS]])
+            conflict[i] = True
 
 
 def _empty_answer():

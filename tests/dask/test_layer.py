@@ -96,6 +96,30 @@ def test_rounds_without_a_barrier_are_the_rounds_with_one(client, settings):
     assert_same_outline(out, ref, exact=True)
 
 
+def test_disks_scanned_whole_answer_as_the_kd_tree_does(settings, monkeypatch):
+    # a far centre's disk (a near-flat face along a straight edge of the layer) is
+    # answered by one pass over the points (local._scan_disks) once its nearest
+    # points are many: here every disk from the start, on a tiny halo (hundreds of
+    # disks asked), and the outline is still the accessor's
+    import dask
+
+    from soid_geo.dask import local
+
+    settings.halo_factor, settings.cell_factor = 0.5, 0.5
+    rng = np.random.default_rng(4)
+    xy = np.vstack([rng.uniform(0, 60, (1500, 2)), rng.normal(90, 3, (400, 2))]) + 500.0
+    ddf = dask_geopandas.from_geopandas(
+        _shuffled(gpd.GeoDataFrame(geometry=gpd.points_from_xy(*xy.T))), npartitions=3)
+    scanned, real = [], local._scan_disks
+    monkeypatch.setattr(local, "_SCAN", 1)
+    monkeypatch.setattr(local, "_scan_disks",
+                        lambda *a: (scanned.append(len(a[3])), real(*a))[1])
+    with dask.config.set(scheduler="threads"):
+        out = soid_geo.dask.outline(ddf, mu=1.0, npartitions=7)
+    assert sum(scanned) > 100 and layer.LAST_REPORT["added_points"] > 100
+    assert_same_outline(out, ddf.compute().soid.outline(mu=1.0))
+
+
 def test_empty_partitions(client, settings):
     # two clusters far apart: one empty input partition, and spatial divisions
     # with a Hilbert range between the clusters that holds no point
