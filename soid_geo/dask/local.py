@@ -1038,7 +1038,7 @@ def _window(st, added, grid):
     if len(open_):
         at = np.zeros(len(xy), dtype=bool)
         at[open_] = True
-        f = tri[at[tri].any(axis=1)]
+        f = _rows(tri, np.flatnonzero(_any_corner(at, tri)))
         for j in range(3):
             boxes.append(np.column_stack([xy[f[:, j]], xy[f[:, j]]]))
     if len(added):
@@ -1067,9 +1067,11 @@ def _in_boxes(cx, cy, lo, hi, ny, bound):
     beyond the points' own range hold none of them, so the boxes are clipped to
     it first (a box from a point across a hole to an open vertex is wide, and
     overlapping boxes summed overstate the window: 4 of 12 repair windows at 2M
-    were whole partitions for it).  Few cells: each box's cells listed; many:
-    the union of the boxes on the points' cell raster, a 2-D difference array
-    (one +1 / -1 per box corner, summed along both axes), the same cells.
+    were whole partitions for it).  The union of the boxes on the points' cell
+    raster, a 2-D difference array (one +1 / -1 per box corner, summed along
+    both axes); where the raster is far larger than the boxes, each box's cells
+    listed instead: the same cells.  (The listing sorted up to a million cell
+    keys per repair window at 10M, where the raster has some 50 000 cells.)
 
     Examples
     --------
@@ -1087,7 +1089,8 @@ def _in_boxes(cx, cy, lo, hi, ny, bound):
     w, h = hx - lx + 1, hy - ly + 1
     count = w * h
     nx, nyr = int(x1 - x0 + 1), int(y1 - y0 + 1)
-    if count.sum() <= bound:
+    total = int(count.sum())
+    if total <= bound and (nx * nyr > bound or 16 * total < nx * nyr):
         # every cell of every box, vectorised: box b covers w_b * h_b cells
         box = np.repeat(np.arange(len(w)), count)
         j = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)

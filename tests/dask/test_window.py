@@ -27,11 +27,23 @@ def test_in_boxes_both_ways_match_brute_force():
         by = ay + rng.integers(0, 40, m)
         lo, hi = (ax, ay), (bx, by)
         want = _brute(cx, cy, lo, hi)
-        listed = _in_boxes(cx, cy, lo, hi, ny, 10**9)  # every box's cells listed
+        listed = _in_boxes(cx, cy, lo, hi, ny, 10**9)  # no bound: the cheaper way
         raster_cells = (cx.max() - cx.min() + 1) * (cy.max() - cy.min() + 1)
         raster = _in_boxes(cx, cy, lo, hi, ny, int(raster_cells))  # the raster, or listed
         np.testing.assert_array_equal(listed, want)
         np.testing.assert_array_equal(raster, want)
+
+
+def test_in_boxes_listing_path_when_the_raster_is_far_larger():
+    # points over 4000 x 4000 cells, a few small boxes: the raster (16M cells) is
+    # over the bound, so a result at all means the boxes' cells were listed
+    rng = np.random.default_rng(5)
+    cx, cy = rng.integers(0, 4000, 3000), rng.integers(0, 4000, 3000)
+    ax, ay = rng.integers(0, 4000, 6), rng.integers(0, 4000, 6)
+    lo, hi = (ax, ay), (ax + 300, ay + 300)
+    got = _in_boxes(cx, cy, lo, hi, 5000, 10**6)
+    assert got is not None and got.any()
+    np.testing.assert_array_equal(got, _brute(cx, cy, lo, hi))
 
 
 def test_in_boxes_raster_path_is_taken_and_exact():
