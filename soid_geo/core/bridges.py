@@ -48,9 +48,11 @@ rotation and scale.  Nothing loops per point, edge or face: one full
 components pass at the lowest level and small passes on its labels above,
 then a loop over the candidate merges, which a cheap test on the two sides'
 own crossing edges keeps to a handful (the few open edges find the pairs
-that may pass it); each candidate's search costs its region (reached in
-rounds of neighbours inside a straight-line bound, then two Dijkstras on
-that small graph), and only a cut pays one search over the whole part.
+that may pass it); each candidate's search costs its region (two
+Dijkstras: on one graph of the kept edges up to 2M points, above on the
+region's own, reached in rounds of neighbours inside a straight-line bound
+and read off the triangulation, so that nothing in proportion to the
+layer is built), and only a cut pays one search over the whole part.
 """
 
 import numpy as np
@@ -59,7 +61,7 @@ from scipy.sparse.csgraph import connected_components, dijkstra
 from scipy.spatial import cKDTree
 
 from .arrays import run_blocks
-from .boundary import _csr_pattern, _symmetric_components, join_labels
+from .boundary import _COO_KERNEL, _csr_pattern, _symmetric_components, join_labels
 from .robust import AUTO_MIN_POINTS, AUTO_STEP
 
 __all__ = [
@@ -104,41 +106,53 @@ def _levels_ascending(cx, mu, n_levels, step, vf):
 
     ``vf`` is a face of least threshold at each vertex: a vertex enters with
     it and stays in its component (components only merge as mu grows).  The
-    lowest level gets a full components pass; each level above joins only
-    the faces that entered since to their kept neighbours, on the
-    components' labels (a gather over the labels, not over the faces).
-    Labels are int32 (cheaper gathers); their numbering is free.
+    lowest level gets a components pass over its own faces; each level above
+    joins only the faces that entered since to their kept neighbours, on the
+    components' labels (a gather over the labels, not over the faces), and
+    only the current level's labels are held.  Labels are int32 (cheaper
+    gathers); their numbering is free.
     """
     levels = mu * step ** -np.arange(n_levels, -1, -1, dtype=float)
     # level at which each face enters (n_levels + 1: never), small ints
     small = np.int8 if n_levels < 126 else np.int32
     entry = np.searchsorted(levels, cx.face_mu).astype(small)
     entry_x = np.append(entry, small(n_levels + 1))  # [-1]: no neighbour
-    nbr = cx.twin.reshape(-1, 3) // 3  # -1 // 3 = -1: no neighbour
-    low = entry == 0
-    k = np.flatnonzero(low)
-    # The lowest level: one pass of the boundary's components kernel on the
-    # neighbour table (a face not joined to a neighbour points at itself).
-    nb = np.where(low[:, None] & np.append(low, False)[nbr], nbr,
-                  np.arange(cx.m, dtype=nbr.dtype)[:, None])
-    indptr = np.arange(0, 3 * cx.m + 1, 3, dtype=nb.dtype)
-    n_comp, comp = _symmetric_components(nb.ravel(), indptr, cx.m)
-    del nb
-    # Ids: the lowest level's components (numbered in order), then the faces
-    # entering above, in order.
-    seen = np.zeros(n_comp, dtype=bool)
-    ck = comp[k]
-    seen[ck] = True
-    rank = (np.cumsum(seen) - 1).astype(np.int32)
-    face_id = np.full(cx.m, -1, dtype=np.int32)
-    face_id[k] = rank[ck]
-    n_cur = int(rank[-1]) + 1 if len(rank) else 0
-    cur = np.arange(n_cur, dtype=np.int32)  # id -> component at the current level
-    steps = [cur]
+    twin = cx.twin.reshape(-1, 3)
+    # The lowest level: one pass of the boundary's components kernel on its
+    # faces' neighbour table, on their own ids (a face not joined to a
+    # neighbour points at itself).
+    k = np.flatnonzero(entry == 0)
+    face_id = np.full(cx.m + 1, -1, dtype=np.int32)  # [-1]: no neighbour
+    face_id[k] = np.arange(len(k), dtype=np.int32)
+    nb = face_id[twin[k] // 3]  # -1 // 3 = -1: no neighbour
+    np.copyto(nb, np.arange(len(k), dtype=np.int32)[:, None], where=nb < 0)
+    indptr = np.arange(0, 3 * len(k) + 1, 3, dtype=np.int32)
+    n_cur, comp = _symmetric_components(nb.ravel(), indptr, len(k))
+    del nb, indptr
+    # Ids: the lowest level's components, then the faces entering above, in order.
+    face_id[k] = comp
+    news = []
+    n_ids = n_cur
     for i in range(1, n_levels + 1):
-        new = np.flatnonzero(entry == i)
-        face_id[new] = len(cur) + np.arange(len(new), dtype=np.int32)
-        nb = nbr[new]
+        new = np.flatnonzero(entry == i).astype(np.int32)
+        face_id[new] = n_ids + np.arange(len(new), dtype=np.int32)
+        n_ids += len(new)
+        news.append(new)
+    # Each vertex's id (its first face's; -1: none, or a face never kept) and
+    # the level it enters at: its label at a level is its id's there.
+    vid = np.where(vf >= 0, face_id[np.maximum(vf, 0)], -1)
+    ventry = entry_x[np.where(vid >= 0, vf, -1)]
+
+    def labels(cur, i):
+        out = np.full(cx.n, -1, dtype=np.int32)
+        at = np.flatnonzero(ventry <= i)
+        out[at] = cur[vid[at]]
+        return out
+
+    cur = np.arange(n_cur, dtype=np.int32)  # id -> component at the current level
+    out = [labels(cur, 0)]
+    for i, new in enumerate(news, 1):
+        nb = twin[new] // 3
         ok = entry_x[nb] <= i
         cur = np.concatenate([cur, np.arange(n_cur, n_cur + len(new), dtype=np.int32)])
         a = cur[np.repeat(face_id[new], 3).reshape(-1, 3)[ok]]
@@ -146,12 +160,7 @@ def _levels_ascending(cx, mu, n_levels, step, vf):
         # joined on the touched labels alone (labels stay below the bound nn)
         n_cur += len(new)
         cur = join_labels(n_cur, a, b)[cur]
-        steps.append(cur)
-    # Each vertex's id (its first face's; -1: none, or a face never kept),
-    # then its label at every level: ids that enter later read -1.
-    vid = np.where(vf >= 0, face_id[np.maximum(vf, 0)], -1)
-    minus = np.full(len(cur) + 1, -1, dtype=np.int32)
-    out = [np.concatenate([c, minus[len(c):]])[vid] for c in steps]
+        out.append(labels(cur, i))
     return levels, out
 
 
@@ -193,12 +202,10 @@ def _edge_table(cx):
     return h, cx.he_org[h], cx.dst_of(h)
 
 
-def _kept_graph(cx, keep, table):
-    """The kept faces' edges as a sorted CSR graph on the vertices, weights their lengths.
+def _kept_edges(cx, keep, table):
+    """The kept faces' edges ``(u, v, length)``, each once, read off the edge table.
 
-    Each edge once, from a kept face's half-edge (the lower one when both of
-    its faces are kept), read off the edge table.  Returns ``(graph, row)``,
-    ``row`` the start vertex of each stored entry.
+    From a kept face's half-edge (the lower one when both of its faces are kept).
     """
     h, eu, ev = table
     kl = keep[h // 3]
@@ -215,6 +222,16 @@ def _kept_graph(cx, keep, table):
         np.maximum(np.hypot(d.real, d.imag), np.finfo(float).tiny, out=w[f])  # 0: no edge
 
     run_blocks(lengths, len(u), 1 << 16)
+    return u, v, w
+
+
+def _kept_graph(cx, keep, table):
+    """The kept faces' edges as a sorted CSR graph on the vertices, weights their lengths.
+
+    Each edge once (:func:`_kept_edges`).  Returns ``(graph, row)``, ``row``
+    the start vertex of each stored entry.
+    """
+    u, v, w = _kept_edges(cx, keep, table)
     g = csr_matrix((w, (u, v)), shape=(cx.n, cx.n))  # rows sorted, whatever the input order
     return g, np.repeat(np.arange(cx.n, dtype=g.indices.dtype), np.diff(g.indptr))
 
@@ -254,16 +271,49 @@ def _nearest_seed(kept, seed):
     return owner
 
 
-def _adjacency(cx, keep, table):
-    """The kept faces' edges both ways, as a CSR pattern ``(indptr, indices)`` on the vertices.
+def _kept_around(cx, keep, rows):
+    """Each edge of a kept face at the vertices ``rows``, once per row: ``(row, neighbour)``.
 
-    No weights: :func:`_near_merge` reads the lengths of the few it needs off the points.
+    Read off the triangulation by turning around all the vertices at once,
+    one face per step (no adjacency built: at 10M points it would be 60M
+    entries).  An edge comes from the face on its left as seen from the row
+    when that face is kept, else from the one on its right.
     """
-    h, eu, ev = table
-    sel = keep[h // 3] | np.append(keep, False)[cx.twin[h] // 3]  # -1 // 3: no twin
-    u, v = eu[sel].astype(np.int32), ev[sel].astype(np.int32)
-    indices, indptr = _csr_pattern(np.concatenate([u, v]), np.concatenate([v, u]), cx.n)
-    return indptr, indices
+    tri, twin, org = cx.tri, cx.twin, cx.he_org
+    vf = cx.vertex_face[rows]
+    rows, vf = rows[vf >= 0], vf[vf >= 0].astype(np.int64)
+    start = 3 * vf + np.argmax(tri[vf] == rows[:, None], axis=1)  # the row's half-edge
+    got_r, got_c = [], []
+
+    def visit(r, h):  # the kept faces' two edges at r (h: r's half-edge there)
+        k = keep[h // 3]
+        r, h = r[k], h[k]
+        p = cx.prev_he(h)
+        got_r.append(r)
+        got_c.append(org[cx.next_he(h)])
+        tp = twin[p]
+        right = (tp < 0) | ~keep[tp // 3]  # the other face of r's edge to org[p]
+        got_r.append(r[right])
+        got_c.append(org[p[right]])
+
+    r, h, s = rows, start, start
+    visit(r, h)
+    hull_r, hull_s = [], []
+    while len(h):  # one way round: the next face is across the previous edge
+        t = twin[cx.prev_he(h)]
+        at_hull = t < 0
+        hull_r.append(r[at_hull])
+        hull_s.append(s[at_hull])
+        go = ~at_hull & (t != s)
+        r, h, s = r[go], t[go], s[go]
+        visit(r, h)
+    r, h = np.concatenate(hull_r), np.concatenate(hull_s)
+    while len(h):  # the other way, where the first met the hull
+        t = twin[h]
+        go = t >= 0
+        r, h = r[go], cx.next_he(t[go])
+        visit(r, h)
+    return np.concatenate(got_r), np.concatenate(got_c)
 
 
 def _rows(csr, rows):
@@ -275,39 +325,64 @@ def _rows(csr, rows):
     return rep, indices[np.arange(len(rep)) + np.repeat(start - (np.cumsum(k) - k), k)]
 
 
-class _Scratch:
-    """Per-vertex work arrays of :func:`_near_merge`, reset where used (no pass over all)."""
+#: Up to this many points the side searches run on one graph of all kept edges
+#: (built once per call, 12 bytes per entry); above, on each region's own graph,
+#: read off the triangulation (no memory in proportion to the layer).
+_WHOLE_GRAPH_POINTS = 1 << 21
 
-    def __init__(self, n):
-        self.seen = np.zeros(n, dtype=bool)
-        self.loc = np.full(n, -1, dtype=np.int32)
-        self.owner = np.full(n, -1, dtype=np.int8)
+
+def _both_ways(u, v, w, n, *, kernel=_COO_KERNEL):
+    """The CSR graph of edges ``(u, v)`` of weights ``w``, each stored both ways.
+
+    By scipy's COO-to-CSR counting sort alone where present (a Dijkstra
+    needs no order within a row, and no edge repeats).
+    """
+    r, c = np.concatenate([u, v]), np.concatenate([v, u])
+    d = np.concatenate([w, w])
+    if kernel is None or len(r) >= 2**31:
+        return csr_matrix((d, (r, c)), shape=(n, n))
+    r, c = r.astype(np.int32, copy=False), c.astype(np.int32, copy=False)
+    indptr, indices, data = np.empty(n + 1, np.int32), np.empty(len(r), np.int32), np.empty(len(r))
+    kernel(n, n, len(r), r, c, d, indptr, indices, data)
+    return csr_matrix((data, indices, indptr), shape=(n, n))
+
+
+class _Scratch:
+    """What :func:`_near_merge` reads: the whole kept graph, or per-vertex work arrays.
+
+    The work arrays (large layers) are reset where used: no pass over all
+    vertices per search.
+    """
+
+    def __init__(self, cx, keep, table):
+        self.graph = None
+        if cx.n <= _WHOLE_GRAPH_POINTS:
+            self.graph = _both_ways(*_kept_edges(cx, keep, table), cx.n)
+        else:
+            self.seen = np.zeros(cx.n, dtype=bool)
+            self.loc = np.full(cx.n, -1, dtype=np.int32)
+        self.owner = np.full(cx.n, -1, dtype=np.int8)
 
     def clear(self, vertices):
         self.owner[vertices] = -1
 
 
-def _near_merge(adj, xy, r, vl, sides, merge, reach, work):
-    """The two sides grown around their merge: the vertices reached, their side in ``work.owner``.
+def _region_graph(cx, keep, merge, bound, work):
+    """The vertices near ``merge`` and their kept edges: ``(vertices, graph, merge's rows)``.
 
-    The region is every vertex within graph distance (along the kept edges)
-    ``reach`` times ``r`` of the merge's own crossing edges' ends ``merge``
-    (``r``: an edge's length at mu per vertex, its median over ``merge``);
-    each vertex of it goes to the nearer side (``sides``: two labels of
-    ``vl``) along the kept edges inside it (0: the first, 1: the second).
-    The caller clears ``work.owner`` at the vertices returned.
-
-    Found without a pass over the graph: the vertices no farther than the
-    bound in a straight line from ``merge`` (a path is no shorter), reached
-    from it in rounds of neighbours, then two Dijkstras on that small graph.
+    Those no farther than ``bound`` in a straight line, reached from
+    ``merge`` along kept edges in rounds of neighbours: a path is no shorter
+    than the straight line, so every vertex within graph distance ``bound``
+    is among them.
     """
-    bound = reach * float(np.median(r[merge]))
+    xy = cx.xy
     tree = cKDTree(xy[merge])
     seen = work.seen
     seen[merge] = True
-    front, found = merge, [merge]
+    front, found, pairs = merge, [merge], []
     while len(front):
-        _, nb = _rows(adj, front)
+        pairs.append(_kept_around(cx, keep, front))  # each vertex found is a front once
+        nb = pairs[-1][1]
         nb = nb[~seen[nb]]
         if not len(nb):
             break
@@ -320,7 +395,8 @@ def _near_merge(adj, xy, r, vl, sides, merge, reach, work):
     seen[sup] = False
     loc = work.loc
     loc[sup] = np.arange(len(sup), dtype=np.int32)
-    row, col = _rows(adj, sup)
+    row = np.concatenate([p[0] for p in pairs])  # every kept edge at them, both ways
+    col = np.concatenate([p[1] for p in pairs])
     lc = loc[col]
     inner = lc >= 0
     row, col, lc = row[inner], col[inner], lc[inner]
@@ -329,14 +405,37 @@ def _near_merge(adj, xy, r, vl, sides, merge, reach, work):
                     (loc[row], lc)), shape=(len(sup), len(sup)))
     m = loc[merge]
     loc[sup] = -1
-    dist = dijkstra(g, directed=True, indices=m, min_only=True, limit=bound)  # symmetric graph
-    reg = np.flatnonzero(dist <= bound)
-    lab = vl[sup[reg]]
+    return sup, g, m
+
+
+def _near_merge(cx, keep, r, vl, sides, merge, reach, work):
+    """The two sides grown around their merge: the vertices reached, their side in ``work.owner``.
+
+    The region is every vertex within graph distance (along the kept edges)
+    ``reach`` times ``r`` of the merge's own crossing edges' ends ``merge``
+    (``r``: an edge's length at mu per vertex, its median over ``merge``);
+    each vertex of it goes to the nearer side (``sides``: two labels of
+    ``vl``) along the kept edges inside it (0: the first, 1: the second).
+    The caller clears ``work.owner`` at the vertices returned.  Two
+    Dijkstras (symmetric graphs): the region's, bounded, then the sides'.
+    """
+    bound = reach * float(np.median(r[merge]))
+    if work.graph is not None:
+        sup, g, m = None, work.graph, merge
+    else:
+        sup, g, m = _region_graph(cx, keep, merge, bound, work)
+    dist = dijkstra(g, directed=True, indices=m, min_only=True, limit=bound)
+    reg = np.flatnonzero(dist <= min(bound, np.finfo(float).max))  # inf: not reached
+    if sup is not None:
+        reg, at = sup[reg], reg
+    else:
+        at = reg
+    lab = vl[reg]
     src = np.flatnonzero((lab == sides[0]) | (lab == sides[1]))
-    _, _, near = dijkstra(g[reg][:, reg], directed=True, indices=src, min_only=True,
+    _, _, near = dijkstra(g[at][:, at], directed=True, indices=src, min_only=True,
                           return_predecessors=True)
     hit = np.flatnonzero(near >= 0)
-    got = sup[reg[hit]]
+    got = reg[hit]
     work.owner[got] = lab[near[hit]] == sides[1]
     return got
 
@@ -443,7 +542,7 @@ def bridge_faces(cx, mu, *, min_points=BRIDGE_MIN_POINTS, gap=BRIDGE_GAP,
         return none
     top = levels[-1]
     keep = cx.face_mu <= top
-    grown = None
+    work = None
     seed = np.full(cx.n, -1, dtype=np.int64)
     n_cuts = next_id = 0
     # From just below mu down: a shallower cut's seeds are replaced by deeper ones.
@@ -464,13 +563,18 @@ def bridge_faces(cx, mu, *, min_points=BRIDGE_MIN_POINTS, gap=BRIDGE_GAP,
         pk = pk[n_pk >= _FIRST_OPEN]
         if not len(pk):
             continue
+        # Only those pairs can pass: the gap edges between two of their labels
+        # (which share their component above and are big), then each pair's.
+        on = np.zeros(n_lab + 1, dtype=bool)  # [-1]: no label
+        on[pk // n_lab] = on[pk % n_lab] = True
         a, b = vl[eu], vl[ev]
-        big_a = (a >= 0) & (cnt[np.maximum(a, 0)] >= min_points)
-        big_b = (b >= 0) & (cnt[np.maximum(b, 0)] >= min_points)
-        ok = big_a & big_b & (a != b) & (up[eu] == up[ev])
-        x, y = np.minimum(a[ok], b[ok]).astype(np.int64), np.maximum(a[ok], b[ok])
-        key, inv = np.unique(x * n_lab + y, return_inverse=True)
-        inv = inv.ravel()
+        sel = np.flatnonzero(on[a] & on[b])
+        a, b = a[sel], b[sel]
+        kk = np.minimum(a, b).astype(np.int64) * n_lab + np.maximum(a, b)
+        inv = np.minimum(np.searchsorted(pk, kk), len(pk) - 1)
+        ok = np.zeros(len(eu), dtype=bool)
+        ok[sel] = pk[inv] == kk
+        inv, key = inv[ok[sel]], pk
         n_gap = np.bincount(inv, minlength=len(key))
         n_closed = np.bincount(inv, closed[ok], minlength=len(key))
         med = _group_median(inv[closed[ok]], emu[ok][closed[ok]], len(key))
@@ -479,13 +583,11 @@ def bridge_faces(cx, mu, *, min_points=BRIDGE_MIN_POINTS, gap=BRIDGE_GAP,
         cand = np.flatnonzero(first)
         if not len(cand):
             continue
-        if grown is None:  # what the side searches read, made once per call
-            grown = _adjacency(cx, keep, table), _Scratch(cx.n)
+        if work is None:  # what the side searches read, made once per call
+            work = _Scratch(cx, keep, table)
             gap_at = _csr_pattern(eu.astype(np.int32), np.arange(len(eu), dtype=np.int32),
                                   cx.n)[::-1]  # the gap edges by their first end
-            xy = np.asarray(cx.xy, dtype=np.float64)
             r2 = 2 * float(mu) * np.asarray(cx.r, dtype=float)  # an edge's length at mu
-        adj, work = grown
         # each candidate's own crossing edges, grouped (one sort per level)
         o = np.argsort(inv, kind="stable")
         bounds = np.searchsorted(inv[o], np.stack([cand, cand + 1])).T
@@ -495,7 +597,7 @@ def bridge_faces(cx, mu, *, min_points=BRIDGE_MIN_POINTS, gap=BRIDGE_GAP,
             sx, sy = int(key[j] // n_lab), int(key[j] % n_lab)
             e = okf[lo:hi]
             merge = np.unique(np.concatenate([eu[e], ev[e]]))
-            got = _near_merge(adj, xy, r2, vl, (sx, sy), merge, reach, work)
+            got = _near_merge(cx, keep, r2, vl, (sx, sy), merge, reach, work)
             _, e = _rows(gap_at, got)  # the gap edges read: those at the region
             oa, ob = work.owner[eu[e]], work.owner[ev[e]]
             work.clear(got)
@@ -515,7 +617,7 @@ def bridge_faces(cx, mu, *, min_points=BRIDGE_MIN_POINTS, gap=BRIDGE_GAP,
         next_id += n_lab
     if n_cuts == 0:
         return none
-    del grown
+    del work
     own = _nearest_seed(_kept_graph(cx, keep, table), seed)
     own, undone = _rejoin(cx, mu, own, table, keep, touch)
     n_cuts -= undone

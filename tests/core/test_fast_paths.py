@@ -635,21 +635,25 @@ def _plain_near_merge(cx, keep, vl, sides, merge, bound):
     return reg[hit], d0[hit], d1[hit]
 
 
+@pytest.mark.parametrize("whole", [True, False])
 @pytest.mark.parametrize("kind", sorted(_bridge_layers()))
-def test_bridge_sides_near_a_merge_are_the_plain_search(kind):
+def test_bridge_sides_near_a_merge_are_the_plain_search(kind, whole, monkeypatch):
     # core.bridges grows a candidate's sides only within a graph distance of
     # its merge, found from a straight-line bound in rounds of neighbours and
     # searched on that small graph: the same region as two Dijkstras on the
-    # whole kept graph, each vertex to a nearest side (either one on a tie).
+    # whole kept graph, each vertex to a nearest side (either one on a tie);
+    # on the whole kept graph (small layers) or each region's own (large).
     from soid_geo import Diagram
     from soid_geo.core import bridges
+
+    if not whole:
+        monkeypatch.setattr(bridges, "_WHOLE_GRAPH_POINTS", 0)
 
     d = Diagram(_bridge_layers()[kind])
     mu = d.auto()[0]
     cx = d._robust_view().cx
     keep = cx.face_mu <= mu
-    adj = bridges._adjacency(cx, keep, bridges._edge_table(cx))
-    work = bridges._Scratch(cx.n)
+    work = bridges._Scratch(cx, keep, bridges._edge_table(cx))
     vf = bridges._first_faces(cx)
     lowest = bridges._levels_ascending(cx, mu, 6, bridges.BRIDGE_STEP, vf)[1][0]
     r = 2 * mu * np.asarray(cx.r, dtype=float)
@@ -660,10 +664,12 @@ def test_bridge_sides_near_a_merge_are_the_plain_search(kind):
         labels = np.unique(vl[vl >= 0])
         sides = rng.choice(labels, 2, replace=False) if len(labels) > 1 else (labels[0], 99)
         merge = np.unique(rng.choice(np.flatnonzero(np.isin(vl, sides)), n_merge))
-        got = bridges._near_merge(adj, cx.xy, r, vl, sides, merge, reach, work)
+        got = bridges._near_merge(cx, keep, r, vl, sides, merge, reach, work)
         side = work.owner[got].copy()
         work.clear(got)
-        assert (work.owner == -1).all() and not work.seen.any() and (work.loc == -1).all()
+        assert (work.owner == -1).all() and (work.graph is not None) == whole
+        if not whole:
+            assert not work.seen.any() and (work.loc == -1).all()
         want, d0, d1 = _plain_near_merge(cx, keep, vl, sides, merge,
                                          reach * np.median(r[merge]))
         assert np.array_equal(got, want)
@@ -672,21 +678,24 @@ def test_bridge_sides_near_a_merge_are_the_plain_search(kind):
         assert np.array_equal(side[d1 < d0], np.ones((d1 < d0).sum()))
 
 
+@pytest.mark.parametrize("whole", [True, False])
 @pytest.mark.parametrize("kind", sorted(_bridge_layers()))
-def test_bridge_reach_unbounded_is_the_whole_part_growth(kind, monkeypatch):
+def test_bridge_reach_unbounded_is_the_whole_part_growth(kind, whole, monkeypatch):
     # With no bound on the reach, a candidate's sides grow over the whole part
     # (the rule before session 6): the same cut as the nearest-seed search
     # over all kept edges from the two whole sides.
     from soid_geo import Diagram
     from soid_geo.core import bridges
 
+    if not whole:
+        monkeypatch.setattr(bridges, "_WHOLE_GRAPH_POINTS", 0)
     d = Diagram(_bridge_layers()[kind])
     mu = d.auto()[0]
     cx = d._robust_view().cx
     got = bridges.bridge_faces(cx, mu, reach=np.inf)
     kept = bridges._kept_graph(cx, cx.face_mu <= mu, bridges._edge_table(cx))
 
-    def whole(adj, xy, r, vl, sides, merge, reach, work):
+    def whole(cx_, keep, r, vl, sides, merge, reach, work):
         two = np.full(cx.n, -1, dtype=np.int64)
         two[vl == sides[0]] = 0
         two[vl == sides[1]] = 1
@@ -700,3 +709,44 @@ def test_bridge_reach_unbounded_is_the_whole_part_growth(kind, monkeypatch):
     assert got[1] == want[1] and np.array_equal(got[0], want[0])
     if kind == "strips":
         assert got[1] >= 1
+
+
+@pytest.mark.parametrize("kind", sorted(_bridge_layers()))
+def test_kept_edges_around_vertices_are_the_kept_faces_edges(kind):
+    # core.bridges turns around vertices on the triangulation instead of
+    # building an adjacency: each kept face's edge at a vertex once, at any
+    # vertices asked (hull, outliers' long edges, duplicates merged).
+    from soid_geo import Diagram
+    from soid_geo.core import bridges
+
+    d = Diagram(_bridge_layers()[kind])
+    mu = d.auto()[0]
+    cx = d._robust_view().cx
+    rng = np.random.default_rng(6)
+    for share in (0.3, 1.0):
+        keep = cx.face_mu <= mu * share
+        u, v, _ = _plain_kept_edges(cx, keep)
+        want = np.unique(np.column_stack([np.concatenate([u, v]), np.concatenate([v, u])]), axis=0)
+        rows = np.unique(rng.choice(cx.n, cx.n // 3))
+        for asked in (np.arange(cx.n), rows):
+            r, c = bridges._kept_around(cx, keep, asked)
+            got = np.column_stack([r, c])
+            assert len(np.unique(got, axis=0)) == len(got)  # each once
+            sub = want[np.isin(want[:, 0], asked)]
+            assert np.array_equal(np.unique(got, axis=0), sub)
+
+
+def test_bridge_graph_both_ways_is_the_public_conversion():
+    # The side searches' graph by scipy's COO-to-CSR kernel alone (rows not
+    # sorted): the same matrix as the public conversion.
+    from soid_geo.core import bridges
+
+    rng = np.random.default_rng(8)
+    u = rng.integers(0, 300, 2000)
+    v = (u + rng.integers(1, 299, 2000)) % 300
+    key = np.unique(np.minimum(u, v) * 300 + np.maximum(u, v))  # each edge once
+    u, v, w = key // 300, key % 300, rng.random(len(key))
+    fast = bridges._both_ways(u, v, w, 300)
+    plain = bridges._both_ways(u, v, w, 300, kernel=None)
+    assert (fast != plain).nnz == 0 and fast.nnz == plain.nnz == 2 * len(key)
+    assert (fast != fast.T).nnz == 0

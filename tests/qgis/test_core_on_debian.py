@@ -90,23 +90,29 @@ cx = d._robust_view().cx
 faces, n_cuts = bridges.bridge_faces(cx, mu)
 assert n_cuts >= 1 and len(faces), n_cuts
 keep = cx.face_mu <= mu
-indptr, indices = bridges._adjacency(cx, keep, bridges._edge_table(cx))
-row = np.repeat(np.arange(cx.n), np.diff(indptr))
-dxy = cx.xy[indices] - cx.xy[row]
-g = csr_matrix((np.hypot(dxy[:, 0], dxy[:, 1]), (row, indices)), shape=(cx.n, cx.n))
+h = np.flatnonzero(np.repeat(keep, 3))  # the kept faces' edges, each once, both ways
+t = cx.twin[h]
+h = h[(t < 0) | (h < t) | ~np.append(keep, False)[t // 3]]
+u, v = cx.he_org[h], cx.dst_of(h)
+row, col = np.concatenate([u, v]), np.concatenate([v, u])
+dxy = cx.xy[col] - cx.xy[row]
+g = csr_matrix((np.hypot(dxy[:, 0], dxy[:, 1]), (row, col)), shape=(cx.n, cx.n))
 vl = (np.arange(cx.n) % 3).astype(np.int32)
 merge = np.arange(700, 760)
 r = 2 * mu * np.asarray(cx.r, dtype=float)
-work = bridges._Scratch(cx.n)
-got = bridges._near_merge((indptr, indices), cx.xy, r, vl, (0, 2), merge, 8.0, work)
-side = work.owner[got]
 dist = dijkstra(g, directed=True, indices=merge, min_only=True)
 want = np.flatnonzero(dist <= 8.0 * np.median(r[merge]))  # connected: every vertex reached
-assert np.array_equal(got, want) and len(got) > 100, (len(got), len(want))
 sub = g[want][:, want]
 d0 = dijkstra(sub, directed=True, indices=np.flatnonzero(vl[want] == 0), min_only=True)
 d2 = dijkstra(sub, directed=True, indices=np.flatnonzero(vl[want] == 2), min_only=True)
-assert (side[d0 < d2] == 0).all() and (side[d2 < d0] == 1).all()
+for whole in (cx.n, 0):  # the whole kept graph (small layers) or each region's own
+    bridges._WHOLE_GRAPH_POINTS = whole
+    work = bridges._Scratch(cx, keep, bridges._edge_table(cx))
+    got = bridges._near_merge(cx, keep, r, vl, (0, 2), merge, 8.0, work)
+    side = work.owner[got]
+    assert np.array_equal(got, want) and len(got) > 100, (len(got), len(want))
+    assert (side[d0 < d2] == 0).all() and (side[d2 < d0] == 1).all()
+    assert bridges.bridge_faces(cx, mu)[1] == n_cuts
 """
     r = _run(code)
     assert r.returncode == 0, r.stderr
