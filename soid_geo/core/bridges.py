@@ -121,10 +121,12 @@ def _levels_ascending(cx, mu, n_levels, step, vf):
     # The lowest level: one pass of the boundary's components kernel on its
     # faces' neighbour table, on their own ids (a face not joined to a
     # neighbour points at itself).
-    k = np.flatnonzero(entry == 0)
-    face_id = np.full(cx.m + 1, -1, dtype=np.int32)  # [-1]: no neighbour
+    k = np.flatnonzero(entry == 0).astype(np.int32)
+    face_id = np.full(cx.m + 1, -1, dtype=np.int32)  # [-1]: no neighbour (or no face)
     face_id[k] = np.arange(len(k), dtype=np.int32)
-    nb = face_id[twin[k] // 3]  # -1 // 3 = -1: no neighbour
+    nb = twin[k]
+    np.floor_divide(nb, 3, out=nb)  # -1 // 3 = -1: no neighbour
+    nb = face_id[nb]
     np.copyto(nb, np.arange(len(k), dtype=np.int32)[:, None], where=nb < 0)
     indptr = np.arange(0, 3 * len(k) + 1, 3, dtype=np.int32)
     n_cur, comp = _symmetric_components(nb.ravel(), indptr, len(k))
@@ -140,8 +142,8 @@ def _levels_ascending(cx, mu, n_levels, step, vf):
         news.append(new)
     # Each vertex's id (its first face's; -1: none, or a face never kept) and
     # the level it enters at: its label at a level is its id's there.
-    vid = np.where(vf >= 0, face_id[np.maximum(vf, 0)], -1)
-    ventry = entry_x[np.where(vid >= 0, vf, -1)]
+    vid = face_id[vf]  # vf -1: face_id's and entry_x's last (none, never)
+    ventry = entry_x[vf]
 
     def labels(cur, i):
         out = np.full(cx.n, -1, dtype=np.int32)
@@ -357,6 +359,7 @@ class _Scratch:
     def __init__(self, cx, keep, table):
         self.graph = None
         if cx.n <= _WHOLE_GRAPH_POINTS:
+            table = _edge_table(cx) if table is None else table
             self.graph = _both_ways(*_kept_edges(cx, keep, table), cx.n)
         else:
             self.seen = np.zeros(cx.n, dtype=bool)
@@ -524,17 +527,26 @@ def bridge_faces(cx, mu, *, min_points=BRIDGE_MIN_POINTS, gap=BRIDGE_GAP,
     none = np.zeros(0, dtype=np.int64), 0
     if cx.m == 0 or not np.isfinite(mu):
         return none
+    made = cx.__dict__.get("_edge_table")
+    table = _edge_table(cx)
+    h, eu, ev = table
+    emu = made[3] if made is not None else None  # the same numbers as edge_mu's
+    if made is not None and cx.n > _WHOLE_GRAPH_POINTS:
+        # A large layer: rescaled's table read once here, its half-edges (8
+        # bytes each) let go before the levels' peak; a cut makes it again.
+        cx.__dict__.pop("_edge_table")
+        made = table = h = None
     vf = _first_faces(cx)
     levels, vls = _levels_ascending(cx, float(mu), n_levels, step, vf)
     lowest = vls[0]
     # The Delaunay edges (each once) that can cross between two components at
     # some level: ends apart at the lowest level, threshold within the gap.
-    table = _edge_table(cx)
-    h, eu, ev = table
-    apart = (lowest[eu] != lowest[ev]) | (lowest[eu] < 0)
-    h, eu, ev = h[apart], eu[apart], ev[apart]
-    made = cx.__dict__.get("_edge_table")
-    emu = made[3][apart] if made is not None else cx.edge_mu(h)  # the same numbers
+    apart = np.empty(len(eu), dtype=bool)
+    for b in range(0, len(eu), 1 << 22):  # in blocks: small temporaries at 10M points
+        a = lowest[eu[b:b + (1 << 22)]]
+        apart[b:b + (1 << 22)] = (a != lowest[ev[b:b + (1 << 22)]]) | (a < 0)
+    eu, ev = eu[apart], ev[apart]
+    emu = emu[apart] if emu is not None else cx.edge_mu(h[apart])
     near = emu <= gap * mu
     eu, ev, emu = eu[near], ev[near], emu[near]
     closed = emu <= mu
@@ -618,6 +630,8 @@ def bridge_faces(cx, mu, *, min_points=BRIDGE_MIN_POINTS, gap=BRIDGE_GAP,
     if n_cuts == 0:
         return none
     del work
+    if table is None:
+        table = _edge_table(cx)
     own = _nearest_seed(_kept_graph(cx, keep, table), seed)
     own, undone = _rejoin(cx, mu, own, table, keep, touch)
     n_cuts -= undone
