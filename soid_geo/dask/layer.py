@@ -473,8 +473,9 @@ def _outline_layer(ddf, geometry, crs, mu, options, npartitions, progress, carto
         if records[-1]["rings"].n_parts:
             if n_distinct is None:
                 n_distinct = sum(m["n_owned_vertices"] for m in run.meta)
-            records[-1]["status"], warns = _status(records[-1], full, n_points, n_distinct,
-                                                   hull_area)
+            records[-1]["status"], warns = _status(
+                records[-1], full, n_points, n_distinct, hull_area,
+                early=run.early_buckets if float(mu_in) == run.first_mu else None)
             if warns:  # the accessor's warning for a region that is there but not sound
                 log.warning("1 of 1 outline row(s) are not sound (see their status), first "
                             "the layer: %s", records[-1]["status"])
@@ -801,7 +802,7 @@ class _Run:
         self.log = {"partitions": self.n, "rounds": 0, "repaired_partitions": 0, "grown": 0}
         self.first_mu = None
         # futures of what the client reads of each patch, asked as each is made (in memory)
-        self.early_meta, self.early_boundary = {}, {}
+        self.early_meta, self.early_boundary, self.early_buckets = {}, {}, {}
         self._asked = set()  # the partitions that answered in the current wave
 
     def on(self, fn, j, *args):
@@ -1022,6 +1023,13 @@ class _Run:
                     if self.first_mu is not None:
                         self.early_boundary[k] = client.compute(
                             _on(patch_boundary, made[k], self.first_mu))
+                with dask.annotate(priority=-3):
+                    if self.first_mu is not None:
+                        # what the status asks of a region near its hull: asked before
+                        # the client knows (a worker would wait for the rings' area;
+                        # unread otherwise, made in the rounds' idle time)
+                        self.early_buckets[k] = client.compute(
+                            _on(patch_area_buckets, made[k], self.first_mu))
                 states[k] = None  # the state goes once its patch is made
                 continue
             rounds[k] += 1
@@ -1267,7 +1275,7 @@ def _at_mu(patches, mu, min_hole, min_part, n_points, explode=False, early=None)
             "counts": counts, "n_labelled": n_labelled}
 
 
-def _status(rec, patches, n_points, n_distinct, hull_area):
+def _status(rec, patches, n_points, n_distinct, hull_area, early=None):
     """The core's status of a numeric mu's region (``Reconstruction._judge``), from summaries.
 
     Area of the surviving rings, the hull's area, points per part when the rule
@@ -1284,8 +1292,12 @@ def _status(rec, patches, n_points, n_distinct, hull_area):
     gaps = None
     if wants_gap_share(area, hull_area):
         mu = rec["mu"]
-        gaps = gap_share(_each(patch_area_buckets, patches, mu),
-                         lambda keys: _each(patch_areas_in, patches, mu, keys), AUTO_GAP_FACE)
+        if early and len(early) == len(patches):  # asked as the patches were made
+            buckets = [early[k].result() for k in range(len(patches))]
+        else:
+            buckets = _each(patch_area_buckets, patches, mu)
+        gaps = gap_share(buckets, lambda keys: _each(patch_areas_in, patches, mu, keys),
+                         AUTO_GAP_FACE)
     sizes = rec["counts"] if rec["counts"] is not None else np.full(rings.n_parts, n_points)
     status, warns = judge(n_distinct=n_distinct, covered=rec["n_labelled"] / n_points,
                           part_sizes=sizes, area=area, hull_area=hull_area,

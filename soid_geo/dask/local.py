@@ -657,6 +657,17 @@ def _window_misses(st, fidx, ccx, ccy, rad, he):
     return np.unique(np.concatenate(miss)) if miss else np.zeros(0, np.int64)
 
 
+def _tree(xy):
+    """A kd-tree built fast: unbalanced (sliding midpoint), full nodes, leaves of 32.
+
+    For 270 000 points 38 ms with leaves of 16, 30 ms with 32, and its
+    16-nearest queries no slower; scipy's default (balanced, compact) 108 ms.
+    """
+    from scipy.spatial import cKDTree
+
+    return cKDTree(xy, leafsize=32, balanced_tree=False, compact_nodes=False)
+
+
 class PointIndex:
     """A partition's points ready to answer queries: coordinates, cells, a kd-tree.
 
@@ -664,16 +675,13 @@ class PointIndex:
     """
 
     def __init__(self, frame, grid):
-        from scipy.spatial import cKDTree
-
         self.frame = frame
         self.xy = grid.xy(frame) if len(frame) else np.zeros((0, 2))
         self.gid = frame["gid"].to_numpy(dtype=np.int64)
         self.ix, self.iy = grid.cells(self.xy) if len(frame) else (np.zeros(0, np.int64),) * 2
-        # (an unbalanced tree of full nodes: half the build time of scipy's
-        # default, queries a few % slower, the same nearest points up to ties)
-        self.tree = cKDTree(self.xy, balanced_tree=False, compact_nodes=False) if len(
-            frame) else None
+        # (an unbalanced tree of full nodes, leaves of 32: under half the build
+        # time of scipy's default, the same nearest points up to ties)
+        self.tree = _tree(self.xy) if len(frame) else None
 
 
 class _Outside:
@@ -997,7 +1005,7 @@ def _nearest(st, pts, k):
 
     if getattr(st, "_tree_base", None) is None or len(st.xy) - st._n_base > 2048:
         # (again, once many points were added; unbalanced, as PointIndex's)
-        st._tree_base = cKDTree(st.xy, balanced_tree=False, compact_nodes=False)
+        st._tree_base = _tree(st.xy)
         st._n_base = len(st.xy)
     nb = st._n_base
     kk = min(k, nb)
