@@ -575,18 +575,19 @@ def _analyse(st, region, occ, hull, grid, backend, window=False):
     used[tf.ravel()] = True
     verts = np.flatnonzero(used)
     r_v = st.r_v
-    nrad = r_v[verts] * (1.0 + _INFLATE) + 4e-16 * np.abs(xy[verts]).max(axis=1)
-    vin = owned[verts] & np.isfinite(nrad)
+    vx, vy = xy[:, 0].take(verts), xy[:, 1].take(verts)  # (columns: see _circumcircles)
+    nrad = r_v.take(verts) * (1.0 + _INFLATE) + 4e-16 * np.maximum(np.abs(vx), np.abs(vy))
+    vin = owned.take(verts) & np.isfinite(nrad)
+    cvx, cvy = fx.take(verts), fy.take(verts)
     with np.errstate(invalid="ignore"):
-        vin &= (np.floor((xy[verts, 0] - nrad - ox) / s) >= cix[verts] - hk) & (
-            np.floor((xy[verts, 0] + nrad - ox) / s) <= cix[verts] + hk) & (
-            np.floor((xy[verts, 1] - nrad - oy) / s) >= ciy[verts] - hk) & (
-            np.floor((xy[verts, 1] + nrad - oy) / s) <= ciy[verts] + hk)
+        vin &= (np.floor((vx - nrad - ox) / s) >= cvx - hk) & (
+            np.floor((vx + nrad - ox) / s) <= cvx + hk) & (
+            np.floor((vy - nrad - oy) / s) >= cvy - hk) & (
+            np.floor((vy + nrad - oy) / s) <= cvy + hk)
     vrest = np.flatnonzero(~vin & np.isfinite(nrad))
     nn_open = np.zeros(len(verts), dtype=bool)
     if len(vrest):
-        nn_open[vrest] = occ.disks_meet(xy[verts[vrest], 0], xy[verts[vrest], 1], nrad[vrest],
-                                        region)
+        nn_open[vrest] = occ.disks_meet(vx[vrest], vy[vrest], nrad[vrest], region)
     known = _in_sorted(st.gid[verts], st.nn_gid)
     nn_open &= ~known
 
@@ -1218,7 +1219,7 @@ def make_patch(st):
         # later round resolved can, so only those are compared
         later = np.zeros(len(st.gid), dtype=bool)
         later[np.vstack(st.final[1:]).ravel()] = True
-        cand = np.flatnonzero(later[faces].any(axis=1))
+        cand = np.flatnonzero(_any_corner(later, faces))
         first = cand[_first_of_each(st.gid[faces[cand]])]
         keep = np.ones(len(faces), dtype=bool)
         keep[cand] = False
