@@ -69,8 +69,13 @@ from .rings import assemble
 
 __all__ = ["outline_layer", "Settings"]
 
-#: Points per spatial partition aimed at when ``npartitions`` is not given.
-POINTS_PER_PARTITION = 250_000
+#: Points per spatial partition aimed at when ``npartitions`` is not given, in
+#: memory: fewer, larger partitions triangulate fewer halo points and repair less
+#: (2M: 3.8 % halo and 2,143 points fetched at 500 000 a partition, 8.5 % and
+#: 6,147 at 250 000), and were as fast or faster at 2M and 10M (docs/scale.md).
+POINTS_PER_PARTITION = 500_000
+#: The same out of core, where the waves' partitions bound a worker's memory.
+POINTS_PER_PARTITION_SPILL = 250_000
 #: Fewest points a partition is given when a small layer is spread over many threads.
 MIN_PARTITION_POINTS = 50_000
 #: Fine grid cell side, in median nearest-neighbour distances.
@@ -96,7 +101,8 @@ class Settings:
 
     cell_factor = CELL_FACTOR
     halo_factor = HALO_FACTOR
-    points_per_partition = POINTS_PER_PARTITION
+    #: None: ``POINTS_PER_PARTITION`` in memory, ``POINTS_PER_PARTITION_SPILL`` out of core.
+    points_per_partition = None
     #: Hilbert distances splitting the spatial partitions (None: quantiles, as
     #: dask's ``set_index`` picks them); an explicit list may leave some empty.
     divisions = None
@@ -509,11 +515,19 @@ def _threads():
         return os.cpu_count() or 1
 
 
+def partition_points(spill=False):
+    """Points a spatial partition is aimed at (the setting, or the regime's default)."""
+    if Settings.points_per_partition:
+        return int(Settings.points_per_partition)
+    return POINTS_PER_PARTITION_SPILL if spill else POINTS_PER_PARTITION
+
+
 def partition_count(n_points, n_in, threads, spill=False):
     """Spatial partitions for a layer when ``npartitions`` is not given.
 
-    The memory aim, ``Settings.points_per_partition`` points a partition (at
-    least the input's partitions), then, in memory, a multiple of the task
+    The aim, ``Settings.points_per_partition`` points a partition (by default
+    500 000 in memory, 250 000 out of core; at least the input's
+    partitions), then, in memory, a multiple of the task
     threads: every step is one task per partition, so with 9 partitions on 2
     threads one worker did 5 tasks of each step and the other waited for it
     (the rounds and the patches wait for every partition).  Below the aim the
@@ -525,11 +539,11 @@ def partition_count(n_points, n_in, threads, spill=False):
     Examples
     --------
     >>> partition_count(2_000_753, 2, threads=2), partition_count(9_998_812, 10, threads=2)
-    (8, 40)
+    (4, 20)
     >>> partition_count(300_000, 1, threads=8), partition_count(2_000_753, 2, 2, spill=True)
     (6, 9)
     """
-    aim = max(n_in, math.ceil(n_points / Settings.points_per_partition))
+    aim = max(n_in, math.ceil(n_points / partition_points(spill)))
     if spill or threads <= 1:
         return aim
     if aim >= threads:

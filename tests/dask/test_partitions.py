@@ -15,7 +15,7 @@ from .helpers import assert_same_outline, blob_layer
 @pytest.mark.parametrize("n", [3_000, 120_000, 2_000_753, 9_998_812, 102_657_830])
 def test_partition_count_fills_the_threads_evenly(n, threads, settings):
     n_in = max(1, n // 1_000_000)
-    aim = max(n_in, -(-n // settings.points_per_partition))
+    aim = max(n_in, -(-n // layer.partition_points()))
     got = partition_count(n, n_in, threads)
     assert got >= 1
     if threads == 1:
@@ -25,8 +25,9 @@ def test_partition_count_fills_the_threads_evenly(n, threads, settings):
     else:  # a small layer spread over the threads, not below the fewest points
         assert aim <= got <= threads
         assert got == aim or n // got >= MIN_PARTITION_POINTS
-    # out of core the memory aim alone (the waves bound the memory)
-    assert partition_count(n, n_in, threads, spill=True) == aim
+    # out of core the memory aim alone (the waves bound the memory), smaller partitions
+    spill_aim = max(n_in, -(-n // layer.partition_points(spill=True)))
+    assert partition_count(n, n_in, threads, spill=True) == spill_aim >= aim
 
 
 def test_a_run_on_two_workers_makes_an_even_count_and_the_accessors_region(client, settings):
