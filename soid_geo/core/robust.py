@@ -417,8 +417,11 @@ class NeighbourQuery:
             # A background thread still holds a block: while the cores were
             # busy it got no time.  Wait a little (the cores are free now),
             # then do its blocks here, into copies it does not write.
+            import time
+
+            until = time.monotonic() + _STARVED_WAIT  # one wait for all threads
             for t in self._threads:
-                t.join(_STARVED_WAIT)
+                t.join(max(0.0, until - time.monotonic()))
             late = self._pending()
             if late:
                 self.off, self.u, self.kth = self.off.copy(), self.u.copy(), self.kth.copy()
