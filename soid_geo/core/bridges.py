@@ -133,13 +133,12 @@ def _levels_ascending(cx, mu, n_levels, step, vf):
     del nb, indptr
     # Ids: the lowest level's components, then the faces entering above, in order.
     face_id[k] = comp
-    news = []
+    del k, comp
     n_ids = n_cur
     for i in range(1, n_levels + 1):
-        new = np.flatnonzero(entry == i).astype(np.int32)
+        new = np.flatnonzero(entry == i)
         face_id[new] = n_ids + np.arange(len(new), dtype=np.int32)
         n_ids += len(new)
-        news.append(new)
     # Each vertex's id (its first face's; -1: none, or a face never kept) and
     # the level it enters at: its label at a level is its id's there.
     vid = face_id[vf]  # vf -1: face_id's and entry_x's last (none, never)
@@ -151,18 +150,20 @@ def _levels_ascending(cx, mu, n_levels, step, vf):
         out[at] = cur[vid[at]]
         return out
 
-    cur = np.arange(n_cur, dtype=np.int32)  # id -> component at the current level
-    out = [labels(cur, 0)]
-    for i, new in enumerate(news, 1):
+    # id -> component at the current level (ids entering later: their own)
+    ids = np.arange(n_ids, dtype=np.int32)
+    out = [labels(ids, 0)]
+    for i in range(1, n_levels + 1):
+        new = np.flatnonzero(entry == i)  # again: cheaper than holding them
         nb = twin[new] // 3
         ok = entry_x[nb] <= i
-        cur = np.concatenate([cur, np.arange(n_cur, n_cur + len(new), dtype=np.int32)])
+        cur = ids[:n_cur + len(new)]
         a = cur[np.repeat(face_id[new], 3).reshape(-1, 3)[ok]]
         b = cur[face_id[nb[ok]]]
         # joined on the touched labels alone (labels stay below the bound nn)
         n_cur += len(new)
-        cur = join_labels(n_cur, a, b)[cur]
-        out.append(labels(cur, i))
+        cur[:] = join_labels(n_cur, a, b)[cur]
+        out.append(labels(ids, i))
     return levels, out
 
 
@@ -532,10 +533,12 @@ def bridge_faces(cx, mu, *, min_points=BRIDGE_MIN_POINTS, gap=BRIDGE_GAP,
     h, eu, ev = table
     emu = made[3] if made is not None else None  # the same numbers as edge_mu's
     if made is not None and cx.n > _WHOLE_GRAPH_POINTS:
-        # A large layer: rescaled's table read once here, its half-edges (8
-        # bytes each) let go before the levels' peak; a cut makes it again.
+        # A large layer: of rescaled's table only the ends are kept, its
+        # half-edges and thresholds (16 bytes an edge) let go before the
+        # levels' peak; the few edges apart get theirs again (the same
+        # function on the same ends: the same bits), a cut the table.
         cx.__dict__.pop("_edge_table")
-        made = table = h = None
+        made = table = h = emu = None
     vf = _first_faces(cx)
     levels, vls = _levels_ascending(cx, float(mu), n_levels, step, vf)
     lowest = vls[0]
@@ -546,7 +549,18 @@ def bridge_faces(cx, mu, *, min_points=BRIDGE_MIN_POINTS, gap=BRIDGE_GAP,
         a = lowest[eu[b:b + (1 << 22)]]
         apart[b:b + (1 << 22)] = (a != lowest[ev[b:b + (1 << 22)]]) | (a < 0)
     eu, ev = eu[apart], ev[apart]
-    emu = emu[apart] if emu is not None else cx.edge_mu(h[apart])
+    if emu is not None:
+        emu = emu[apart]
+    elif h is not None:
+        emu = cx.edge_mu(h[apart])
+    else:  # rescaled's own per-edge thresholds, in blocks on all cores
+        emu = np.empty(len(eu))
+        z = cx._scaled_points()
+
+        def thresholds(f, _, __):
+            emu[f] = cx._directed_mu(z, eu[f], ev[f])
+
+        run_blocks(thresholds, len(eu), 1 << 16)
     near = emu <= gap * mu
     eu, ev, emu = eu[near], ev[near], emu[near]
     closed = emu <= mu
