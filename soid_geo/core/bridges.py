@@ -274,51 +274,6 @@ def _nearest_seed(kept, seed):
     return owner
 
 
-def _kept_around(cx, keep, rows):
-    """Each edge of a kept face at the vertices ``rows``, once per row: ``(row, neighbour)``.
-
-    Read off the triangulation by turning around all the vertices at once,
-    one face per step (no adjacency built: at 10M points it would be 60M
-    entries).  An edge comes from the face on its left as seen from the row
-    when that face is kept, else from the one on its right.
-    """
-    tri, twin, org = cx.tri, cx.twin, cx.he_org
-    vf = cx.vertex_face[rows]
-    rows, vf = rows[vf >= 0], vf[vf >= 0].astype(np.int64)
-    start = 3 * vf + np.argmax(tri[vf] == rows[:, None], axis=1)  # the row's half-edge
-    got_r, got_c = [], []
-
-    def visit(r, h):  # the kept faces' two edges at r (h: r's half-edge there)
-        k = keep[h // 3]
-        r, h = r[k], h[k]
-        p = cx.prev_he(h)
-        got_r.append(r)
-        got_c.append(org[cx.next_he(h)])
-        tp = twin[p]
-        right = (tp < 0) | ~keep[tp // 3]  # the other face of r's edge to org[p]
-        got_r.append(r[right])
-        got_c.append(org[p[right]])
-
-    r, h, s = rows, start, start
-    visit(r, h)
-    hull_r, hull_s = [], []
-    while len(h):  # one way round: the next face is across the previous edge
-        t = twin[cx.prev_he(h)]
-        at_hull = t < 0
-        hull_r.append(r[at_hull])
-        hull_s.append(s[at_hull])
-        go = ~at_hull & (t != s)
-        r, h, s = r[go], t[go], s[go]
-        visit(r, h)
-    r, h = np.concatenate(hull_r), np.concatenate(hull_s)
-    while len(h):  # the other way, where the first met the hull
-        t = twin[h]
-        go = t >= 0
-        r, h = r[go], cx.next_he(t[go])
-        visit(r, h)
-    return np.concatenate(got_r), np.concatenate(got_c)
-
-
 def _rows(csr, rows):
     """The entries of ``rows`` of a CSR pattern ``(indptr, indices)``: ``(row, column)`` each."""
     indptr, indices = csr
@@ -363,7 +318,8 @@ class _Scratch:
             table = _edge_table(cx) if table is None else table
             self.graph = _both_ways(*_kept_edges(cx, keep, table), cx.n)
         else:
-            self.seen = np.zeros(cx.n, dtype=bool)
+            self.seen = np.zeros(cx.m, dtype=bool)  # faces
+            self.near = np.zeros(cx.n, dtype=np.int8)
             self.loc = np.full(cx.n, -1, dtype=np.int32)
         self.owner = np.full(cx.n, -1, dtype=np.int8)
 
@@ -374,41 +330,60 @@ class _Scratch:
 def _region_graph(cx, keep, merge, bound, work):
     """The vertices near ``merge`` and their kept edges: ``(vertices, graph, merge's rows)``.
 
-    Those no farther than ``bound`` in a straight line, reached from
-    ``merge`` along kept edges in rounds of neighbours: a path is no shorter
-    than the straight line, so every vertex within graph distance ``bound``
-    is among them.
+    The corners no farther than ``bound`` in a straight line of the faces
+    reached from ``merge``'s faces across edges, through faces with such a
+    corner (three neighbours a face: no turning around vertices).  A path
+    is no shorter than the straight line, and the faces around each vertex
+    of a path are such faces, so every vertex within graph distance
+    ``bound`` is among them, with its kept edges.
     """
-    xy = cx.xy
+    xy, tri, twin = cx.xy, cx.tri, cx.twin
     tree = cKDTree(xy[merge])
-    seen = work.seen
-    seen[merge] = True
-    front, found, pairs = merge, [merge], []
+    near, seen = work.near, work.seen  # per vertex: 0 not asked, 1 within, 2 beyond
+    near[merge] = 1
+    asked = [merge]
+    front = np.unique(cx.vertex_face[merge])
+    seen[front] = True
+    found = [front]
     while len(front):
-        pairs.append(_kept_around(cx, keep, front))  # each vertex found is a front once
-        nb = pairs[-1][1]
-        nb = nb[~seen[nb]]
+        nb = (twin[3 * front[:, None] + np.arange(3)] // 3).ravel()  # -1 // 3: none
+        nb = nb[nb >= 0]
+        nb = np.unique(nb[~seen[nb]])
         if not len(nb):
             break
-        nb = np.unique(nb)
-        nb = nb[tree.query(xy[nb], distance_upper_bound=bound)[0] <= bound]
+        c = tri[nb]
+        ask = np.unique(c[near[c] == 0])
+        if len(ask):
+            near[ask] = np.where(tree.query(xy[ask], distance_upper_bound=bound)[0] <= bound,
+                                 1, 2)
+            asked.append(ask)
+        nb = nb[(near[c] == 1).any(axis=1)]
         seen[nb] = True
         found.append(nb)
         front = nb
-    sup = np.sort(np.concatenate(found))
-    seen[sup] = False
+    faces = np.concatenate(found)
+    asked = np.concatenate(asked)
+    sup = np.sort(asked[near[asked] == 1])
+    # their kept edges, each once: from a kept face reached, unless the face
+    # across is kept and reached too and holds the edge's lower half-edge
+    f = faces[keep[faces]]
+    h = (3 * f[:, None] + np.arange(3)).ravel()
+    t = twin[h]
+    tf = t // 3
+    h = h[(t < 0) | ~keep[tf] | ~seen[tf] | (h < t)]
+    seen[faces] = False
     loc = work.loc
     loc[sup] = np.arange(len(sup), dtype=np.int32)
-    row = np.concatenate([p[0] for p in pairs])  # every kept edge at them, both ways
-    col = np.concatenate([p[1] for p in pairs])
-    lc = loc[col]
-    inner = lc >= 0
-    row, col, lc = row[inner], col[inner], lc[inner]
-    d = xy[col] - xy[row]
-    g = csr_matrix((np.maximum(np.hypot(d[:, 0], d[:, 1]), np.finfo(float).tiny),
-                    (loc[row], lc)), shape=(len(sup), len(sup)))
+    u, v = cx.he_org[h], cx.dst_of(h)
+    lu, lv = loc[u], loc[v]
+    inner = (lu >= 0) & (lv >= 0)
+    u, v, lu, lv = u[inner], v[inner], lu[inner], lv[inner]
+    d = xy[v] - xy[u]
+    w = np.maximum(np.hypot(d[:, 0], d[:, 1]), np.finfo(float).tiny)
+    g = _both_ways(lu, lv, w, len(sup))
     m = loc[merge]
     loc[sup] = -1
+    near[asked] = 0
     return sup, g, m
 
 

@@ -669,7 +669,7 @@ def test_bridge_sides_near_a_merge_are_the_plain_search(kind, whole, monkeypatch
         work.clear(got)
         assert (work.owner == -1).all() and (work.graph is not None) == whole
         if not whole:
-            assert not work.seen.any() and (work.loc == -1).all()
+            assert not work.seen.any() and not work.near.any() and (work.loc == -1).all()
         want, d0, d1 = _plain_near_merge(cx, keep, vl, sides, merge,
                                          reach * np.median(r[merge]))
         assert np.array_equal(got, want)
@@ -709,31 +709,6 @@ def test_bridge_reach_unbounded_is_the_whole_part_growth(kind, whole, monkeypatc
     assert got[1] == want[1] and np.array_equal(got[0], want[0])
     if kind == "strips":
         assert got[1] >= 1
-
-
-@pytest.mark.parametrize("kind", sorted(_bridge_layers()))
-def test_kept_edges_around_vertices_are_the_kept_faces_edges(kind):
-    # core.bridges turns around vertices on the triangulation instead of
-    # building an adjacency: each kept face's edge at a vertex once, at any
-    # vertices asked (hull, outliers' long edges, duplicates merged).
-    from soid_geo import Diagram
-    from soid_geo.core import bridges
-
-    d = Diagram(_bridge_layers()[kind])
-    mu = d.auto()[0]
-    cx = d._robust_view().cx
-    rng = np.random.default_rng(6)
-    for share in (0.3, 1.0):
-        keep = cx.face_mu <= mu * share
-        u, v, _ = _plain_kept_edges(cx, keep)
-        want = np.unique(np.column_stack([np.concatenate([u, v]), np.concatenate([v, u])]), axis=0)
-        rows = np.unique(rng.choice(cx.n, cx.n // 3))
-        for asked in (np.arange(cx.n), rows):
-            r, c = bridges._kept_around(cx, keep, asked)
-            got = np.column_stack([r, c])
-            assert len(np.unique(got, axis=0)) == len(got)  # each once
-            sub = want[np.isin(want[:, 0], asked)]
-            assert np.array_equal(np.unique(got, axis=0), sub)
 
 
 def test_bridge_graph_both_ways_is_the_public_conversion():
