@@ -494,11 +494,14 @@ def rescaled(cx, scale, excluded, edge=None, edges=None):
     # kept for the bridge search (core.bridges), which reads every edge's
     # threshold next; it drops them (barring faces changes no edge's)
     out.__dict__["_edge_table"] = (h, eo, ed, edge_mu)
-    eid = np.empty(3 * cx.m, dtype=np.int64)  # half-edge -> its edge
-    eid[h] = np.arange(len(h))
+    # half-edge -> its edge (int32 while it fits: 240 MB less at 10M points,
+    # where mu="auto" peaks here)
+    small = np.int32 if len(h) < 2**31 else np.int64
+    eid = np.empty(3 * cx.m, dtype=small)
+    eid[h] = np.arange(len(h), dtype=small)
     th = tw[h]
     has = th >= 0
-    eid[th[has]] = np.flatnonzero(has)
+    eid[th[has]] = np.flatnonzero(has).astype(small)
     del th, has
 
     def block(f, hs, __):
