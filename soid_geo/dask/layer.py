@@ -210,12 +210,15 @@ def _extract_xy(xy, row, index, *, has_z, multi, n_skipped, n_bad):
     stats = {"n": len(xy), "n_skipped": n_skipped, "n_bad": n_bad, "has_z": has_z,
              "multi": multi}
     if len(xy):
-        stats["min"] = xy.min(axis=0)
-        stats["max"] = xy.max(axis=0)
-        ext = np.concatenate([np.argmin(xy, axis=0), np.argmax(xy, axis=0)])
+        # (by column: a reduction along axis 0 of an (n, 2) array is several times slower)
+        px, py = xy[:, 0], xy[:, 1]
+        stats["min"] = np.array([px.min(), py.min()])
+        stats["max"] = np.array([px.max(), py.max()])
+        ext = np.array([px.argmin(), py.argmin(), px.argmax(), py.argmax()])
         step = np.linspace(0, len(xy) - 1, min(len(xy), SAMPLE)).astype(int)
         stats["sample"] = xy[np.unique(np.concatenate([ext, step]))]
-        frac = np.flatnonzero((xy != np.round(xy)).any(axis=1)[:1 << 16])
+        head = xy[:1 << 16]
+        frac = np.flatnonzero((head != np.round(head)).any(axis=1))
         if len(frac) == 0:
             frac = np.flatnonzero((xy != np.round(xy)).any(axis=1))
         stats["nonint"] = xy[frac[:1]]

@@ -130,10 +130,12 @@ def part_summary(frame, grid_offset, sample=512, seed=0):
            "hull_xy": np.zeros((0, 2))}
     if n == 0:
         return out
-    xy = np.column_stack([frame["wx"].to_numpy() - grid_offset[0],
-                          frame["wy"].to_numpy() - grid_offset[1]])
+    px = frame["wx"].to_numpy() - grid_offset[0]
+    py = frame["wy"].to_numpy() - grid_offset[1]
+    xy = np.column_stack([px, py])
     gid = frame["gid"].to_numpy()
-    out["bbox"] = (*xy.min(axis=0), *xy.max(axis=0))
+    # (of the columns: a reduction along axis 0 of an (n, 2) array is several times slower)
+    out["bbox"] = (px.min(), py.min(), px.max(), py.max())
     if n >= 2:
         rng = np.random.default_rng(seed)
         run = min(n, 8192)
