@@ -56,14 +56,19 @@ def test_parts_straddle_many_partitions(client, blobs):
     assert layer.LAST_REPORT["halo_points"] > len(blobs) / 2
 
 
+def _tiny_halo_layer(settings, seed):
+    """Uniform points and a Gaussian cluster, on a halo of half a spacing (many repairs)."""
+    settings.halo_factor, settings.cell_factor = 0.5, 0.5
+    rng = np.random.default_rng(seed)
+    xy = np.vstack([rng.uniform(0, 60, (1500, 2)), rng.normal(90, 3, (400, 2))]) + 500.0
+    return dask_geopandas.from_geopandas(
+        _shuffled(gpd.GeoDataFrame(geometry=gpd.points_from_xy(*xy.T))), npartitions=3)
+
+
 def test_tiny_halo_forces_repairs(client, settings):
     # a halo of half a spacing certifies almost nothing by itself: the answers of
     # the other partitions and the re-triangulations do the work
-    settings.halo_factor, settings.cell_factor = 0.5, 0.5
-    rng = np.random.default_rng(3)
-    xy = np.vstack([rng.uniform(0, 60, (1500, 2)), rng.normal(90, 3, (400, 2))]) + 500.0
-    gdf = gpd.GeoDataFrame(geometry=gpd.points_from_xy(*xy.T))
-    ddf = dask_geopandas.from_geopandas(_shuffled(gdf), npartitions=3)
+    ddf = _tiny_halo_layer(settings, 3)
     for mu in (1.0, 2.5):
         _compare(ddf, mu=mu, npartitions=7)
         assert layer.LAST_REPORT["added_points"] > 100
@@ -77,11 +82,7 @@ def test_rounds_without_a_barrier_are_the_rounds_with_one(client, settings):
     # of points fetched)
     import dask
 
-    settings.halo_factor, settings.cell_factor = 0.5, 0.5
-    rng = np.random.default_rng(4)
-    xy = np.vstack([rng.uniform(0, 60, (1500, 2)), rng.normal(90, 3, (400, 2))]) + 500.0
-    ddf = dask_geopandas.from_geopandas(
-        _shuffled(gpd.GeoDataFrame(geometry=gpd.points_from_xy(*xy.T))), npartitions=3)
+    ddf = _tiny_halo_layer(settings, 4)
     keys = ("rounds", "round_queries", "added_points", "answer_pairs", "repaired_partitions",
             "windows", "window_points", "suspect_faces", "nn_queries")
     out = soid_geo.dask.outline(ddf, mu=1.0, npartitions=7)
@@ -105,11 +106,7 @@ def test_disks_scanned_whole_answer_as_the_kd_tree_does(settings, monkeypatch):
 
     from soid_geo.dask import local
 
-    settings.halo_factor, settings.cell_factor = 0.5, 0.5
-    rng = np.random.default_rng(4)
-    xy = np.vstack([rng.uniform(0, 60, (1500, 2)), rng.normal(90, 3, (400, 2))]) + 500.0
-    ddf = dask_geopandas.from_geopandas(
-        _shuffled(gpd.GeoDataFrame(geometry=gpd.points_from_xy(*xy.T))), npartitions=3)
+    ddf = _tiny_halo_layer(settings, 4)
     scanned, real = [], local._scan_disks
     monkeypatch.setattr(local, "_SCAN", 1)
     monkeypatch.setattr(local, "_scan_disks",
