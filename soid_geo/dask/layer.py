@@ -353,8 +353,13 @@ def _outline_layer(ddf, geometry, crs, mu, options, npartitions, progress, carto
     if isinstance(ddf, ParquetPoints):
         n_in = len(ddf.chunks)
         reads = [dask.delayed(read_chunk, pure=True)(ddf, i) for i in range(n_in)]
-        # only the summaries come back; the shuffle reads the chunks again (cheaper
-        # than keeping a copy of every point in the cluster)
+        if spill is None:
+            # in memory the chunks' points (24 bytes a point) stay in the cluster until
+            # the shuffle has them: the shuffle read and decoded every chunk again
+            # (2M: 4 reads of 0.17-0.20 s for 2 chunks)
+            reads = list(dask.persist(*reads))
+        # only the summaries come back; out of core the shuffle reads the chunks
+        # again (cheaper than keeping a copy of every point in the cluster)
         stats = dask.compute(*[dask.delayed(_get)(e, 1) for e in reads])
     else:
         n_in = ddf.npartitions
