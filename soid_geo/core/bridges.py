@@ -342,11 +342,11 @@ def _region_graph(cx, keep, merge, bound, work):
     near, seen = work.near, work.seen  # per vertex: 0 not asked, 1 within, 2 beyond
     near[merge] = 1
     asked = [merge]
-    front = np.unique(cx.vertex_face[merge])
+    front = np.unique(cx.vertex_face[merge]).astype(np.int64)  # 3 * face: no overflow
     seen[front] = True
     found = [front]
     while len(front):
-        nb = (twin[3 * front[:, None] + np.arange(3)] // 3).ravel()  # -1 // 3: none
+        nb = (twin[3 * front[:, None] + np.arange(3)] // 3).ravel().astype(np.int64)
         nb = nb[nb >= 0]
         nb = np.unique(nb[~seen[nb]])
         if not len(nb):
