@@ -39,6 +39,7 @@ import numpy as np
 import pandas as pd
 import pyproj
 
+from ..core.arrays import column_bounds
 from ..core.errors import CRSError, InvalidPointsError
 from ..core.projection import conformal_proj_string_at
 from ..geo.frames import check_mus, provenance_attrs
@@ -210,10 +211,8 @@ def _extract_xy(xy, row, index, *, has_z, multi, n_skipped, n_bad):
     stats = {"n": len(xy), "n_skipped": n_skipped, "n_bad": n_bad, "has_z": has_z,
              "multi": multi}
     if len(xy):
-        # (by column: a reduction along axis 0 of an (n, 2) array is several times slower)
-        px, py = xy[:, 0], xy[:, 1]
-        stats["min"] = np.array([px.min(), py.min()])
-        stats["max"] = np.array([px.max(), py.max()])
+        stats["min"], stats["max"] = column_bounds(xy)
+        px, py = xy[:, 0], xy[:, 1]  # (by column, as column_bounds: several times faster)
         ext = np.array([px.argmin(), py.argmin(), px.argmax(), py.argmax()])
         step = np.linspace(0, len(xy) - 1, min(len(xy), SAMPLE)).astype(int)
         stats["sample"] = xy[np.unique(np.concatenate([ext, step]))]
@@ -647,7 +646,7 @@ def _working_bounds(frame, working):
     if len(frame) == 0:
         return None
     xy = working.transform(np.column_stack([frame["sx"].to_numpy(), frame["sy"].to_numpy()]))
-    return xy.min(axis=0), xy.max(axis=0)
+    return column_bounds(xy)
 
 
 def _sorted_chunk(frame, working, keep_source, bounds, splitters):

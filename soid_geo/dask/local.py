@@ -35,6 +35,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
+from ..core.arrays import column_bounds
 from ..core.boundary import points_in_ring
 from ..core.complex import distance
 from ..core.triangulation import triangulate
@@ -130,12 +131,11 @@ def part_summary(frame, grid_offset, sample=512, seed=0):
            "hull_xy": np.zeros((0, 2))}
     if n == 0:
         return out
-    px = frame["wx"].to_numpy() - grid_offset[0]
-    py = frame["wy"].to_numpy() - grid_offset[1]
-    xy = np.column_stack([px, py])
+    xy = np.column_stack([frame["wx"].to_numpy() - grid_offset[0],
+                          frame["wy"].to_numpy() - grid_offset[1]])
     gid = frame["gid"].to_numpy()
-    # (of the columns: a reduction along axis 0 of an (n, 2) array is several times slower)
-    out["bbox"] = (px.min(), py.min(), px.max(), py.max())
+    lo, hi = column_bounds(xy)
+    out["bbox"] = (*lo, *hi)
     if n >= 2:
         rng = np.random.default_rng(seed)
         run = min(n, 8192)
