@@ -177,16 +177,27 @@ def _coo_kernel():
 _COO_KERNEL = _coo_kernel()
 
 
-def _csr_pattern(row, col, n, *, kernel=_COO_KERNEL):
-    """``(indices, indptr)`` of the (n, n) pattern of entries ``(row[i], col[i])`` (any order)."""
+def _coo_csr(row, col, data, n, *, kernel=_COO_KERNEL):
+    """``(indptr, indices, data)`` in CSR form of the (n, n) entries ``(row[i], col[i], data[i])``.
+
+    Any order in.  By scipy's counting sort alone where present and the ids
+    are int32 (rows not sorted within, repeats kept); else by the public
+    conversion (rows sorted, repeats summed).
+    """
     if kernel is not None and row.dtype == col.dtype == np.int32:
         indptr = np.empty(n + 1, dtype=np.int32)
         indices = np.empty(len(row), dtype=np.int32)
-        ones = np.ones(len(row), dtype=np.int8)
-        kernel(n, n, len(row), row, col, ones, indptr, indices, np.empty_like(ones))
-        return indices, indptr
-    g = coo_matrix((np.ones(len(row), dtype=np.int8), (row, col)), shape=(n, n)).tocsr()
-    return g.indices.astype(row.dtype, copy=False), g.indptr.astype(row.dtype, copy=False)
+        out = np.empty_like(data)
+        kernel(n, n, len(row), row, col, data, indptr, indices, out)
+        return indptr, indices, out
+    g = coo_matrix((data, (row, col)), shape=(n, n)).tocsr()
+    return g.indptr, g.indices, g.data
+
+
+def _csr_pattern(row, col, n, *, kernel=_COO_KERNEL):
+    """``(indices, indptr)`` of the (n, n) pattern of entries ``(row[i], col[i])`` (any order)."""
+    indptr, indices, _ = _coo_csr(row, col, np.ones(len(row), dtype=np.int8), n, kernel=kernel)
+    return indices.astype(row.dtype, copy=False), indptr.astype(row.dtype, copy=False)
 
 
 def _symmetric_components(indices, indptr, m, *, kernel=_SYMMETRIC_KERNEL):

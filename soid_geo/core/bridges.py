@@ -61,7 +61,7 @@ from scipy.sparse.csgraph import connected_components, dijkstra
 from scipy.spatial import cKDTree
 
 from .arrays import run_blocks
-from .boundary import _COO_KERNEL, _csr_pattern, _symmetric_components, join_labels
+from .boundary import _COO_KERNEL, _coo_csr, _csr_pattern, _symmetric_components, join_labels
 from .robust import AUTO_MIN_POINTS, AUTO_STEP
 
 __all__ = [
@@ -296,12 +296,9 @@ def _both_ways(u, v, w, n, *, kernel=_COO_KERNEL):
     needs no order within a row, and no edge repeats).
     """
     r, c = np.concatenate([u, v]), np.concatenate([v, u])
-    d = np.concatenate([w, w])
-    if kernel is None or len(r) >= 2**31:
-        return csr_matrix((d, (r, c)), shape=(n, n))
-    r, c = r.astype(np.int32, copy=False), c.astype(np.int32, copy=False)
-    indptr, indices, data = np.empty(n + 1, np.int32), np.empty(len(r), np.int32), np.empty(len(r))
-    kernel(n, n, len(r), r, c, d, indptr, indices, data)
+    if len(r) < 2**31:  # int32 ids: the counting sort's
+        r, c = r.astype(np.int32, copy=False), c.astype(np.int32, copy=False)
+    indptr, indices, data = _coo_csr(r, c, np.concatenate([w, w]), n, kernel=kernel)
     return csr_matrix((data, indices, indptr), shape=(n, n))
 
 
