@@ -43,6 +43,19 @@ print("kernel", boundary._SYMMETRIC_KERNEL is not None)
 """
 
 
+def _strips(gap):
+    """Code making ``xy``: two strips of 800 uniform points ``gap`` point spacings apart."""
+    return f"""
+import numpy as np
+from soid_geo.core import Diagram
+rng = np.random.default_rng(0)
+s = np.sqrt(2 * 40 * 10 / 1600)
+a = rng.uniform([0, 0], [40, 10], (800, 2))
+b = rng.uniform([0, 10 + {gap} * s], [40, 20 + {gap} * s], (800, 2))
+xy = np.concatenate([a, b])
+"""
+
+
 def _run(code):
     env = dict(os.environ, PYTHONPATH=REPO)
     return subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
@@ -56,14 +69,8 @@ def test_join_labels_with_repeated_pairs_returns_and_is_right():
 
 def test_auto_with_a_bridge_search_returns_on_debian_scipy():
     # mu='auto' on two strips (the bridge search's levels join labels with repeats)
-    code = r"""
-import numpy as np
-from soid_geo.core import Diagram
-rng = np.random.default_rng(0)
-s = np.sqrt(2 * 40 * 10 / 1600)
-a = rng.uniform([0, 0], [40, 10], (800, 2))
-b = rng.uniform([0, 10 + 4 * s], [40, 20 + 4 * s], (800, 2))
-r = Diagram(np.concatenate([a, b])).reconstruct("auto")
+    code = _strips(4) + r"""
+r = Diagram(xy).reconstruct("auto")
 assert r.n_parts == 2, r.n_parts
 """
     r = _run(code)
@@ -75,16 +82,11 @@ def test_bridge_sides_near_the_merge_on_debian_scipy():
     # of neighbours, cKDTree, two Dijkstras on the small graph) on scipy 1.10:
     # two strips 3 spacings apart are cut, and a search's region is the plain
     # Dijkstra's on the whole kept graph.
-    code = r"""
-import numpy as np
+    code = _strips(3) + r"""
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
-from soid_geo.core import Diagram, bridges
-rng = np.random.default_rng(0)
-s = np.sqrt(2 * 40 * 10 / 1600)
-a = rng.uniform([0, 0], [40, 10], (800, 2))
-b = rng.uniform([0, 10 + 3 * s], [40, 20 + 3 * s], (800, 2))
-d = Diagram(np.concatenate([a, b]))
+from soid_geo.core import bridges
+d = Diagram(xy)
 mu = d.auto()[0]
 cx = d._robust_view().cx
 faces, n_cuts = bridges.bridge_faces(cx, mu)
