@@ -165,10 +165,17 @@ class SoidComplex:
         """End vertex of half-edges ``h``: the start of the next half-edge of its face."""
         return self.he_org[self.next_he(h)]
 
+    def edge_mask(self):
+        """(3m,) bool: the half-edges that stand for their Delaunay edge (each edge once).
+
+        The lower half-edge of each edge, or its only one on the hull.
+        """
+        tw = self.twin
+        return (tw < 0) | (np.arange(3 * self.m, dtype=tw.dtype) < tw)
+
     def edge_half_edges(self):
         """Each Delaunay edge once: its lower half-edge (its only one on the hull), ascending."""
-        tw = self.twin
-        return np.flatnonzero((tw < 0) | (np.arange(3 * self.m, dtype=tw.dtype) < tw))
+        return np.flatnonzero(self.edge_mask())
 
     def _thresholds(self):
         """Radii, face and cover thresholds (edge thresholds are computed on demand)."""

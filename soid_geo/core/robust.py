@@ -166,12 +166,11 @@ def _undirected(cx):
 
     The half-edges ``h`` with ``twin[h] < 0`` or ``h < twin[h]``, ascending
     (the order fixes the sums of :func:`robust_scale` bit for bit), read as
-    rows of the faces: one mask, no (3m,) index or modulo arrays.
+    rows of the faces: one mask
+    (:meth:`~soid_geo.core.complex.SoidComplex.edge_mask`), no index or
+    modulo arrays.
     """
-    tw = cx.twin
-    one = np.arange(3 * cx.m, dtype=tw.dtype)
-    und = (tw < 0) | (one < tw)
-    del one
+    und = cx.edge_mask()
     dst = np.empty_like(cx.tri)
     dst[:, :2] = cx.tri[:, 1:]
     dst[:, 2] = cx.tri[:, 0]
